@@ -1,0 +1,1 @@
+//! Output formats shared by every subcommand: a readable table, JSON or CSV.

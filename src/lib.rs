@@ -1,0 +1,21 @@
+//! # frostbed
+//!
+//! A bed of hard disks under gravity, its equation of state and density profile,
+//! the critical temperature `T_c` and the number of frozen layers.
+//!
+//! Data flow:
+//! - [`eos`]: equation-of-state models `Z(nu)` (Luding's global EOS by default);
+//! - [`profile`]: the exact hydrostatic density profile `nu(z)` for a bed of `mu` layers;
+//! - [`theory`]: `T_c`, `h0`, `zeta_f(T)` and its slope;
+//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
+//!
+//! The physics core (`eos`, `profile`, `theory`) has no storage or CLI dependencies.
+//!
+//! ## References
+//! - A. E. Koser and P. V. Quinn, arXiv:1011.5213; Physica A 674, 130637 (2025).
+//! - S. Luding, Phys. Rev. E 63, 042201 (2001).
+
+pub mod eos;
+pub mod profile;
+pub mod theory;
+pub mod units;
