@@ -5,9 +5,15 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod args;
+pub mod bench;
+pub mod eos;
 pub mod output;
+pub mod profile;
+pub mod summary;
+pub mod theory;
 
-/// frostbed: vibrated hard-disk beds under gravity.
+/// frostbed: vibrated hard-disk beds under gravity — EOS, density profiles, T_c and frozen layers.
 #[derive(Debug, Parser)]
 #[command(name = "frostbed", version, about, long_about = None)]
 pub struct Cli {
@@ -16,9 +22,26 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Evaluate an equation of state: Z, P4, P_dense, m(nu).
+    Eos(eos::EosCmd),
+    /// Density profile nu(z): point values and exact bin means.
+    Profile(profile::ProfileCmd),
+    /// Critical temperature, h0, frozen layers and their slope.
+    Theory(theory::TheoryCmd),
+    /// Benchmarks: error against run time.
+    Bench(bench::BenchCmd),
+    /// The default job: theory and profile of the seed's mu = 40 bed.
+    Summary(summary::SummaryCmd),
+}
 
 /// Run the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Eos(c) => eos::run(c),
+        Command::Profile(c) => profile::run(c),
+        Command::Theory(c) => theory::run(c),
+        Command::Bench(c) => bench::run(c),
+        Command::Summary(c) => summary::run(c),
+    }
 }

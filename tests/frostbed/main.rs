@@ -1,1 +1,6 @@
-//! The one integration-test binary. Topic modules below.
+//! The one integration-test binary (one link, shared helpers). Topic modules below.
+
+mod common;
+mod theory_cli;
+mod theory_extremes;
+mod theory_reference;

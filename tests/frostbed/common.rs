@@ -1,0 +1,91 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::process::{Command, Output};
+
+/// Run the `frostbed` binary with `args`.
+pub fn frostbed(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_frostbed"))
+        .args(args)
+        .output()
+        .expect("run frostbed")
+}
+
+/// Run and parse stdout as JSON, asserting success.
+pub fn frostbed_json(args: &[&str]) -> serde_json::Value {
+    let out = frostbed(args);
+    assert!(
+        out.status.success(),
+        "frostbed {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+/// Relative difference `|a/b - 1|` (absolute when `b == 0`).
+pub fn rel(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        a.abs()
+    } else {
+        ((a - b) / b).abs()
+    }
+}
+
+/// Adaptive Gauss–Kronrod (7–15) quadrature of `f` on `[a, b]` to absolute tolerance `tol`.
+// The nodes are quoted as published (33 digits).
+#[allow(clippy::excessive_precision)]
+pub fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64) -> f64 {
+    const XK: [f64; 8] = [
+        0.991455371120812639206854697526329,
+        0.949107912342758524526189684047851,
+        0.864864423359769072789712788640926,
+        0.741531185599394439863864773280788,
+        0.586087235467691130294144845693013,
+        0.405845151377397166906606412076961,
+        0.207784955007898467600689403773245,
+        0.000000000000000000000000000000000,
+    ];
+    const WK: [f64; 8] = [
+        0.022935322010529224963732008058970,
+        0.063092092629978553290700663189204,
+        0.104790010322250183839876322541518,
+        0.140653259715525918745189590510238,
+        0.169004726639267902826583426598550,
+        0.190350578064785409913256402421014,
+        0.204432940075298892414161999234649,
+        0.209482141084727828012999174891714,
+    ];
+    const WG: [f64; 4] = [
+        0.129484966168869693270611432679082,
+        0.279705391489276667901467771423780,
+        0.381830050505118944950369775488975,
+        0.417959183673469387755102040816327,
+    ];
+    fn gk(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+        let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
+        let fc = f(c);
+        let (mut k, mut g) = (WK[7] * fc, WG[3] * fc);
+        for j in 0..7 {
+            let x = h * XK[j];
+            let s = f(c - x) + f(c + x);
+            k += WK[j] * s;
+            if j % 2 == 1 {
+                g += WG[j / 2] * s;
+            }
+        }
+        (k * h, ((k - g) * h).abs())
+    }
+    let mut total = 0.0;
+    let mut stack = vec![(a, b, tol)];
+    while let Some((lo, hi, t)) = stack.pop() {
+        let (v, err) = gk(f, lo, hi);
+        if err <= t || (hi - lo) <= 1e-15 * (1.0 + lo.abs()) {
+            total += v;
+        } else {
+            let mid = 0.5 * (lo + hi);
+            stack.push((lo, mid, 0.5 * t));
+            stack.push((mid, hi, 0.5 * t));
+        }
+    }
+    total
+}

@@ -1,0 +1,225 @@
+//! The `eos`, `profile` and `theory` commands: output shapes, units and error handling.
+
+use crate::common::{frostbed, frostbed_json, rel};
+
+#[test]
+fn theory_json_has_documented_keys_and_si_scaling() {
+    let r = frostbed_json(&["theory", "--mu", "40", "--format", "json"]);
+    for k in [
+        "tc_reduced",
+        "h0",
+        "slope",
+        "slope_reduced",
+        "mu",
+        "nu_threshold",
+    ] {
+        assert!(r.get(k).is_some(), "missing {k}");
+    }
+    assert!(r.get("tc").is_none(), "tc only with SI flags");
+    let s = frostbed_json(&[
+        "theory",
+        "--mu",
+        "40",
+        "--mass",
+        "8.378e-9",
+        "--gravity",
+        "9.81",
+        "--diameter",
+        "2e-4",
+        "--temperature",
+        "1e-11",
+        "--format",
+        "json",
+    ]);
+    let mgd = 8.378e-9 * 9.81 * 2e-4;
+    let (tc, tcr) = (s["tc"].as_f64().unwrap(), s["tc_reduced"].as_f64().unwrap());
+    assert!(rel(tc, tcr * mgd) < 1e-15);
+    assert!(rel(s["slope"].as_f64().unwrap(), -40.0 / tc) < 1e-15);
+    let zeta = s["zeta_f"].as_f64().unwrap();
+    assert!(rel(zeta, 40.0 * (1.0 - 1e-11 / tc)) < 1e-13);
+    // Above T_c nothing is frozen.
+    let hot = frostbed_json(&[
+        "theory",
+        "--mu",
+        "40",
+        "--temperature",
+        "100",
+        "--format",
+        "json",
+    ]);
+    assert!(hot["zeta_f"].as_f64().unwrap().abs() < 1e-300);
+}
+
+#[test]
+fn profile_json_rows_and_bins_are_consistent() {
+    let r = frostbed_json(&[
+        "profile",
+        "--mu",
+        "40",
+        "--temperature",
+        "2.0",
+        "--format",
+        "json",
+    ]);
+    for k in ["nu0", "z0", "temperature_reduced", "rows"] {
+        assert!(r.get(k).is_some(), "missing {k}");
+    }
+    let rows = r["rows"].as_array().unwrap();
+    assert!(rows.len() >= 20 && rows.len() <= 250, "{} rows", rows.len());
+    let mut mass = 0.0;
+    for row in rows {
+        let (lo, hi) = (row["z_lo"].as_f64().unwrap(), row["z_hi"].as_f64().unwrap());
+        let (z, nu) = (row["z"].as_f64().unwrap(), row["nu"].as_f64().unwrap());
+        assert!(lo < z && z < hi && nu >= 0.0);
+        mass += row["nu_bin"].as_f64().unwrap() * (hi - lo);
+    }
+    // The default range (rounded up to whole bins) holds all but at most 1e-6 of the mass (pi/4) mu.
+    let total = std::f64::consts::FRAC_PI_4 * 40.0;
+    assert!(
+        mass >= total * (1.0 - 1e-6) * (1.0 - 1e-13) && mass < total,
+        "{mass}"
+    );
+}
+
+#[test]
+fn hot_tall_bed_prints_a_sensible_number_of_rows() {
+    let r = frostbed_json(&[
+        "profile",
+        "--mu",
+        "40",
+        "--t-over-tc",
+        "1e6",
+        "--format",
+        "json",
+    ]);
+    let n = r["rows"].as_array().unwrap().len();
+    assert!((100..=250).contains(&n), "{n} rows");
+}
+
+#[test]
+fn csv_and_table_formats() {
+    let out = frostbed(&[
+        "profile",
+        "--mu",
+        "20",
+        "--temperature",
+        "1",
+        "--format",
+        "csv",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().next().unwrap(), "z,nu,z_lo,z_hi,nu_bin");
+    let out = frostbed(&["eos", "--nu", "0.5,0.7"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("P_dense") && text.contains("0.7"));
+}
+
+#[test]
+fn bad_input_names_the_flag_and_exits_nonzero() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["profile", "--mu", "-1", "--temperature", "2"], "--mu"),
+        (
+            &["profile", "--mu", "40", "--temperature", "0"],
+            "--temperature",
+        ),
+        (
+            &["profile", "--mu", "40", "--temperature", "nan"],
+            "--temperature",
+        ),
+        (
+            &["profile", "--mu", "40", "--temperature", "abc"],
+            "--temperature",
+        ),
+        (
+            &["profile", "--mu", "40", "--temperature", "2", "--mass", "1"],
+            "--gravity",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "2",
+                "--bin-width",
+                "0",
+            ],
+            "--bin-width",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "2",
+                "--bin-width",
+                "1e-9",
+            ],
+            "--bin-width",
+        ),
+        (
+            &["profile", "--mu", "40", "--temperature", "2", "--z0", "-1"],
+            "--z0",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "0.5",
+                "--eos",
+                "enskog",
+            ],
+            "--temperature",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "2",
+                "--eos",
+                "vdw",
+            ],
+            "--eos",
+        ),
+        (
+            &["theory", "--mu", "40", "--nu-threshold", "0.95"],
+            "--nu-threshold",
+        ),
+        (&["theory", "--mu", "40", "--eos-m0", "-1"], "--eos-m0"),
+        (&["theory", "--mu", "0"], "--mu"),
+        (
+            &[
+                "theory",
+                "--mu",
+                "40",
+                "--mass",
+                "0",
+                "--gravity",
+                "9.81",
+                "--diameter",
+                "2e-4",
+            ],
+            "--mass",
+        ),
+        (&["eos", "--nu", "0.95"], "--nu"),
+        (&["eos", "--nu", "0"], "--nu"),
+        (&["eos", "--nu", "0.5", "--eos-nu-c", "0.95"], "--eos-nu-c"),
+    ];
+    for (args, flag) in cases {
+        let out = frostbed(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} should fail");
+        assert!(
+            err.contains(flag),
+            "{args:?}: error should name {flag}: {err}"
+        );
+        assert!(out.stdout.is_empty(), "{args:?}: no partial output");
+    }
+}
