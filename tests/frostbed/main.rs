@@ -3,4 +3,5 @@
 mod common;
 mod theory_cli;
 mod theory_extremes;
+mod theory_pressures;
 mod theory_reference;
