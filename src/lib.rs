@@ -17,5 +17,6 @@
 
 pub mod eos;
 pub mod profile;
+pub mod sim;
 pub mod theory;
 pub mod units;

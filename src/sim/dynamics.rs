@@ -1,0 +1,596 @@
+//! The event-driven core: particle state with delayed update, event prediction and event
+//! processing.
+//!
+//! Every disk carries its state `(x, z, vx, vz)` at its own local time `t` and is advanced
+//! (exact parabola, `g = 1` along `-z`) only when it takes part in an event; this is the
+//! delayed-state-update scheme of B. D. Lubachevsky, J. Comput. Phys. 94, 255 (1991). Each
+//! disk owns one pending event (its earliest), kept in a tournament tree
+//! ([`super::tree::EventTree`]). A pair event records the partner's collision counter at
+//! prediction time; if the partner has collided (or been kicked) since, the event is stale
+//! and the owner is simply re-predicted. Cell crossings change no trajectory and therefore
+//! do not bump the counter.
+//!
+//! Collisions: normal restitution `eps` (tangential `beta` for rough disks), with the TC
+//! model of S. Luding and S. McNamara, Granular Matter 1, 113 (1998): a collision is elastic
+//! if either partner collided (with a disk or a boundary) less than `t_c` ago. The same rule
+//! applies to floor, wall and ceiling contacts, which is what stops a disk resting on an
+//! inelastic floor from bouncing infinitely often: once its bounces are shorter than `t_c`
+//! they become elastic. As a last round-off guard a floor bounce never leaves a disk with
+//! `vz <= 0`; it gets `vz = 1e-300` instead.
+//!
+//! Overlap safety: a pair that is (by round-off) overlapping and approaching collides at
+//! once; a "collision" whose partners turn out not to approach changes no velocity.
+
+use serde::{Deserialize, Serialize};
+
+use super::grid::{Grid, NONE};
+use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
+use super::rng::Rng;
+use super::scene::{Sides, SimParams};
+use super::tree::EventTree;
+
+/// State of one disk at its local time: position (`D`), velocity (`sqrt(g D)`), time
+/// (`sqrt(D/g)`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Disk {
+    /// Horizontal position of the centre (`D`), in `[0, L]` up to round-off.
+    pub x: f64,
+    /// Height of the centre above the floor (`D`), at least `1/2`.
+    pub z: f64,
+    /// Horizontal velocity (`sqrt(g D)`).
+    pub vx: f64,
+    /// Vertical velocity (`sqrt(g D)`).
+    pub vz: f64,
+    /// Local time at which this state holds (`sqrt(D/g)`).
+    pub t: f64,
+}
+
+impl Disk {
+    /// Position and velocity at time `t` (`sqrt(D/g)`), without changing the disk.
+    #[inline(always)]
+    pub fn at(&self, t: f64) -> (f64, f64, f64, f64) {
+        fly(self.x, self.z, self.vx, self.vz, t - self.t)
+    }
+}
+
+/// Kind of a per-disk event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum EventKind {
+    /// Nothing scheduled.
+    None,
+    /// Disk–disk collision.
+    Pair,
+    /// Bounce on the floor.
+    Floor,
+    /// Bounce on the ceiling.
+    Ceiling,
+    /// Bounce on the left wall.
+    WallLeft,
+    /// Bounce on the right wall.
+    WallRight,
+    /// Crossing into the cell on the left.
+    CellLeft,
+    /// Crossing into the cell on the right.
+    CellRight,
+    /// Crossing into the cell below.
+    CellDown,
+    /// Crossing into the cell above.
+    CellUp,
+    /// White-noise kick.
+    Kick,
+    /// A stale pair event (partner changed since prediction); the owner was re-predicted.
+    Stale,
+}
+
+/// A pending event of one disk.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Event {
+    pub partner: u32,
+    pub pcount: u32,
+    pub kind: EventKind,
+}
+
+/// What one processed event was (for observers that watch every event).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventInfo {
+    /// Event time (`sqrt(D/g)`).
+    pub t: f64,
+    /// Kind.
+    pub kind: EventKind,
+    /// The disk that owned the event.
+    pub i: usize,
+    /// The partner of a pair collision.
+    pub j: Option<usize>,
+}
+
+/// Running counts of events.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    /// All processed events, stale ones included.
+    pub events: u64,
+    /// Disk–disk collisions.
+    pub collisions: u64,
+    /// Floor bounces.
+    pub floor: u64,
+    /// Side-wall bounces.
+    pub walls: u64,
+    /// Ceiling bounces.
+    pub ceiling: u64,
+    /// Kicks.
+    pub kicks: u64,
+    /// Cell crossings.
+    pub cell_crossings: u64,
+    /// Stale pair events.
+    pub stale: u64,
+}
+
+/// Constants derived from the parameters, copied for the hot loop.
+#[derive(Debug, Clone)]
+pub(crate) struct Setup {
+    pub l: f64,
+    pub half_l: f64,
+    pub periodic: bool,
+    pub x_lo: f64,
+    pub x_hi: f64,
+    pub z_ceil: f64,
+    pub eps: f64,
+    pub eps_floor: f64,
+    pub eps_wall: f64,
+    pub eps_ceil: f64,
+    pub tc: f64,
+    pub beta: Option<f64>,
+    pub kick: Option<(f64, f64)>,
+}
+
+impl Setup {
+    pub fn new(p: &SimParams) -> Self {
+        let periodic = p.sides == Sides::Periodic;
+        Setup {
+            l: p.width,
+            half_l: 0.5 * p.width,
+            periodic,
+            x_lo: 0.5,
+            x_hi: p.width - 0.5,
+            z_ceil: p.ceiling.map_or(f64::INFINITY, |c| c.0 - 0.5),
+            eps: p.restitution,
+            eps_floor: p.floor_restitution,
+            eps_wall: p.wall_restitution,
+            eps_ceil: p.ceiling.map_or(1.0, |c| c.1),
+            tc: p.tc,
+            beta: p.beta,
+            kick: p.driving,
+        }
+    }
+}
+
+/// Dynamic state shared by prediction and processing.
+#[derive(Debug, Clone)]
+pub(crate) struct Core {
+    pub s: Setup,
+    pub disks: Vec<Disk>,
+    pub count: Vec<u32>,
+    pub t_last: Vec<f64>,
+    pub omega: Option<Vec<f64>>,
+    pub next_kick: Option<Vec<f64>>,
+    pub events: Vec<Event>,
+    pub tree: EventTree,
+    pub grid: Grid,
+    pub rng: Rng,
+    pub t: f64,
+    pub counters: Counters,
+}
+
+impl Core {
+    /// Advance disk `i` to time `t` (stored).
+    #[inline(always)]
+    fn advance(&mut self, i: usize, t: f64) {
+        let d = &mut self.disks[i];
+        let (x, z, vx, vz) = d.at(t);
+        *d = Disk { x, z, vx, vz, t };
+    }
+
+    /// Predict disk `i`'s earliest event from time `self.t` and enter it in the tree.
+    pub fn predict(&mut self, i: usize) {
+        let now = self.t;
+        let s = &self.s;
+        let (x, z, vx, vz) = self.disks[i].at(now);
+        let grid = &self.grid;
+        let (col, row) = grid.cell[i];
+
+        // Floor: always reached.
+        let mut best = fall_time(z - 0.5, vz);
+        let mut kind = EventKind::Floor;
+        let mut partner = 0u32;
+        let mut pcount = 0u32;
+
+        if s.z_ceil.is_finite() {
+            let t = rise_time(s.z_ceil - z, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::Ceiling;
+            }
+        }
+        // Horizontal: walls or cell crossings.
+        if vx > 0.0 {
+            let (t, k) = if !s.periodic && col + 1 == grid.ncols {
+                ((s.x_hi - x) / vx, EventKind::WallRight)
+            } else {
+                (((col + 1) as f64 * grid.w - x) / vx, EventKind::CellRight)
+            };
+            let t = t.max(0.0);
+            if t < best {
+                best = t;
+                kind = k;
+            }
+        } else if vx < 0.0 {
+            let (t, k) = if !s.periodic && col == 0 {
+                ((s.x_lo - x) / vx, EventKind::WallLeft)
+            } else {
+                ((col as f64 * grid.w - x) / vx, EventKind::CellLeft)
+            };
+            let t = t.max(0.0);
+            if t < best {
+                best = t;
+                kind = k;
+            }
+        }
+        // Vertical cell crossings.
+        if row > 0 {
+            let t = fall_time(z - row as f64 * grid.h, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::CellDown;
+            }
+        }
+        if row + 1 < grid.nrows {
+            let t = rise_time((row + 1) as f64 * grid.h - z, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::CellUp;
+            }
+        }
+        if let Some(nk) = &self.next_kick {
+            let t = (nk[i] - now).max(0.0);
+            if t < best {
+                best = t;
+                kind = EventKind::Kick;
+            }
+        }
+        // Pairs in the 3 x 3 block of cells.
+        let ncols = grid.ncols;
+        let r0 = row.saturating_sub(1);
+        let r1 = (row + 1).min(grid.nrows - 1);
+        let cols: [u32; 3];
+        let ncand: usize;
+        if s.periodic {
+            cols = [
+                if col == 0 { ncols - 1 } else { col - 1 },
+                col,
+                if col + 1 == ncols { 0 } else { col + 1 },
+            ];
+            ncand = 3;
+        } else {
+            let c0 = col.saturating_sub(1);
+            let c1 = (col + 1).min(ncols - 1);
+            cols = [c0, c0 + 1, c0 + 2];
+            ncand = (c1 - c0 + 1) as usize;
+        }
+        let disks = &self.disks;
+        for r in r0..=r1 {
+            for &c in &cols[..ncand] {
+                let mut j = grid.head(grid.index(c, r));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        let dj = &disks[ju];
+                        let dt = now - dj.t;
+                        let xj = dj.x + dj.vx * dt;
+                        let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
+                        let vzj = dj.vz - dt;
+                        let mut dx = x - xj;
+                        if s.periodic {
+                            if dx > s.half_l {
+                                dx -= s.l;
+                            } else if dx < -s.half_l {
+                                dx += s.l;
+                            }
+                        }
+                        let t = pair_time(dx, z - zj, vx - dj.vx, vz - vzj);
+                        if t < best {
+                            best = t;
+                            kind = EventKind::Pair;
+                            partner = j;
+                        }
+                    }
+                    j = grid.next[ju];
+                }
+            }
+        }
+        if kind == EventKind::Pair {
+            pcount = self.count[partner as usize];
+        }
+        let te = now + best;
+        self.events[i] = Event {
+            partner,
+            pcount,
+            kind,
+        };
+        self.tree.update(i, te);
+    }
+
+    /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
+    #[inline(always)]
+    fn tc_eps(&self, e: f64, i: usize, t: f64) -> f64 {
+        if e < 1.0 && t - self.t_last[i] < self.s.tc {
+            1.0
+        } else {
+            e
+        }
+    }
+
+    fn pair_collision(&mut self, i: usize, j: usize, t: f64) -> bool {
+        self.advance(i, t);
+        self.advance(j, t);
+        let (di, dj) = (self.disks[i], self.disks[j]);
+        let mut dx = di.x - dj.x;
+        if self.s.periodic {
+            if dx > self.s.half_l {
+                dx -= self.s.l;
+            } else if dx < -self.s.half_l {
+                dx += self.s.l;
+            }
+        }
+        let dz = di.z - dj.z;
+        let r = (dx * dx + dz * dz).sqrt();
+        let (nx, nz) = (dx / r, dz / r);
+        let mut e = self.s.eps;
+        if e < 1.0 && (t - self.t_last[i] < self.s.tc || t - self.t_last[j] < self.s.tc) {
+            e = 1.0;
+        }
+        let spin = match (&self.omega, self.s.beta) {
+            (Some(w), Some(beta)) => Some((w[i], w[j], beta)),
+            _ => None,
+        };
+        let Some(imp) = collide(nx, nz, di.vx - dj.vx, di.vz - dj.vz, e, spin) else {
+            return false;
+        };
+        let (a, b) = (&mut self.disks[i], imp);
+        a.vx += b.dvx;
+        a.vz += b.dvz;
+        let c = &mut self.disks[j];
+        c.vx -= b.dvx;
+        c.vz -= b.dvz;
+        if let Some(w) = &mut self.omega {
+            w[i] += imp.dw_i;
+            w[j] += imp.dw_j;
+        }
+        self.count[i] = self.count[i].wrapping_add(1);
+        self.count[j] = self.count[j].wrapping_add(1);
+        self.t_last[i] = t;
+        self.t_last[j] = t;
+        true
+    }
+
+    fn bounce(&mut self, i: usize, t: f64, kind: EventKind) {
+        self.advance(i, t);
+        let e = match kind {
+            EventKind::Floor => self.s.eps_floor,
+            EventKind::Ceiling => self.s.eps_ceil,
+            _ => self.s.eps_wall,
+        };
+        let e = self.tc_eps(e, i, t);
+        let (x_lo, x_hi, z_ceil) = (self.s.x_lo, self.s.x_hi, self.s.z_ceil);
+        let d = &mut self.disks[i];
+        let hit = match kind {
+            EventKind::Floor => {
+                d.z = d.z.max(0.5);
+                let hit = d.vz < 0.0;
+                if hit {
+                    d.vz = -e * d.vz;
+                }
+                if d.vz <= 0.0 {
+                    d.vz = 1e-300;
+                }
+                hit
+            }
+            EventKind::Ceiling => {
+                d.z = d.z.min(z_ceil);
+                let hit = d.vz > 0.0;
+                if hit {
+                    d.vz = -e * d.vz;
+                }
+                hit
+            }
+            EventKind::WallLeft => {
+                d.x = d.x.max(x_lo);
+                let hit = d.vx < 0.0;
+                if hit {
+                    d.vx = -e * d.vx;
+                }
+                hit
+            }
+            _ => {
+                d.x = d.x.min(x_hi);
+                let hit = d.vx > 0.0;
+                if hit {
+                    d.vx = -e * d.vx;
+                }
+                hit
+            }
+        };
+        if hit {
+            self.count[i] = self.count[i].wrapping_add(1);
+            self.t_last[i] = t;
+            match kind {
+                EventKind::Floor => self.counters.floor += 1,
+                EventKind::Ceiling => self.counters.ceiling += 1,
+                _ => self.counters.walls += 1,
+            }
+        }
+    }
+
+    fn cross(&mut self, i: usize, kind: EventKind) {
+        let (mut col, mut row) = self.grid.cell[i];
+        let ncols = self.grid.ncols;
+        match kind {
+            EventKind::CellRight => {
+                if col + 1 == ncols {
+                    col = 0;
+                    self.disks[i].x -= self.s.l;
+                } else {
+                    col += 1;
+                }
+            }
+            EventKind::CellLeft => {
+                if col == 0 {
+                    col = ncols - 1;
+                    self.disks[i].x += self.s.l;
+                } else {
+                    col -= 1;
+                }
+            }
+            EventKind::CellUp => row += 1,
+            _ => row -= 1,
+        }
+        self.grid.relocate(i, col, row);
+        self.counters.cell_crossings += 1;
+    }
+
+    fn kick(&mut self, i: usize, t: f64) {
+        self.advance(i, t);
+        let (interval, width) = self.s.kick.expect("kick event without driving");
+        let (a, b) = self.rng.normal_pair();
+        let d = &mut self.disks[i];
+        d.vx += width * a;
+        d.vz += width * b;
+        if let Some(nk) = &mut self.next_kick {
+            nk[i] += interval;
+        }
+        self.count[i] = self.count[i].wrapping_add(1);
+        self.counters.kicks += 1;
+    }
+
+    /// Time of the earliest pending disk event.
+    #[inline(always)]
+    pub fn next_event_time(&self) -> f64 {
+        self.tree.min().0
+    }
+
+    /// Process the earliest disk event.
+    #[inline]
+    pub fn step(&mut self) -> EventInfo {
+        let (t, i) = self.tree.min();
+        self.t = t;
+        let ev = self.events[i];
+        self.counters.events += 1;
+        let mut info = EventInfo {
+            t,
+            kind: ev.kind,
+            i,
+            j: None,
+        };
+        match ev.kind {
+            EventKind::Pair => {
+                let j = ev.partner as usize;
+                if self.count[j] != ev.pcount {
+                    self.counters.stale += 1;
+                    info.kind = EventKind::Stale;
+                    self.predict(i);
+                } else {
+                    if self.pair_collision(i, j, t) {
+                        self.counters.collisions += 1;
+                    }
+                    info.j = Some(j);
+                    self.predict(i);
+                    self.predict(j);
+                }
+            }
+            EventKind::Floor
+            | EventKind::Ceiling
+            | EventKind::WallLeft
+            | EventKind::WallRight => {
+                self.bounce(i, t, ev.kind);
+                self.predict(i);
+            }
+            EventKind::CellLeft | EventKind::CellRight | EventKind::CellDown | EventKind::CellUp => {
+                self.cross(i, ev.kind);
+                self.predict(i);
+            }
+            EventKind::Kick => {
+                self.kick(i, t);
+                self.predict(i);
+            }
+            EventKind::None | EventKind::Stale => {
+                self.predict(i);
+            }
+        }
+        info
+    }
+
+    /// Advance every disk to `self.t`, fold `x` back into `[0, L)` (periodic), rebuild the
+    /// cell lists from the positions (in index order) and re-predict every disk. The result
+    /// depends on the disk states alone, which is what makes checkpoints exact.
+    pub fn synchronise(&mut self) {
+        let t = self.t;
+        let (l, periodic) = (self.s.l, self.s.periodic);
+        for d in &mut self.disks {
+            let (mut x, z, vx, vz) = d.at(t);
+            if periodic {
+                if x >= l {
+                    x -= l;
+                } else if x < 0.0 {
+                    x += l;
+                }
+                if x >= l {
+                    x = 0.0;
+                }
+            }
+            *d = Disk { x, z, vx, vz, t };
+        }
+        let pos: Vec<(f64, f64)> = self.disks.iter().map(|d| (d.x, d.z)).collect();
+        self.grid.rebuild(pos.into_iter());
+        for i in 0..self.disks.len() {
+            self.predict(i);
+        }
+    }
+
+    /// Largest overlap `1 - r_ij` (`D`) of disk `i` with any neighbour at time `self.t`
+    /// (0 if none overlaps).
+    pub fn overlap_near(&self, i: usize) -> f64 {
+        let (x, z, _, _) = self.disks[i].at(self.t);
+        let (col, row) = self.grid.cell[i];
+        let g = &self.grid;
+        let mut worst = 0.0f64;
+        for r in row.saturating_sub(1)..=(row + 1).min(g.nrows - 1) {
+            for dc in [-1i64, 0, 1] {
+                let c = col as i64 + dc;
+                let c = if self.s.periodic {
+                    c.rem_euclid(g.ncols as i64)
+                } else if c < 0 || c >= g.ncols as i64 {
+                    continue;
+                } else {
+                    c
+                };
+                if self.s.periodic && g.ncols < 3 && dc != 0 {
+                    continue;
+                }
+                let mut j = g.head(g.index(c as u32, r));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        let (xj, zj, _, _) = self.disks[ju].at(self.t);
+                        let mut dx = x - xj;
+                        if self.s.periodic {
+                            dx -= self.s.l * (dx / self.s.l).round();
+                        }
+                        let dz = z - zj;
+                        worst = worst.max(1.0 - (dx * dx + dz * dz).sqrt());
+                    }
+                    j = g.next[ju];
+                }
+            }
+        }
+        worst
+    }
+}

@@ -1,0 +1,519 @@
+//! The public engine: construction from a scene, the run loop with its global events
+//! (samples, thermostat, checkpoints), observables and exact checkpoints.
+//!
+//! Global events happen at fixed times: samples at `start + k * sample_interval`
+//! (`start` = equilibration end, or 0 with `record.equilibration`), thermostat rescalings at
+//! `k * interval < equilibration` (`k >= 1`), checkpoints at `k * checkpoint_interval`
+//! (`k >= 1`, before the end). At equal times the order is sample, thermostat, checkpoint.
+//! Samples read the disks without writing back. Thermostat and checkpoint times
+//! *synchronise* the engine (advance every disk, rebuild cells and queue from the states);
+//! since they do so in every run, a run restored from a [`Checkpoint`] continues bit for bit
+//! like the uninterrupted run.
+//!
+//! Units: reduced (`D`, `m`, `g = 1`, times `sqrt(D/g)`, energies `m g D`).
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::dynamics::{Core, Counters, Disk, Event, EventKind, Setup};
+use super::grid::Grid;
+use super::init;
+use super::kernels::Q_DISK;
+use super::observer::{Observer, Phase, Progress, SinkError, Snapshot, Summary};
+use super::rng::Rng;
+use super::scene::{Scene, SceneError, SimParams};
+use super::tree::EventTree;
+
+/// Errors of the engine.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The initial state could not be built.
+    #[error("initial state: {0}")]
+    Init(String),
+    /// A checkpoint is inconsistent.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// [`Engine::checkpoint`] was called between synchronisation points.
+    #[error("checkpoint requested away from a synchronisation point (use Observer::checkpoint)")]
+    NotAtSyncPoint,
+    /// The observer failed.
+    #[error("observer: {0}")]
+    Sink(SinkError),
+}
+
+/// Progress of the global schedule (which sample, thermostat and checkpoint come next).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Schedule {
+    /// Index of the next sample.
+    pub sample: u64,
+    /// Index of the next thermostat rescaling.
+    pub thermostat: u64,
+    /// Index of the next checkpoint.
+    pub checkpoint: u64,
+}
+
+/// Everything needed to continue a run exactly: taken at a synchronisation point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Format version.
+    pub format: u32,
+    /// The run's parameters (reduced units).
+    pub params: SimParams,
+    /// Time of the checkpoint (`sqrt(D/g)`); all disks are at this time.
+    pub t: f64,
+    /// Disk states.
+    pub disks: Vec<Disk>,
+    /// Collision counters.
+    pub count: Vec<u32>,
+    /// Time of each disk's last collision (`sqrt(D/g)`), for the TC model.
+    pub t_last: Vec<f64>,
+    /// Spins (`sqrt(g/D)`), rough disks only.
+    pub omega: Option<Vec<f64>>,
+    /// Next kick time of each disk (`sqrt(D/g)`), driven runs only.
+    pub next_kick: Option<Vec<f64>>,
+    /// Kick random-number generator.
+    pub rng: Rng,
+    /// Event counters.
+    pub counters: Counters,
+    /// Global schedule.
+    pub schedule: Schedule,
+}
+
+/// Current checkpoint format.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+/// "Never collided" time for the TC model (finite so checkpoints stay valid JSON).
+const LONG_AGO: f64 = -1e300;
+
+const PROGRESS_MASK: u64 = (1 << 20) - 1;
+
+/// The event-driven MD engine.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    params: SimParams,
+    core: Core,
+    schedule: Schedule,
+    sync_mark: (u64, u64),
+    buf: [Vec<f64>; 4],
+    buf_omega: Vec<f64>,
+}
+
+impl Engine {
+    /// Validate a scene and build its initial state at `t = 0`.
+    pub fn new(scene: &Scene) -> Result<Engine, SimError> {
+        Self::from_params(scene.to_params()?)
+    }
+
+    /// Build the initial state for validated reduced parameters.
+    pub fn from_params(params: SimParams) -> Result<Engine, SimError> {
+        let n = params.n;
+        let mut rng0 = Rng::new(params.seed, 0);
+        let pos = init::place(&params, &mut rng0).map_err(SimError::Init)?;
+        let periodic = params.sides == super::scene::Sides::Periodic;
+        let burst_t = params.initial_temperature.or(params.thermostat.map(|t| t.0));
+        let vel = match burst_t {
+            Some(t) => init::burst(n, t, periodic, &mut rng0),
+            None => vec![(0.0, 0.0); n],
+        };
+        let disks = pos
+            .iter()
+            .zip(&vel)
+            .map(|(&(x, z), &(vx, vz))| Disk {
+                x,
+                z,
+                vx,
+                vz,
+                t: 0.0,
+            })
+            .collect();
+        let omega = params.beta.map(|_| match burst_t {
+            Some(t) => {
+                // Equipartition: I w^2 / 2 = T / 2 per disk, I = q (D/2)^2 m.
+                let sd = (t / (Q_DISK * 0.25)).sqrt();
+                (0..n).map(|_| sd * rng0.normal_pair().0).collect()
+            }
+            None => vec![0.0; n],
+        });
+        let next_kick = params
+            .driving
+            .map(|(dt, _)| (0..n).map(|_| rng0.uniform() * dt).collect());
+        let cp = Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            t: 0.0,
+            disks,
+            count: vec![0; n],
+            t_last: vec![LONG_AGO; n],
+            omega,
+            next_kick,
+            rng: Rng::new(params.seed, 1),
+            counters: Counters::default(),
+            schedule: Schedule {
+                sample: 0,
+                thermostat: 1,
+                checkpoint: 1,
+            },
+            params,
+        };
+        Self::from_checkpoint(cp)
+    }
+
+    /// Restore an engine from a checkpoint; it continues exactly like the run that wrote it.
+    pub fn from_checkpoint(cp: Checkpoint) -> Result<Engine, SimError> {
+        let p = cp.params;
+        let n = p.n;
+        let bad = |what: &str| Err(SimError::Checkpoint(what.to_string()));
+        if cp.format != CHECKPOINT_FORMAT {
+            return bad("unknown format version");
+        }
+        if cp.disks.len() != n || cp.count.len() != n || cp.t_last.len() != n {
+            return bad("array lengths differ from params.n");
+        }
+        if cp.omega.is_some() != p.beta.is_some()
+            || cp.omega.as_ref().is_some_and(|w| w.len() != n)
+        {
+            return bad("spins do not match the rotation setting");
+        }
+        if cp.next_kick.is_some() != p.driving.is_some()
+            || cp.next_kick.as_ref().is_some_and(|w| w.len() != n)
+        {
+            return bad("kick times do not match the driving setting");
+        }
+        if !cp.disks.iter().all(|d| d.t.to_bits() == cp.t.to_bits()) {
+            return bad("disks are not synchronised to the checkpoint time");
+        }
+        let grid = Grid::new(n, p.width, init::grid_height(&p));
+        let core = Core {
+            s: Setup::new(&p),
+            disks: cp.disks,
+            count: cp.count,
+            t_last: cp.t_last,
+            omega: cp.omega,
+            next_kick: cp.next_kick,
+            events: vec![
+                Event {
+                    partner: 0,
+                    pcount: 0,
+                    kind: EventKind::None
+                };
+                n
+            ],
+            tree: EventTree::new(n),
+            grid,
+            rng: cp.rng,
+            t: cp.t,
+            counters: cp.counters,
+        };
+        let mut e = Engine {
+            params: p,
+            core,
+            schedule: cp.schedule,
+            sync_mark: (0, 0),
+            buf: Default::default(),
+            buf_omega: Vec::new(),
+        };
+        e.synchronise();
+        Ok(e)
+    }
+
+    fn synchronise(&mut self) {
+        self.core.synchronise();
+        self.sync_mark = (self.core.counters.events, self.core.t.to_bits());
+    }
+
+    /// An exact restart point. Only valid at a synchronisation point: at construction, or
+    /// inside [`Observer::checkpoint`].
+    pub fn checkpoint(&self) -> Result<Checkpoint, SimError> {
+        if self.sync_mark != (self.core.counters.events, self.core.t.to_bits()) {
+            return Err(SimError::NotAtSyncPoint);
+        }
+        let c = &self.core;
+        Ok(Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            params: self.params.clone(),
+            t: c.t,
+            disks: c.disks.clone(),
+            count: c.count.clone(),
+            t_last: c.t_last.clone(),
+            omega: c.omega.clone(),
+            next_kick: c.next_kick.clone(),
+            rng: c.rng.clone(),
+            counters: c.counters.clone(),
+            schedule: self.schedule.clone(),
+        })
+    }
+
+    /// The run's parameters (reduced units).
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// Current simulated time (`sqrt(D/g)`).
+    pub fn time(&self) -> f64 {
+        self.core.t
+    }
+
+    /// Event counters.
+    pub fn counters(&self) -> &Counters {
+        &self.core.counters
+    }
+
+    /// Whether the run has reached its end time.
+    pub fn finished(&self) -> bool {
+        self.core.t >= self.params.t_end()
+    }
+
+    fn sample_start(&self) -> f64 {
+        if self.params.record_equilibration {
+            0.0
+        } else {
+            self.params.equilibration
+        }
+    }
+
+    fn n_samples(&self) -> u64 {
+        let span = self.params.t_end() - self.sample_start();
+        (span / self.params.sample_interval * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1
+    }
+
+    fn next_sample_time(&self) -> f64 {
+        if self.schedule.sample < self.n_samples() {
+            self.sample_start() + self.schedule.sample as f64 * self.params.sample_interval
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn next_thermostat_time(&self) -> f64 {
+        match self.params.thermostat {
+            Some((_, dt)) => {
+                let t = self.schedule.thermostat as f64 * dt;
+                if t < self.params.equilibration {
+                    t
+                } else {
+                    f64::INFINITY
+                }
+            }
+            None => f64::INFINITY,
+        }
+    }
+
+    fn next_checkpoint_time(&self) -> f64 {
+        let t = self.schedule.checkpoint as f64 * self.params.checkpoint_interval;
+        if t < self.params.t_end() {
+            t
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Run to the end of production.
+    pub fn run(&mut self, obs: &mut dyn Observer) -> Result<(), SimError> {
+        self.run_until(self.params.t_end(), obs)
+    }
+
+    /// Run until time `t_stop` (`sqrt(D/g)`, clamped to the end of the run). Stopping and
+    /// continuing does not change the trajectory.
+    pub fn run_until(&mut self, t_stop: f64, obs: &mut dyn Observer) -> Result<(), SimError> {
+        let t_stop = t_stop.min(self.params.t_end());
+        let want_events = obs.wants_events();
+        loop {
+            let ts = self.next_sample_time();
+            let th = self.next_thermostat_time();
+            let tk = self.next_checkpoint_time();
+            let tg = ts.min(th).min(tk).min(t_stop);
+            if tg < self.core.t {
+                // Only possible for a stop time in the past.
+                return Ok(());
+            }
+            while self.core.next_event_time() < tg {
+                let info = self.core.step();
+                if want_events {
+                    obs.event(self, &info).map_err(SimError::Sink)?;
+                }
+                if self.core.counters.events & PROGRESS_MASK == 0 {
+                    let pr = Progress {
+                        t: self.core.t,
+                        t_end: self.params.t_end(),
+                        events: self.core.counters.events,
+                        collisions: self.core.counters.collisions,
+                    };
+                    obs.progress(&pr).map_err(SimError::Sink)?;
+                }
+            }
+            self.core.t = tg;
+            if ts <= tg {
+                self.emit_sample(ts, obs)?;
+                self.schedule.sample += 1;
+            }
+            if th <= tg {
+                self.apply_thermostat();
+                self.schedule.thermostat += 1;
+            }
+            if tk <= tg {
+                self.synchronise();
+                self.schedule.checkpoint += 1;
+                obs.checkpoint(self).map_err(SimError::Sink)?;
+            }
+            if t_stop <= tg {
+                return Ok(());
+            }
+        }
+    }
+
+    fn apply_thermostat(&mut self) {
+        let Some((target, _)) = self.params.thermostat else {
+            return;
+        };
+        let t = self.core.t;
+        let n = self.params.n as f64;
+        for d in &mut self.core.disks {
+            let (x, z, vx, vz) = d.at(t);
+            *d = Disk { x, z, vx, vz, t };
+        }
+        let ke: f64 = self
+            .core
+            .disks
+            .iter()
+            .map(|d| 0.5 * (d.vx * d.vx + d.vz * d.vz))
+            .sum();
+        if ke > 0.0 {
+            let f = (n * target / ke).sqrt();
+            for d in &mut self.core.disks {
+                d.vx *= f;
+                d.vz *= f;
+            }
+            if let Some(w) = &mut self.core.omega {
+                w.iter_mut().for_each(|w| *w *= f);
+            }
+        }
+        self.synchronise();
+    }
+
+    /// Energies at the current time: `(translational kinetic, rotational, potential)`, each
+    /// summed over disks (`m g D`).
+    pub fn energies(&self) -> (f64, f64, f64) {
+        let t = self.core.t;
+        let (mut ke, mut pe) = (0.0, 0.0);
+        for d in &self.core.disks {
+            let (_, z, vx, vz) = d.at(t);
+            ke += 0.5 * (vx * vx + vz * vz);
+            pe += z;
+        }
+        let rot = self.core.omega.as_ref().map_or(0.0, |w| {
+            w.iter().map(|w| 0.5 * Q_DISK * 0.25 * w * w).sum()
+        });
+        (ke, rot, pe)
+    }
+
+    fn emit_sample(&mut self, t: f64, obs: &mut dyn Observer) -> Result<(), SimError> {
+        let (ke, rot, pe) = self.energies();
+        let n = self.params.n;
+        let phase = if t < self.params.equilibration {
+            Phase::Equilibration
+        } else {
+            Phase::Production
+        };
+        let index = self.schedule.sample;
+        if self.params.record_snapshots {
+            let l = self.params.width;
+            let periodic = self.core.s.periodic;
+            for b in &mut self.buf {
+                b.resize(n, 0.0);
+            }
+            let [bx, bz, bvx, bvz] = &mut self.buf;
+            for (i, d) in self.core.disks.iter().enumerate() {
+                let (mut x, z, vx, vz) = d.at(t);
+                if periodic {
+                    if x >= l {
+                        x -= l;
+                    } else if x < 0.0 {
+                        x += l;
+                    }
+                }
+                bx[i] = x;
+                bz[i] = z;
+                bvx[i] = vx;
+                bvz[i] = vz;
+            }
+            let omega = match (&self.core.omega, self.params.record_omega) {
+                (Some(w), true) => {
+                    self.buf_omega.clear();
+                    self.buf_omega.extend_from_slice(w);
+                    Some(&self.buf_omega[..])
+                }
+                _ => None,
+            };
+            let snap = Snapshot {
+                t,
+                index,
+                phase,
+                x: bx,
+                z: bz,
+                vx: bvx,
+                vz: bvz,
+                omega,
+            };
+            obs.snapshot(&snap).map_err(SimError::Sink)?;
+        }
+        let s = Summary {
+            t,
+            index,
+            phase,
+            collisions: self.core.counters.collisions,
+            events: self.core.counters.events,
+            kinetic_energy: ke,
+            rotational_energy: rot,
+            potential_energy: pe,
+            temperature: ke / n as f64,
+        };
+        obs.summary(&s).map_err(SimError::Sink)
+    }
+
+    /// Positions and velocities of all disks at the current time: `(x, z, vx, vz)` each.
+    pub fn state_now(&self) -> Vec<(f64, f64, f64, f64)> {
+        self.core.disks.iter().map(|d| d.at(self.core.t)).collect()
+    }
+
+    /// Largest overlap `1 - r_ij` (`D`) of disk `i` with its neighbours now (0 if none).
+    pub fn overlap_near(&self, i: usize) -> f64 {
+        self.core.overlap_near(i)
+    }
+
+    /// Largest overlap `1 - r_ij` (`D`) of any pair now (0 if none).
+    pub fn max_overlap(&self) -> f64 {
+        (0..self.params.n)
+            .map(|i| self.core.overlap_near(i))
+            .fold(0.0, f64::max)
+    }
+
+    /// Largest penetration (`D`) of any disk into the floor, the walls or the ceiling now.
+    pub fn max_boundary_penetration(&self) -> f64 {
+        let s = &self.core.s;
+        let mut worst = 0.0f64;
+        for d in &self.core.disks {
+            let (x, z, _, _) = d.at(self.core.t);
+            worst = worst.max(0.5 - z).max(z - s.z_ceil);
+            if !s.periodic {
+                worst = worst.max(s.x_lo - x).max(x - s.x_hi);
+            }
+        }
+        worst
+    }
+
+    /// Heap bytes the engine holds (disks, counters, events, tree, cells, spins, kicks),
+    /// excluding the sample output buffers.
+    pub fn heap_bytes(&self) -> usize {
+        let c = &self.core;
+        c.disks.capacity() * std::mem::size_of::<Disk>()
+            + c.count.capacity() * 4
+            + c.t_last.capacity() * 8
+            + c.omega.as_ref().map_or(0, |w| w.capacity() * 8)
+            + c.next_kick.as_ref().map_or(0, |w| w.capacity() * 8)
+            + c.events.capacity() * std::mem::size_of::<Event>()
+            + c.tree.bytes()
+            + c.grid.bytes()
+    }
+}
