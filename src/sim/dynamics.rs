@@ -23,7 +23,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::grid::{Grid, NONE};
+use super::grid::{Grid, BLOCK};
 use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
 use super::rng::Rng;
 use super::scene::{Sides, SimParams};
@@ -257,55 +257,42 @@ impl Core {
                 kind = EventKind::Kick;
             }
         }
-        // Pairs in the 3 x 3 block of cells.
-        let ncols = grid.ncols;
-        let r0 = row.saturating_sub(1);
-        let r1 = (row + 1).min(grid.nrows - 1);
-        let cols: [u32; 3];
-        let ncand: usize;
-        if s.periodic {
-            cols = [
-                if col == 0 { ncols - 1 } else { col - 1 },
-                col,
-                if col + 1 == ncols { 0 } else { col + 1 },
-            ];
-            ncand = 3;
-        } else {
-            let c0 = col.saturating_sub(1);
-            let c1 = (col + 1).min(ncols - 1);
-            cols = [c0, c0 + 1, c0 + 2];
-            ncand = (c1 - c0 + 1) as usize;
-        }
+        // Pairs in the 3 x 3 block of cells (and the sky near the top).
+        let mut cand = [0u32; BLOCK];
+        let k = grid.gather(col, row, s.periodic, &mut cand);
         let disks = &self.disks;
-        for r in r0..=r1 {
-            for &c in &cols[..ncand] {
-                let mut j = grid.head(grid.index(c, r));
-                while j != NONE {
-                    let ju = j as usize;
-                    if ju != i {
-                        let dj = &disks[ju];
-                        let dt = now - dj.t;
-                        let xj = dj.x + dj.vx * dt;
-                        let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
-                        let vzj = dj.vz - dt;
-                        let mut dx = x - xj;
-                        if s.periodic {
-                            if dx > s.half_l {
-                                dx -= s.l;
-                            } else if dx < -s.half_l {
-                                dx += s.l;
-                            }
-                        }
-                        let t = pair_time(dx, z - zj, vx - dj.vx, vz - vzj);
-                        if t < best {
-                            best = t;
-                            kind = EventKind::Pair;
-                            partner = j;
-                        }
-                    }
-                    j = grid.next[ju];
+        let (periodic, l, half_l) = (s.periodic, s.l, s.half_l);
+        let scan = |j: u32, best: &mut f64, partner: &mut u32| {
+            let ju = j as usize;
+            let dj = &disks[ju];
+            let dt = now - dj.t;
+            let xj = dj.x + dj.vx * dt;
+            let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
+            let vzj = dj.vz - dt;
+            let mut dx = x - xj;
+            if periodic {
+                if dx > half_l {
+                    dx -= l;
+                } else if dx < -half_l {
+                    dx += l;
                 }
             }
+            let t = pair_time(dx, z - zj, vx - dj.vx, vz - vzj);
+            if t < *best && ju != i {
+                *best = t;
+                *partner = j;
+            }
+        };
+        let mut best_pair = best;
+        for &j in &cand[..k] {
+            scan(j, &mut best_pair, &mut partner);
+        }
+        for &j in grid.sky_near(row) {
+            scan(j, &mut best_pair, &mut partner);
+        }
+        if best_pair < best {
+            best = best_pair;
+            kind = EventKind::Pair;
         }
         if kind == EventKind::Pair {
             pcount = self.count[partner as usize];
@@ -560,36 +547,21 @@ impl Core {
     pub fn overlap_near(&self, i: usize) -> f64 {
         let (x, z, _, _) = self.disks[i].at(self.t);
         let (col, row) = self.grid.cell[i];
-        let g = &self.grid;
+        let mut cand = [0u32; BLOCK];
+        let k = self.grid.gather(col, row, self.s.periodic, &mut cand);
         let mut worst = 0.0f64;
-        for r in row.saturating_sub(1)..=(row + 1).min(g.nrows - 1) {
-            for dc in [-1i64, 0, 1] {
-                let c = col as i64 + dc;
-                let c = if self.s.periodic {
-                    c.rem_euclid(g.ncols as i64)
-                } else if c < 0 || c >= g.ncols as i64 {
-                    continue;
-                } else {
-                    c
-                };
-                if self.s.periodic && g.ncols < 3 && dc != 0 {
-                    continue;
-                }
-                let mut j = g.head(g.index(c as u32, r));
-                while j != NONE {
-                    let ju = j as usize;
-                    if ju != i {
-                        let (xj, zj, _, _) = self.disks[ju].at(self.t);
-                        let mut dx = x - xj;
-                        if self.s.periodic {
-                            dx -= self.s.l * (dx / self.s.l).round();
-                        }
-                        let dz = z - zj;
-                        worst = worst.max(1.0 - (dx * dx + dz * dz).sqrt());
-                    }
-                    j = g.next[ju];
-                }
+        for &j in cand[..k].iter().chain(self.grid.sky_near(row)) {
+            let ju = j as usize;
+            if ju == i {
+                continue;
             }
+            let (xj, zj, _, _) = self.disks[ju].at(self.t);
+            let mut dx = x - xj;
+            if self.s.periodic {
+                dx -= self.s.l * (dx / self.s.l).round();
+            }
+            let dz = z - zj;
+            worst = worst.max(1.0 - (dx * dx + dz * dz).sqrt());
         }
         worst
     }

@@ -1,34 +1,44 @@
 //! Cell grid (cell list) for neighbour search.
 //!
-//! The bed `[0, L] x [0, inf)` is cut into `ncols x nrows` cells of width `w = L/ncols` and
-//! height `h`, both at least `1 + 1e-6` `D` (slightly above one diameter so round-off in a
-//! cell-crossing time cannot hide a contact). The top row is open upwards: every disk above
-//! the grid lives in it. Each cell keeps an intrusive doubly linked list of its disks
-//! (`head`, `next`, `prev`), so moving a disk between cells is `O(1)` and costs 8 bytes per
-//! disk plus 4 per cell.
-
-/// Sentinel "no disk".
-pub const NONE: u32 = u32::MAX;
+//! The bed `[0, L] x [0, H)` is cut into `ncols x nrows` cells of width `w = L/ncols` and
+//! height `h`, both at least `1 + 1e-6` `D` (slightly above one diameter so that round-off in
+//! a cell-crossing time cannot hide a contact). Above the grid lies the *sky*, one list of
+//! all disks higher than `H`; a disk in the sky still tracks its column.
+//!
+//! A cell of side just above `D` can hold at most 4 non-overlapping disk centres (5 points
+//! in a square of side `s` are always within `s / sqrt 2` of each other), so each cell is a
+//! fixed array of 4 slots: 20 bytes a cell, contiguous, no pointer chasing. Moving a disk
+//! between cells is `O(1)`.
 
 /// Smallest cell edge, in `D`.
 pub const MIN_CELL: f64 = 1.0 + 1e-6;
+
+/// Slots per cell.
+pub const SLOTS: usize = 4;
+
+/// Most candidates a 3 x 3 block of cells can hold.
+pub const BLOCK: usize = 9 * SLOTS;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Cell {
+    n: u32,
+    s: [u32; SLOTS],
+}
 
 /// The cell grid. Lengths in `D`.
 #[derive(Debug, Clone)]
 pub struct Grid {
     /// Number of columns.
     pub ncols: u32,
-    /// Number of rows (the top one open upwards).
+    /// Number of rows below the sky; row index `nrows` is the sky.
     pub nrows: u32,
     /// Cell width (`D`).
     pub w: f64,
     /// Cell height (`D`).
     pub h: f64,
-    head: Vec<u32>,
-    /// Next disk in the same cell.
-    pub next: Vec<u32>,
-    prev: Vec<u32>,
-    /// `(column, row)` of each disk.
+    cells: Vec<Cell>,
+    sky: Vec<u32>,
+    /// `(column, row)` of each disk (`row == nrows`: in the sky).
     pub cell: Vec<(u32, u32)>,
 }
 
@@ -44,59 +54,62 @@ impl Grid {
             nrows,
             w,
             h,
-            head: vec![NONE; ncols as usize * nrows as usize],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
+            cells: vec![Cell::default(); ncols as usize * nrows as usize],
+            sky: Vec::new(),
             cell: vec![(0, 0); n],
         }
     }
 
-    /// Linear index of a cell.
     #[inline(always)]
-    pub fn index(&self, col: u32, row: u32) -> usize {
+    fn index(&self, col: u32, row: u32) -> usize {
         row as usize * self.ncols as usize + col as usize
     }
 
-    /// First disk of cell `idx`, or [`NONE`].
-    #[inline(always)]
-    pub fn head(&self, idx: usize) -> u32 {
-        self.head[idx]
-    }
-
-    /// The cell that contains the point `(x, z)` (clamped to the grid).
+    /// The cell that contains the point `(x, z)` (columns clamped; above the grid: sky).
     pub fn locate(&self, x: f64, z: f64) -> (u32, u32) {
         let col = ((x / self.w).floor().max(0.0) as u32).min(self.ncols - 1);
-        let row = ((z / self.h).floor().max(0.0) as u32).min(self.nrows - 1);
+        let row = ((z / self.h).floor().max(0.0) as u32).min(self.nrows);
         (col, row)
     }
 
-    /// Put disk `i` into cell `(col, row)` (it must not be in any list).
+    /// Put disk `i` into cell `(col, row)` (it must not be in any cell).
+    ///
+    /// # Panics
+    /// If a cell would hold more than 4 disks, which non-overlapping disks cannot do.
     #[inline]
     pub fn insert(&mut self, i: usize, col: u32, row: u32) {
-        let idx = self.index(col, row);
-        let h = self.head[idx];
-        self.next[i] = h;
-        self.prev[i] = NONE;
-        if h != NONE {
-            self.prev[h as usize] = i as u32;
-        }
-        self.head[idx] = i as u32;
         self.cell[i] = (col, row);
+        if row == self.nrows {
+            self.sky.push(i as u32);
+            return;
+        }
+        let idx = self.index(col, row);
+        let c = &mut self.cells[idx];
+        assert!(
+            (c.n as usize) < SLOTS,
+            "cell ({col}, {row}) overfull: disks overlap"
+        );
+        c.s[c.n as usize] = i as u32;
+        c.n += 1;
     }
 
-    /// Take disk `i` out of its cell's list.
+    /// Take disk `i` out of its cell.
     #[inline]
     pub fn remove(&mut self, i: usize) {
         let (col, row) = self.cell[i];
-        let (p, nx) = (self.prev[i], self.next[i]);
-        if p != NONE {
-            self.next[p as usize] = nx;
-        } else {
-            let idx = self.index(col, row);
-            self.head[idx] = nx;
+        let iu = i as u32;
+        if row == self.nrows {
+            if let Some(k) = self.sky.iter().position(|&j| j == iu) {
+                self.sky.remove(k);
+            }
+            return;
         }
-        if nx != NONE {
-            self.prev[nx as usize] = p;
+        let idx = self.index(col, row);
+        let c = &mut self.cells[idx];
+        let n = c.n as usize;
+        if let Some(k) = c.s[..n].iter().position(|&j| j == iu) {
+            c.s[k] = c.s[n - 1];
+            c.n -= 1;
         }
     }
 
@@ -107,23 +120,93 @@ impl Grid {
         self.insert(i, col, row);
     }
 
-    /// Empty every list and insert all disks from their positions, in index order (so the
-    /// lists after a rebuild depend on the positions alone).
+    /// Empty every cell and insert all disks from their positions, in index order (so the
+    /// cells after a rebuild depend on the positions alone).
     pub fn rebuild(&mut self, positions: impl Iterator<Item = (f64, f64)>) {
-        self.head.iter_mut().for_each(|h| *h = NONE);
-        let mut placed = Vec::new();
+        self.cells.iter_mut().for_each(|c| c.n = 0);
+        self.sky.clear();
         for (i, (x, z)) in positions.enumerate() {
-            placed.push((i, self.locate(x, z)));
-        }
-        // Insert in reverse so that each list runs in increasing index order.
-        for &(i, (c, r)) in placed.iter().rev() {
+            let (c, r) = self.locate(x, z);
             self.insert(i, c, r);
+        }
+    }
+
+    /// Disks in the 3 x 3 block of grid cells around `(col, row)` (the disk itself included)
+    /// into `out`; returns how many. Columns wrap if `periodic`. The sky is not included:
+    /// see [`Grid::sky_near`].
+    #[inline(always)]
+    pub fn gather(&self, col: u32, row: u32, periodic: bool, out: &mut [u32; BLOCK]) -> usize {
+        let ncols = self.ncols;
+        let r0 = row.saturating_sub(1);
+        let r1 = (row + 1).min(self.nrows - 1);
+        let (cols, nc): ([u32; 3], usize) = if periodic {
+            (
+                [
+                    if col == 0 { ncols - 1 } else { col - 1 },
+                    col,
+                    if col + 1 == ncols { 0 } else { col + 1 },
+                ],
+                3,
+            )
+        } else {
+            let c0 = col.saturating_sub(1);
+            let c1 = (col + 1).min(ncols - 1);
+            ([c0, c0 + 1, c0 + 2], (c1 - c0 + 1) as usize)
+        };
+        let mut k = 0;
+        if r0 > r1 {
+            return 0;
+        }
+        for r in r0..=r1 {
+            for &c in &cols[..nc] {
+                let cell = &self.cells[self.index(c, r)];
+                out[k..k + SLOTS].copy_from_slice(&cell.s);
+                k += cell.n as usize;
+            }
+        }
+        k
+    }
+
+    /// The sky's disks if a disk in row `row` can touch them (top grid row or sky), else
+    /// an empty slice.
+    #[inline(always)]
+    pub fn sky_near(&self, row: u32) -> &[u32] {
+        if row + 1 >= self.nrows {
+            &self.sky
+        } else {
+            &[]
         }
     }
 
     /// Heap bytes used by the grid.
     pub fn bytes(&self) -> usize {
-        4 * (self.head.capacity() + self.next.capacity() + self.prev.capacity())
+        self.cells.capacity() * std::mem::size_of::<Cell>()
+            + 4 * self.sky.capacity()
             + 8 * self.cell.capacity()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gather_finds_block_members() {
+        let mut g = Grid::new(4, 10.0, 5.0);
+        g.insert(0, 0, 0);
+        g.insert(1, 9, 1);
+        g.insert(2, 5, 1);
+        g.insert(3, 1, g.nrows);
+        let mut out = [0u32; BLOCK];
+        let k = g.gather(0, 0, true, &mut out);
+        let mut got = out[..k].to_vec();
+        got.sort();
+        assert_eq!(got, vec![0, 1]);
+        assert_eq!(g.gather(0, 0, false, &mut out), 1);
+        assert_eq!(g.sky_near(g.nrows - 1), &[3]);
+        assert!(g.sky_near(0).is_empty());
+        g.relocate(3, 1, 0);
+        assert!(g.sky_near(g.nrows - 1).is_empty());
+        assert_eq!(g.gather(0, 0, false, &mut out), 2);
     }
 }

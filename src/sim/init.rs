@@ -3,7 +3,7 @@
 //!
 //! Lengths in `D`, velocities in `sqrt(g D)`, temperatures in `m g D`.
 
-use super::grid::{Grid, NONE};
+use super::grid::{Grid, BLOCK};
 use super::rng::Rng;
 use super::scene::{Placement, Sides, SimParams};
 
@@ -107,30 +107,16 @@ fn random(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
         let x = xa + rng.uniform() * xw;
         let z = 0.5 + rng.uniform() * (h - 0.5).max(0.0);
         let (col, row) = grid.locate(x, z);
-        let mut ok = true;
-        'scan: for r in row.saturating_sub(1)..=(row + 1).min(grid.nrows - 1) {
-            for dc in [-1i64, 0, 1] {
-                let mut c = col as i64 + dc;
-                if periodic {
-                    c = c.rem_euclid(grid.ncols as i64);
-                } else if c < 0 || c >= grid.ncols as i64 {
-                    continue;
-                }
-                let mut j = grid.head(grid.index(c as u32, r));
-                while j != NONE {
-                    let (xj, zj) = out[j as usize];
-                    let mut dx = x - xj;
-                    if periodic {
-                        dx -= l * (dx / l).round();
-                    }
-                    if dx * dx + (z - zj) * (z - zj) < LATTICE_SPACING * LATTICE_SPACING {
-                        ok = false;
-                        break 'scan;
-                    }
-                    j = grid.next[j as usize];
-                }
+        let mut cand = [0u32; BLOCK];
+        let k = grid.gather(col, row, periodic, &mut cand);
+        let ok = cand[..k].iter().chain(grid.sky_near(row)).all(|&j| {
+            let (xj, zj) = out[j as usize];
+            let mut dx = x - xj;
+            if periodic {
+                dx -= l * (dx / l).round();
             }
-        }
+            dx * dx + (z - zj) * (z - zj) >= LATTICE_SPACING * LATTICE_SPACING
+        });
         if ok {
             grid.insert(out.len(), col, row);
             out.push((x, z));
