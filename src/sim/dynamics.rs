@@ -278,10 +278,10 @@ impl Core {
                 }
             }
             let t = pair_time(dx, z - zj, vx - dj.vx, vz - vzj);
-            if t < *best && ju != i {
-                *best = t;
-                *partner = j;
-            }
+            // Branch-free select: whether a candidate wins is unpredictable.
+            let better = (t < *best) & (ju != i);
+            *best = if better { t } else { *best };
+            *partner = if better { j } else { *partner };
         };
         let mut best_pair = best;
         for &j in &cand[..k] {
