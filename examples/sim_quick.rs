@@ -16,7 +16,14 @@ fn main() {
     let t0 = std::time::Instant::now();
     e.run(&mut NullObserver).unwrap();
     let dt = t0.elapsed().as_secs_f64();
-    let cpu: f64 = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap().split_whitespace().next().unwrap().parse::<f64>().unwrap() * 1e-9;
+    let cpu: f64 = std::fs::read_to_string("/proc/thread-self/schedstat")
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse::<f64>()
+        .unwrap()
+        * 1e-9;
     println!("wall {dt:.3} cpu {cpu:.3}");
     let dt = cpu;
     let (k1, r1, p1) = e.energies();

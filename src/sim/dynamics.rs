@@ -243,7 +243,8 @@ impl Core {
                 kind = EventKind::CellDown;
             }
         }
-        if row + 1 < grid.nrows {
+        if row < grid.nrows {
+            // From the top grid row this crosses into the sky.
             let t = rise_time((row + 1) as f64 * grid.h - z, vz);
             if t < best {
                 best = t;
@@ -374,7 +375,7 @@ impl Core {
                 d.z = d.z.max(0.5);
                 let hit = d.vz < 0.0;
                 if hit {
-                    d.vz = -e * d.vz;
+                    d.vz *= -e;
                 }
                 if d.vz <= 0.0 {
                     d.vz = 1e-300;
@@ -385,7 +386,7 @@ impl Core {
                 d.z = d.z.min(z_ceil);
                 let hit = d.vz > 0.0;
                 if hit {
-                    d.vz = -e * d.vz;
+                    d.vz *= -e;
                 }
                 hit
             }
@@ -393,7 +394,7 @@ impl Core {
                 d.x = d.x.max(x_lo);
                 let hit = d.vx < 0.0;
                 if hit {
-                    d.vx = -e * d.vx;
+                    d.vx *= -e;
                 }
                 hit
             }
@@ -401,7 +402,7 @@ impl Core {
                 d.x = d.x.min(x_hi);
                 let hit = d.vx > 0.0;
                 if hit {
-                    d.vx = -e * d.vx;
+                    d.vx *= -e;
                 }
                 hit
             }
@@ -493,14 +494,14 @@ impl Core {
                     self.predict(j);
                 }
             }
-            EventKind::Floor
-            | EventKind::Ceiling
-            | EventKind::WallLeft
-            | EventKind::WallRight => {
+            EventKind::Floor | EventKind::Ceiling | EventKind::WallLeft | EventKind::WallRight => {
                 self.bounce(i, t, ev.kind);
                 self.predict(i);
             }
-            EventKind::CellLeft | EventKind::CellRight | EventKind::CellDown | EventKind::CellUp => {
+            EventKind::CellLeft
+            | EventKind::CellRight
+            | EventKind::CellDown
+            | EventKind::CellUp => {
                 self.cross(i, ev.kind);
                 self.predict(i);
             }
@@ -540,6 +541,22 @@ impl Core {
         for i in 0..self.disks.len() {
             self.predict(i);
         }
+    }
+
+    /// Distance (`D`) of disk `i` outside its assigned cell at time `self.t`.
+    pub fn cell_error(&self, i: usize) -> f64 {
+        let (x, z, _, _) = self.disks[i].at(self.t);
+        let (col, row) = self.grid.cell[i];
+        let g = &self.grid;
+        let (x0, x1) = (col as f64 * g.w, (col + 1) as f64 * g.w);
+        let z0 = row as f64 * g.h;
+        let z1 = if row >= g.nrows {
+            f64::INFINITY
+        } else {
+            (row + 1) as f64 * g.h
+        };
+        let z0 = if row == 0 { f64::NEG_INFINITY } else { z0 };
+        0.0f64.max(x0 - x).max(x - x1).max(z0 - z).max(z - z1)
     }
 
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with any neighbour at time `self.t`

@@ -113,7 +113,9 @@ impl Engine {
         let mut rng0 = Rng::new(params.seed, 0);
         let pos = init::place(&params, &mut rng0).map_err(SimError::Init)?;
         let periodic = params.sides == super::scene::Sides::Periodic;
-        let burst_t = params.initial_temperature.or(params.thermostat.map(|t| t.0));
+        let burst_t = params
+            .initial_temperature
+            .or(params.thermostat.map(|t| t.0));
         let vel = match burst_t {
             Some(t) => init::burst(n, t, periodic, &mut rng0),
             None => vec![(0.0, 0.0); n],
@@ -171,8 +173,7 @@ impl Engine {
         if cp.disks.len() != n || cp.count.len() != n || cp.t_last.len() != n {
             return bad("array lengths differ from params.n");
         }
-        if cp.omega.is_some() != p.beta.is_some()
-            || cp.omega.as_ref().is_some_and(|w| w.len() != n)
+        if cp.omega.is_some() != p.beta.is_some() || cp.omega.as_ref().is_some_and(|w| w.len() != n)
         {
             return bad("spins do not match the rotation setting");
         }
@@ -402,9 +403,11 @@ impl Engine {
             ke += 0.5 * (vx * vx + vz * vz);
             pe += z;
         }
-        let rot = self.core.omega.as_ref().map_or(0.0, |w| {
-            w.iter().map(|w| 0.5 * Q_DISK * 0.25 * w * w).sum()
-        });
+        let rot = self
+            .core
+            .omega
+            .as_ref()
+            .map_or(0.0, |w| w.iter().map(|w| 0.5 * Q_DISK * 0.25 * w * w).sum());
         (ke, rot, pe)
     }
 
@@ -480,6 +483,21 @@ impl Engine {
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with its neighbours now (0 if none).
     pub fn overlap_near(&self, i: usize) -> f64 {
         self.core.overlap_near(i)
+    }
+
+    /// How far (`D`) disk `i` lies outside the cell the engine files it under, now (0 when
+    /// inside; a consistency check for tests).
+    pub fn cell_error(&self, i: usize) -> f64 {
+        self.core.cell_error(i)
+    }
+
+    #[doc(hidden)]
+    pub fn debug_cell(&self, i: usize) -> String {
+        let g = &self.core.grid;
+        format!(
+            "cell {:?} w {} h {} ncols {} nrows {}",
+            g.cell[i], g.w, g.h, g.ncols, g.nrows
+        )
     }
 
     /// Largest overlap `1 - r_ij` (`D`) of any pair now (0 if none).

@@ -194,7 +194,8 @@ mod tests {
     fn gather_finds_block_members() {
         let mut g = Grid::new(4, 10.0, 5.0);
         g.insert(0, 0, 0);
-        g.insert(1, 9, 1);
+        let last = g.ncols - 1;
+        g.insert(1, last, 1);
         g.insert(2, 5, 1);
         g.insert(3, 1, g.nrows);
         let mut out = [0u32; BLOCK];

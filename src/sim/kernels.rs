@@ -22,12 +22,7 @@ pub const Q_DISK: f64 = 0.5;
 /// Position and velocity after free flight for `dt` (`sqrt(D/g)`): returns `(x, z, vx, vz)`.
 #[inline(always)]
 pub fn fly(x: f64, z: f64, vx: f64, vz: f64, dt: f64) -> (f64, f64, f64, f64) {
-    (
-        x + vx * dt,
-        z + (vz - 0.5 * G * dt) * dt,
-        vx,
-        vz - G * dt,
-    )
+    (x + vx * dt, z + (vz - 0.5 * G * dt) * dt, vx, vz - G * dt)
 }
 
 /// Time until a body at height `h` (in `D`) above a level, with vertical velocity `vz`,
@@ -147,7 +142,13 @@ mod tests {
 
     #[test]
     fn fall_and_rise_times_are_roots() {
-        for &(h, vz) in &[(1.0, 0.0), (1e-12, -3.0), (2.0, 5.0), (0.3, -1e-9), (0.0, 1.0)] {
+        for &(h, vz) in &[
+            (1.0, 0.0),
+            (1e-12, -3.0),
+            (2.0, 5.0),
+            (0.3, -1e-9),
+            (0.0, 1.0),
+        ] {
             let t = fall_time(h, vz);
             let z = h + vz * t - 0.5 * t * t;
             assert!(z.abs() < 1e-12, "h={h} vz={vz} t={t} z={z}");
@@ -163,9 +164,10 @@ mod tests {
         // Head-on from distance 3 with closing speed 2: touch at t = 1.
         let t = pair_time(3.0, 0.0, -2.0, 0.0);
         assert!((t - 1.0).abs() < 1e-15);
-        // Nearly in contact, fast: no cancellation.
+        // Nearly in contact, fast: no cancellation. The gap 1e-13 is itself stored only to
+        // ~2e-16 absolute (relative 2e-3), hence the tolerance.
         let t = pair_time(1.0 + 1e-13, 0.0, -1e3, 0.0);
-        assert!((t - 1e-16).abs() < 1e-20, "{t}");
+        assert!((t / 1e-16 - 1.0).abs() < 2e-3, "{t}");
         // Overlapping and approaching: now.
         assert_eq!(pair_time(0.999, 0.0, -1.0, 0.0).to_bits(), 0.0f64.to_bits());
         // Receding: never.

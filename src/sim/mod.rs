@@ -39,5 +39,7 @@ mod tree;
 
 pub use dynamics::{Counters, Disk, EventInfo, EventKind};
 pub use engine::{Checkpoint, Engine, Schedule, SimError, CHECKPOINT_FORMAT};
-pub use observer::{NullObserver, Observer, OwnedSnapshot, Phase, Progress, Recorder, SinkError, Snapshot, Summary};
+pub use observer::{
+    NullObserver, Observer, OwnedSnapshot, Phase, Progress, Recorder, SinkError, Snapshot, Summary,
+};
 pub use scene::{Scene, SceneError, SimParams};

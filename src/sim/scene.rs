@@ -366,7 +366,10 @@ fn finite_pos(field: &'static str, v: f64) -> Result<f64, SceneError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(invalid(field, format!("must be a finite number > 0, got {v}")))
+        Err(invalid(
+            field,
+            format!("must be a finite number > 0, got {v}"),
+        ))
     }
 }
 
@@ -398,7 +401,9 @@ impl Scene {
                         if (v - 1.0).abs() > 1e-12 {
                             return Err(invalid(
                                 field,
-                                format!("is {v}, but reduced units fix it to 1 (use units = \"si\")"),
+                                format!(
+                                    "is {v}, but reduced units fix it to 1 (use units = \"si\")"
+                                ),
                             ));
                         }
                     }
@@ -438,7 +443,10 @@ impl Scene {
             (Some(mu), None) => n as f64 / finite_pos("system.mu", mu)?,
             (None, Some(w)) => finite_pos("system.width", w)? / l0,
             (Some(_), Some(_)) => {
-                return Err(invalid("system.mu", "give either `mu` or `width`, not both"))
+                return Err(invalid(
+                    "system.mu",
+                    "give either `mu` or `width`, not both",
+                ))
             }
             (None, None) => return Err(invalid("system.mu", "give `mu` or `width`")),
         };
@@ -475,7 +483,10 @@ impl Scene {
         let p = &self.particles;
         let restitution = unit_interval("particles.restitution", p.restitution)?;
         if !(p.tc.is_finite() && p.tc >= 0.0) {
-            return Err(invalid("particles.tc", format!("must be >= 0, got {}", p.tc)));
+            return Err(invalid(
+                "particles.tc",
+                format!("must be >= 0, got {}", p.tc),
+            ));
         }
         let tc = p.tc / t0;
         let beta = match p.tangential_restitution {
@@ -529,16 +540,15 @@ impl Scene {
             None => 100.0,
             Some(c) => finite_pos("run.checkpoint_interval", c)? / t0,
         };
-        let record_omega = match self.record.omega {
-            Some(true) if beta.is_none() => {
-                return Err(invalid(
+        let record_omega =
+            match self.record.omega {
+                Some(true) if beta.is_none() => return Err(invalid(
                     "record.omega",
                     "smooth disks (no particles.tangential_restitution) have no spins to record",
-                ))
-            }
-            Some(v) => v,
-            None => beta.is_some(),
-        };
+                )),
+                Some(v) => v,
+                None => beta.is_some(),
+            };
         Ok(SimParams {
             n,
             width,

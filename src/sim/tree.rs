@@ -109,7 +109,10 @@ mod tests {
             let best = times
                 .iter()
                 .enumerate()
-                .fold((f64::INFINITY, 0), |acc, (k, &t)| if t < acc.0 { (t, k) } else { acc });
+                .fold(
+                    (f64::INFINITY, 0),
+                    |acc, (k, &t)| if t < acc.0 { (t, k) } else { acc },
+                );
             assert_eq!(tm.to_bits(), best.0.to_bits());
             assert_eq!(im, best.1);
         }

@@ -1,1 +1,2 @@
 //! The one integration-test binary. Topic modules below.
+mod sim;

@@ -1,0 +1,626 @@
+//! Integration tests of the EDMD engine (`frostbed::sim`): conservation, no overlap,
+//! equilibrium statistics, driven steady states, exact checkpoints and determinism.
+//!
+//! Every tolerance is stated with its reason; statistical ones are several standard errors
+//! wide, with the standard error estimated from the data or from Gaussian theory.
+
+use frostbed::sim::{
+    Checkpoint, Engine, EventInfo, EventKind, NullObserver, Observer, OwnedSnapshot, Recorder,
+    Scene, SinkError, Summary,
+};
+
+fn scene(text: &str) -> Scene {
+    Scene::from_toml(text).expect("test scene parses")
+}
+
+fn run_recorded(sc: &Scene) -> (Engine, Recorder) {
+    let mut e = Engine::new(sc).expect("engine builds");
+    let mut rec = Recorder::default();
+    e.run(&mut rec).expect("run succeeds");
+    (e, rec)
+}
+
+fn total_energy(s: &Summary) -> f64 {
+    s.kinetic_energy + s.rotational_energy + s.potential_energy
+}
+
+/// FNV-1a over the bits of every sampled number.
+fn digest(snaps: &[OwnedSnapshot], sums: &[Summary]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: u64| {
+        for b in v.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for s in snaps {
+        eat(s.t.to_bits());
+        for v in s.x.iter().chain(&s.z).chain(&s.vx).chain(&s.vz) {
+            eat(v.to_bits());
+        }
+        if let Some(w) = &s.omega {
+            w.iter().for_each(|v| eat(v.to_bits()));
+        }
+    }
+    for s in sums {
+        eat(s.collisions);
+        eat(s.kinetic_energy.to_bits());
+        eat(s.potential_energy.to_bits());
+    }
+    h
+}
+
+#[test]
+fn elastic_run_conserves_energy_over_a_million_collisions() {
+    let sc = scene(
+        r#"
+seed = 11
+[system]
+n = 1000
+mu = 40
+[initial]
+temperature = 2.6
+[run]
+production = 75
+sample_interval = 0.5
+checkpoint_interval = 20
+"#,
+    );
+    let (e, rec) = run_recorded(&sc);
+    assert!(
+        e.counters().collisions >= 1_000_000,
+        "only {} collisions",
+        e.counters().collisions
+    );
+    let e0 = total_energy(&rec.summaries[0]);
+    let worst = rec
+        .summaries
+        .iter()
+        .map(|s| ((total_energy(s) - e0) / e0).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-10, "relative energy drift {worst:e}");
+    // Kinetic energy really moved between samples (the test is not vacuous).
+    let ke: Vec<f64> = rec.summaries.iter().map(|s| s.kinetic_energy).collect();
+    assert!(
+        ke.iter().cloned().fold(0.0, f64::max)
+            > 1.01 * ke.iter().cloned().fold(f64::INFINITY, f64::min)
+    );
+}
+
+#[test]
+fn rough_elastic_walls_and_ceiling_conserve_energy() {
+    // beta = 1 (perfectly rough, elastic) exchanges translational and rotational energy
+    // without loss; walls and a ceiling are elastic too.
+    let sc = scene(
+        r#"
+seed = 5
+[system]
+n = 300
+width = 15
+[boundary]
+sides = "walls"
+ceiling = { height = 40.0 }
+[particles]
+tangential_restitution = 1.0
+[initial]
+placement = "random"
+temperature = 3.0
+[run]
+production = 60
+sample_interval = 1
+"#,
+    );
+    let (e, rec) = run_recorded(&sc);
+    assert!(
+        e.counters().walls > 1000 && e.counters().ceiling > 10,
+        "{:?}",
+        e.counters()
+    );
+    let e0 = total_energy(&rec.summaries[0]);
+    let worst = rec
+        .summaries
+        .iter()
+        .map(|s| ((total_energy(s) - e0) / e0).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-10, "relative energy drift {worst:e}");
+    let rot: Vec<f64> = rec.summaries.iter().map(|s| s.rotational_energy).collect();
+    assert!(rot.iter().any(|&r| (r - rot[0]).abs() > 1e-3 * rot[0]));
+}
+
+/// Checks every event: the disks involved must not overlap any neighbour by more than
+/// 1e-9 D nor poke through a boundary by more than 1e-9 D.
+struct OverlapWatch {
+    z_max: f64,
+    worst: f64,
+    cell_error: f64,
+    events: u64,
+    kinds: [u64; 12],
+}
+
+impl Observer for OverlapWatch {
+    fn wants_events(&self) -> bool {
+        true
+    }
+    fn event(&mut self, e: &Engine, info: &EventInfo) -> Result<(), SinkError> {
+        self.events += 1;
+        self.kinds[info.kind as usize] += 1;
+        self.worst = self.worst.max(e.overlap_near(info.i));
+        self.cell_error = self.cell_error.max(e.cell_error(info.i));
+        if let Some(j) = info.j {
+            self.worst = self.worst.max(e.overlap_near(j));
+            self.cell_error = self.cell_error.max(e.cell_error(j));
+        }
+        Ok(())
+    }
+    fn snapshot(&mut self, s: &frostbed::sim::Snapshot<'_>) -> Result<(), SinkError> {
+        self.z_max = s.z.iter().copied().fold(self.z_max, f64::max);
+        Ok(())
+    }
+}
+
+fn watch(sc: &Scene) -> (OverlapWatch, Engine) {
+    let mut e = Engine::new(sc).unwrap();
+    let mut w = OverlapWatch {
+        z_max: 0.0,
+        worst: 0.0,
+        cell_error: 0.0,
+        events: 0,
+        kinds: [0; 12],
+    };
+    e.run(&mut w).unwrap();
+    assert!(e.max_overlap() <= 1e-9);
+    // Every disk involved in an event is filed under the cell that contains it (up to
+    // round-off far below the 1e-6 D margin of the cells).
+    assert!(
+        w.cell_error <= 1e-9,
+        "cell bookkeeping off by {:e}",
+        w.cell_error
+    );
+    assert!(
+        e.max_boundary_penetration() <= 1e-9,
+        "{}",
+        e.max_boundary_penetration()
+    );
+    (w, e)
+}
+
+#[test]
+fn no_overlap_after_any_event_elastic_dense_bed() {
+    let sc = scene(
+        r#"
+seed = 3
+[system]
+n = 1000
+mu = 40
+[initial]
+temperature = 1.3
+[run]
+production = 60
+sample_interval = 5
+checkpoint_interval = 7
+"#,
+    );
+    let (w, _) = watch(&sc);
+    assert!(w.events > 1_000_000, "{}", w.events);
+    assert!(w.worst <= 1e-9, "overlap {:e}", w.worst);
+}
+
+#[test]
+fn no_overlap_after_any_event_driven_rough_inelastic_walls() {
+    let sc = scene(
+        r#"
+seed = 4
+[system]
+n = 400
+width = 20
+[boundary]
+sides = "walls"
+floor_restitution = 0.9
+wall_restitution = 0.9
+[particles]
+restitution = 0.8
+tc = 1e-3
+tangential_restitution = 0.4
+[initial]
+temperature = 2.0
+[driving]
+kick_interval = 0.05
+kick_width = 0.6
+[run]
+production = 150
+sample_interval = 0.5
+"#,
+    );
+    let (w, e) = watch(&sc);
+    assert!(w.events > 1_000_000, "{}", w.events);
+    assert!(w.worst <= 1e-9, "overlap {:e}", w.worst);
+    let c = e.counters();
+    assert!(
+        c.kicks > 100_000 && c.walls > 1000 && c.floor > 1000,
+        "{c:?}"
+    );
+    assert!(w.kinds[EventKind::Stale as usize] > 0);
+    // Hot enough that disks leave the cell grid (which ends at 1.5 mu + 8 T0 + 4 = 50 D
+    // here) and live in the open "sky" above it.
+    assert!(w.z_max > 50.0, "highest disk at {}", w.z_max);
+}
+
+#[test]
+fn inelastic_floor_does_not_collapse() {
+    // One disk dropped on a floor with restitution 0.5: without the TC model the bounces
+    // would accumulate infinitely many events before t = 2 sqrt(2 h/g)/(1-e). With t_c the
+    // bounces freeze at a height of order g t_c^2 and the event count stays finite.
+    let sc = scene(
+        r#"
+seed = 1
+[system]
+n = 1
+width = 3
+[boundary]
+floor_restitution = 0.5
+[particles]
+tc = 0.01
+[run]
+production = 50
+sample_interval = 1
+"#,
+    );
+    let (e, rec) = run_recorded(&sc);
+    let floor = e.counters().floor;
+    // 50 time units of bounces of duration >= ~t_c/2 ... the last (elastic) bounces have
+    // flight time about e * t_c = 0.005, so at most ~ 50 / 0.005 = 1e4 bounces.
+    assert!(floor > 100 && floor < 20_000, "floor bounces {floor}");
+    for s in &rec.snapshots {
+        assert!(s.z[0] >= 0.5 - 1e-12 && s.z[0] < 0.51, "z = {}", s.z[0]);
+    }
+}
+
+fn kurtosis(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let m2 = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+    let m4 = v.iter().map(|x| (x - m).powi(4)).sum::<f64>() / n;
+    m4 / (m2 * m2)
+}
+
+#[test]
+fn elastic_equilibrium_is_maxwellian_and_isothermal() {
+    let sc = scene(
+        r#"
+seed = 21
+[system]
+n = 1000
+mu = 20
+[initial]
+temperature = 3.0
+[run]
+equilibration = 100
+production = 300
+sample_interval = 3
+"#,
+    );
+    let (_, rec) = run_recorded(&sc);
+    let snaps = &rec.snapshots;
+    assert!(snaps.len() >= 100);
+    let vx: Vec<f64> = snaps.iter().flat_map(|s| s.vx.iter().copied()).collect();
+    let vz: Vec<f64> = snaps.iter().flat_map(|s| s.vz.iter().copied()).collect();
+    // Gaussian kurtosis 3, standard error sqrt(24/n) for independent values: n = 1e5
+    // gives 0.016; samples 3 time units (~100 collisions per disk) apart are effectively
+    // independent. Tolerance 5 standard errors.
+    let se = (24.0 / vx.len() as f64).sqrt();
+    for (name, v) in [("vx", &vx), ("vz", &vz)] {
+        let k = kurtosis(v);
+        assert!(
+            (k - 3.0).abs() < 5.0 * se,
+            "kurtosis of {name} = {k}, se {se}"
+        );
+    }
+    // Temperature by height: 5 bins holding equal numbers of disks (by height rank within
+    // each snapshot). Per-sample bin temperatures give a mean and its standard error.
+    let nb = 5;
+    let mut per_bin: Vec<Vec<f64>> = vec![Vec::new(); nb];
+    let mut global = Vec::new();
+    for s in snaps {
+        let mut idx: Vec<usize> = (0..s.z.len()).collect();
+        idx.sort_by(|&a, &b| s.z[a].total_cmp(&s.z[b]));
+        let per = idx.len() / nb;
+        let mut all = 0.0;
+        for (b, chunk) in idx.chunks(per).take(nb).enumerate() {
+            let t = chunk
+                .iter()
+                .map(|&i| 0.5 * (s.vx[i] * s.vx[i] + s.vz[i] * s.vz[i]))
+                .sum::<f64>()
+                / chunk.len() as f64;
+            per_bin[b].push(t);
+            all += t / nb as f64;
+        }
+        global.push(all);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let t_all = mean(&global);
+    for (b, ts) in per_bin.iter().enumerate() {
+        let m = mean(ts);
+        // Differences from the global mean sample by sample remove the common fluctuation.
+        let d: Vec<f64> = ts.iter().zip(&global).map(|(a, g)| a - g).collect();
+        let md = mean(&d);
+        let sd = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt();
+        let se = sd / (d.len() as f64).sqrt();
+        assert!(
+            md.abs() < 4.0 * se,
+            "bin {b}: T = {m:.4} vs {t_all:.4}, difference {md:.4} > 4 x {se:.4}"
+        );
+        // And the spread itself is small: every bin within 3% of the mean.
+        assert!(
+            (m / t_all - 1.0).abs() < 0.03,
+            "bin {b}: T = {m} vs {t_all}"
+        );
+    }
+    // Heights are exposed for profile tests: every disk above the floor.
+    assert!(snaps.iter().all(|s| s.z.iter().all(|&z| z >= 0.5 - 1e-9)));
+}
+
+fn driven(width: f64, seed: u64) -> Scene {
+    scene(&format!(
+        r#"
+seed = {seed}
+[system]
+n = 500
+mu = 10
+[boundary]
+sides = "walls"
+[particles]
+restitution = 0.9
+tc = 1e-4
+[initial]
+temperature = 1.0
+[driving]
+kick_interval = 0.1
+kick_width = {width}
+[run]
+equilibration = 100
+production = 400
+sample_interval = 1
+[record]
+snapshots = false
+"#
+    ))
+}
+
+/// Mean of a series and its standard error from 10 block means.
+fn mean_and_se(v: &[f64]) -> (f64, f64) {
+    let nb = 10;
+    let per = v.len() / nb;
+    let blocks: Vec<f64> = v
+        .chunks(per)
+        .take(nb)
+        .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+        .collect();
+    let m = blocks.iter().sum::<f64>() / nb as f64;
+    let var = blocks.iter().map(|b| (b - m).powi(2)).sum::<f64>() / (nb - 1) as f64;
+    (m, (var / nb as f64).sqrt())
+}
+
+#[test]
+fn driven_inelastic_run_reaches_a_steady_temperature_set_by_the_kick_width() {
+    let mut temps = Vec::new();
+    for width in [0.3, 0.6] {
+        let (_, rec) = run_recorded(&driven(width, 1));
+        let t: Vec<f64> = rec.summaries.iter().map(|s| s.temperature).collect();
+        let half = t.len() / 2;
+        let (a, sa) = mean_and_se(&t[..half]);
+        let (b, sb) = mean_and_se(&t[half..]);
+        // Steady: the two halves of production agree within 4 combined standard errors.
+        let se = (sa * sa + sb * sb).sqrt();
+        assert!(
+            (a - b).abs() < 4.0 * se,
+            "width {width}: not steady, {a} vs {b} (se {se})"
+        );
+        let (m, sm) = mean_and_se(&t);
+        assert!(
+            sm < 0.1 * m,
+            "width {width}: T = {m} +- {sm} too noisy to compare"
+        );
+        temps.push(m);
+    }
+    // The energy input per disk and time is width^2 / kick_interval. A homogeneous dilute
+    // gas dissipates ~ T^(3/2), giving T ~ width^(4/3); a dilute bed supported by gravity
+    // (density ~ 1/T) dissipates ~ T^(1/2), giving T ~ width^4. So doubling the width must
+    // multiply T by between 2^(4/3) = 2.52 and 2^4.5 = 22.6 (the upper end with slack
+    // for the statistical error of ~10%).
+    let ratio = temps[1] / temps[0];
+    assert!(
+        ratio > 2.52 && ratio < 22.6,
+        "T ratio {ratio} ({} -> {})",
+        temps[0],
+        temps[1]
+    );
+}
+
+/// Saves the checkpoint taken at time `at` as JSON.
+struct SaveAt {
+    at: f64,
+    json: Option<String>,
+    rec: Recorder,
+}
+
+impl Observer for SaveAt {
+    fn snapshot(&mut self, s: &frostbed::sim::Snapshot<'_>) -> Result<(), SinkError> {
+        self.rec.snapshot(s)
+    }
+    fn summary(&mut self, s: &Summary) -> Result<(), SinkError> {
+        self.rec.summary(s)
+    }
+    fn checkpoint(&mut self, e: &Engine) -> Result<(), SinkError> {
+        if (e.time() - self.at).abs() < 1e-9 {
+            let cp = e.checkpoint()?;
+            self.json = Some(serde_json::to_string(&cp)?);
+        }
+        Ok(())
+    }
+}
+
+fn assert_resume_identical(sc: &Scene, at: f64) {
+    let mut a = Engine::new(sc).unwrap();
+    let mut save = SaveAt {
+        at,
+        json: None,
+        rec: Recorder::default(),
+    };
+    a.run(&mut save).unwrap();
+    let json = save.json.expect("a checkpoint was taken");
+    let cp: Checkpoint = serde_json::from_str(&json).unwrap();
+    let mut b = Engine::from_checkpoint(cp).unwrap();
+    let mut rec = Recorder::default();
+    b.run(&mut rec).unwrap();
+    let after: Vec<&OwnedSnapshot> = save.rec.snapshots.iter().filter(|s| s.t > at).collect();
+    assert!(after.len() > 3);
+    assert_eq!(after.len(), rec.snapshots.len());
+    for (x, y) in after.iter().zip(&rec.snapshots) {
+        assert_eq!(x.t.to_bits(), y.t.to_bits());
+        for (u, v) in [(&x.x, &y.x), (&x.z, &y.z), (&x.vx, &y.vx), (&x.vz, &y.vz)] {
+            assert!(u
+                .iter()
+                .zip(v.iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+        assert_eq!(x.omega.is_some(), y.omega.is_some());
+        if let (Some(u), Some(v)) = (&x.omega, &y.omega) {
+            assert!(u
+                .iter()
+                .zip(v.iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+    }
+    let sa: Vec<&Summary> = save.rec.summaries.iter().filter(|s| s.t > at).collect();
+    assert_eq!(sa.len(), rec.summaries.len());
+    for (x, y) in sa.iter().zip(&rec.summaries) {
+        assert_eq!(x.collisions, y.collisions);
+        assert_eq!(x.events, y.events);
+        assert_eq!(x.kinetic_energy.to_bits(), y.kinetic_energy.to_bits());
+    }
+    assert_eq!(a.counters(), b.counters());
+}
+
+#[test]
+fn resumed_run_is_bitwise_identical_driven_rough() {
+    let sc = scene(
+        r#"
+seed = 8
+[system]
+n = 300
+mu = 10
+[particles]
+restitution = 0.9
+tc = 1e-4
+tangential_restitution = 0.5
+[initial]
+temperature = 2.0
+[driving]
+kick_interval = 0.2
+kick_width = 0.5
+[run]
+equilibration = 5
+production = 20
+sample_interval = 0.5
+checkpoint_interval = 4
+"#,
+    );
+    assert_resume_identical(&sc, 12.0);
+}
+
+#[test]
+fn resumed_run_is_bitwise_identical_thermostat_during_equilibration() {
+    let sc = scene(
+        r#"
+seed = 9
+[system]
+n = 400
+mu = 20
+[initial]
+placement = "random"
+[thermostat]
+temperature = 2.0
+interval = 1.5
+[run]
+equilibration = 10
+production = 10
+sample_interval = 0.5
+checkpoint_interval = 3
+[record]
+equilibration = true
+"#,
+    );
+    assert_resume_identical(&sc, 6.0);
+}
+
+#[test]
+fn same_seed_same_output_and_sampling_does_not_perturb() {
+    let text = |seed: u64, dt: f64| {
+        format!(
+            "seed = {seed}\n[system]\nn = 300\nmu = 15\n[initial]\ntemperature = 2.0\n\
+             [driving]\nkick_interval = 0.3\nkick_width = 0.4\n[particles]\nrestitution = 0.95\ntc = 1e-4\n\
+             [run]\nproduction = 20\nsample_interval = {dt}\ncheckpoint_interval = 100\n"
+        )
+    };
+    let (_, a) = run_recorded(&scene(&text(1, 0.25)));
+    let (_, b) = run_recorded(&scene(&text(1, 0.25)));
+    let (_, c) = run_recorded(&scene(&text(2, 0.25)));
+    let (_, d) = run_recorded(&scene(&text(1, 2.5)));
+    let da = digest(&a.snapshots, &a.summaries);
+    assert_eq!(da, digest(&b.snapshots, &b.summaries));
+    assert_ne!(da, digest(&c.snapshots, &c.summaries));
+    // The sparse run's samples equal the dense run's at the same times, bit for bit.
+    for s in &d.snapshots {
+        let twin = a
+            .snapshots
+            .iter()
+            .find(|x| x.t.to_bits() == s.t.to_bits())
+            .expect("common sample time");
+        assert_eq!(
+            digest(std::slice::from_ref(s), &[]),
+            digest(std::slice::from_ref(twin), &[])
+        );
+    }
+}
+
+#[test]
+fn summary_only_and_omega_recording() {
+    let sc = scene(
+        "seed = 1\n[system]\nn = 50\nmu = 5\n[particles]\ntangential_restitution = 1.0\n\
+         [initial]\ntemperature = 1.0\n[run]\nproduction = 2\nsample_interval = 1\n\
+         [record]\nsnapshots = false\n",
+    );
+    let (_, rec) = run_recorded(&sc);
+    assert!(rec.snapshots.is_empty());
+    assert_eq!(rec.summaries.len(), 3);
+    let sc2 = scene(
+        "seed = 1\n[system]\nn = 50\nmu = 5\n[particles]\ntangential_restitution = 1.0\n\
+         [initial]\ntemperature = 1.0\n[run]\nproduction = 2\nsample_interval = 1\n",
+    );
+    let (_, rec) = run_recorded(&sc2);
+    assert!(rec
+        .snapshots
+        .iter()
+        .all(|s| s.omega.as_ref().is_some_and(|w| w.len() == 50)));
+    // Checkpoints away from a synchronisation point are refused.
+    let mut e = Engine::new(&sc2).unwrap();
+    assert!(e.checkpoint().is_ok());
+    e.run_until(0.7, &mut NullObserver).unwrap();
+    assert!(e.checkpoint().is_err());
+}
+
+#[test]
+fn example_scenes_are_valid() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let sc = Scene::from_toml(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+            sc.to_params().unwrap_or_else(|e| panic!("{path:?}: {e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 3);
+}
