@@ -1,1 +1,296 @@
-//! Benchmark (todo)
+//! Collisions-per-second benchmark of the engine.
+//!
+//! [`run_bench`] builds elastic, periodic beds on a lattice, heats them with a burst and a
+//! velocity-rescaling thermostat during equilibration, then measures a production stretch
+//! without thermostat. Rows report disk–disk collisions per second of wall time and of CPU
+//! time of the benchmarking thread (from `/proc/thread-self/schedstat`, Linux; on a busy
+//! machine wall time overstates the cost), nanoseconds per collision (CPU), engine heap
+//! bytes per disk and the process's peak resident set (`VmHWM` of `/proc/self/status`; it
+//! is a process-wide high-water mark, so only the largest case so far shows in it).
+//!
+//! Temperatures are given relative to the critical temperature
+//! `T_c* = (pi/4) mu / (nu_th Z(nu_th))` at `nu_th = pi/4` (square packing), with Luding's
+//! global EOS `Z` (S. Luding, Phys. Rev. E 63, 042201 (2001); see
+//! `shared/notes/reading-the-seed.md`). `Z` is evaluated here by a private copy of the
+//! formula so that the engine does not depend on the EOS module; `T_c* ~ 2.68` for `mu = 40`.
+
+use std::time::Instant;
+
+use super::engine::{Engine, SimError};
+use super::observer::NullObserver;
+use super::scene::{
+    Boundary, Initial, Particles, Placement, Record, Run, Scene, Sides, System, Thermostat,
+    UnitSystem,
+};
+
+/// Luding's global EOS `Z(nu)` (private copy; defaults of the seed notes).
+fn luding_z(nu: f64) -> f64 {
+    let g4 = (1.0 - 7.0 * nu / 16.0) / (1.0 - nu).powi(2)
+        - (nu.powi(3) / 16.0) / (8.0 * (1.0 - nu).powi(4));
+    let p4 = 2.0 * nu * g4;
+    let nu_max = std::f64::consts::PI / (2.0 * 3f64.sqrt());
+    let x = nu_max - nu;
+    let h = 1.0 - 0.04 * x + 3.25 * x.powi(3);
+    let p_dense = 2.0 * nu_max / x * h - 1.0;
+    let m = 1.0 / (1.0 + ((0.699 - nu) / 0.0111).exp());
+    1.0 + p4 + m * (p_dense - p4)
+}
+
+/// Reduced critical temperature `T_c* = (pi/4) mu / (nu_th Z(nu_th))`, `nu_th = pi/4`.
+pub fn critical_temperature(mu: f64) -> f64 {
+    let nu = std::f64::consts::FRAC_PI_4;
+    std::f64::consts::FRAC_PI_4 * mu / (nu * luding_z(nu))
+}
+
+/// One benchmark case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchCase {
+    /// Label of the row.
+    pub label: String,
+    /// Number of disks.
+    pub n: usize,
+    /// Layers `mu = N D / L`.
+    pub mu: f64,
+    /// Target temperature as a multiple of `T_c`.
+    pub t_over_tc: f64,
+}
+
+/// Benchmark settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchConfig {
+    /// The cases, run in order.
+    pub cases: Vec<BenchCase>,
+    /// Disk–disk collisions per disk to measure in each case (after equilibration).
+    pub collisions_per_disk: f64,
+    /// At least this many collisions are measured in each case.
+    pub min_collisions: u64,
+    /// Equilibration time with thermostat (`sqrt(D/g)`).
+    pub equilibration: f64,
+    /// `T_c*` override (`m g D`); `None` computes it from Luding's EOS per case.
+    pub tc_star: Option<f64>,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for BenchConfig {
+    /// The benchmark: N = 1000, mu = 40 at 0.5, 1 and 2 T_c; scaling at T_c for
+    /// N = 1e3, 1e4, 1e5 (mu = 40, width growing with N).
+    fn default() -> Self {
+        let case = |label: &str, n: usize, f: f64| BenchCase {
+            label: label.to_string(),
+            n,
+            mu: 40.0,
+            t_over_tc: f,
+        };
+        BenchConfig {
+            cases: vec![
+                case("T=0.5Tc", 1000, 0.5),
+                case("T=Tc", 1000, 1.0),
+                case("T=2Tc", 1000, 2.0),
+                case("scaling", 10_000, 1.0),
+                case("scaling", 100_000, 1.0),
+            ],
+            collisions_per_disk: 200.0,
+            min_collisions: 10_000_000,
+            equilibration: 30.0,
+            tc_star: None,
+            seed: 1,
+        }
+    }
+}
+
+impl BenchConfig {
+    /// A quick variant (seconds, for smoke tests): same cases with N / 10 (at least 400) and
+    /// short runs.
+    pub fn quick() -> Self {
+        let mut c = BenchConfig::default();
+        c.cases.iter_mut().for_each(|k| k.n = (k.n / 10).max(400));
+        c.collisions_per_disk = 50.0;
+        c.min_collisions = 100_000;
+        c.equilibration = 10.0;
+        c
+    }
+}
+
+/// One benchmark result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchRow {
+    /// Label.
+    pub label: String,
+    /// Number of disks.
+    pub n: usize,
+    /// Layers.
+    pub mu: f64,
+    /// Target `T / T_c`.
+    pub t_over_tc: f64,
+    /// `T_c*` used (`m g D`).
+    pub tc_star: f64,
+    /// Mean kinetic temperature over the measurement, relative to `T_c`.
+    pub measured_t_over_tc: f64,
+    /// Disk–disk collisions measured.
+    pub collisions: u64,
+    /// All events measured (collisions, bounces, crossings, stale).
+    pub events: u64,
+    /// Wall-clock seconds of the measurement.
+    pub seconds: f64,
+    /// CPU seconds of the benchmarking thread during the measurement (`None` off Linux).
+    pub cpu_seconds: Option<f64>,
+    /// Collisions per wall-clock second.
+    pub collisions_per_second: f64,
+    /// Collisions per CPU second (wall-clock if CPU time is unavailable).
+    pub collisions_per_cpu_second: f64,
+    /// CPU nanoseconds per collision (wall-clock if CPU time is unavailable).
+    pub ns_per_collision: f64,
+    /// Engine heap bytes per disk (excluding output buffers).
+    pub engine_bytes_per_disk: f64,
+    /// Peak resident set of the process so far (bytes), if readable.
+    pub peak_rss_bytes: Option<u64>,
+}
+
+/// CPU time of the calling thread (s), from `/proc/thread-self/schedstat`.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Peak resident set size of this process (bytes), from `VmHWM` in `/proc/self/status`.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn bench_scene(case: &BenchCase, t: f64, cfg: &BenchConfig) -> Scene {
+    Scene {
+        name: Some(format!("bench {} N={}", case.label, case.n)),
+        seed: cfg.seed,
+        system: System {
+            units: UnitSystem::Reduced,
+            n: case.n,
+            mu: Some(case.mu),
+            width: None,
+            diameter: None,
+            mass: None,
+            gravity: None,
+        },
+        boundary: Boundary {
+            sides: Sides::Periodic,
+            ..Boundary::default()
+        },
+        particles: Particles::default(),
+        initial: Initial {
+            placement: Placement::Lattice,
+            temperature: Some(t),
+        },
+        thermostat: Some(Thermostat {
+            temperature: t,
+            interval: 1.0,
+        }),
+        driving: None,
+        run: Run {
+            equilibration: cfg.equilibration,
+            production: 1e9,
+            sample_interval: 1e9,
+            checkpoint_interval: None,
+        },
+        record: Record {
+            snapshots: false,
+            omega: None,
+            equilibration: false,
+        },
+    }
+}
+
+/// Run the benchmark cases in order.
+pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRow>, SimError> {
+    let mut rows = Vec::new();
+    for case in &cfg.cases {
+        let tc = cfg.tc_star.unwrap_or_else(|| critical_temperature(case.mu));
+        let t = case.t_over_tc * tc;
+        let mut e = Engine::new(&bench_scene(case, t, cfg))?;
+        // Equilibrate; the second half gives the collision rate to size the measurement.
+        let t_eq = cfg.equilibration;
+        e.run_until(0.5 * t_eq, &mut NullObserver)?;
+        let c_half = e.counters().collisions;
+        e.run_until(t_eq, &mut NullObserver)?;
+        let rate = (e.counters().collisions - c_half) as f64 / (0.5 * t_eq);
+        let want = (cfg.collisions_per_disk * case.n as f64).max(cfg.min_collisions as f64);
+        let span = want / rate.max(1e-9);
+        let (c0, ev0) = (e.counters().collisions, e.counters().events);
+        let mut t_sum = 0.0;
+        let pieces = 10;
+        let cpu0 = thread_cpu_seconds();
+        let wall = Instant::now();
+        for k in 1..=pieces {
+            e.run_until(t_eq + span * k as f64 / pieces as f64, &mut NullObserver)?;
+            t_sum += e.energies().0 / case.n as f64;
+        }
+        let seconds = wall.elapsed().as_secs_f64();
+        let cpu_seconds = match (cpu0, thread_cpu_seconds()) {
+            (Some(a), Some(b)) => Some(b - a),
+            _ => None,
+        };
+        let collisions = e.counters().collisions - c0;
+        let events = e.counters().events - ev0;
+        let busy = cpu_seconds.unwrap_or(seconds);
+        rows.push(BenchRow {
+            label: case.label.clone(),
+            n: case.n,
+            mu: case.mu,
+            t_over_tc: case.t_over_tc,
+            tc_star: tc,
+            measured_t_over_tc: t_sum / pieces as f64 / tc,
+            collisions,
+            events,
+            seconds,
+            cpu_seconds,
+            collisions_per_second: collisions as f64 / seconds,
+            collisions_per_cpu_second: collisions as f64 / busy,
+            ns_per_collision: busy * 1e9 / collisions as f64,
+            engine_bytes_per_disk: e.heap_bytes() as f64 / case.n as f64,
+            peak_rss_bytes: peak_rss_bytes(),
+        });
+    }
+    Ok(rows)
+}
+
+/// The rows as a plain-text table.
+pub fn format_table(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "label      N        mu    T/Tc  T_meas/Tc  collisions   wall_s   cpu_s    Mcoll/s(wall) Mcoll/s(cpu) ns/coll  B/disk  peakRSS_MB\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{:<10} {:<8} {:<5} {:<5} {:<10.3} {:<12} {:<8.2} {:<8} {:<13.3} {:<12.3} {:<8.0} {:<7.0} {}\n",
+            r.label,
+            r.n,
+            r.mu,
+            r.t_over_tc,
+            r.measured_t_over_tc,
+            r.collisions,
+            r.seconds,
+            r.cpu_seconds.map_or("-".into(), |c| format!("{c:.2}")),
+            r.collisions_per_second / 1e6,
+            r.collisions_per_cpu_second / 1e6,
+            r.ns_per_collision,
+            r.engine_bytes_per_disk,
+            r.peak_rss_bytes
+                .map_or("-".into(), |b| format!("{:.1}", b as f64 / 1048576.0)),
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn critical_temperature_for_mu_40() {
+        // (pi/4) 40 / ((pi/4) Z(pi/4)) = 40 / Z(pi/4), Z(pi/4) ~ 14.9.
+        let tc = critical_temperature(40.0);
+        assert!((tc - 2.68).abs() < 0.03, "{tc}");
+    }
+}
