@@ -1,12 +1,24 @@
-//! The engine benchmark: `cargo run --release --example sim_bench [-- quick]`.
-use frostbed::sim::bench::{format_table, run_bench, BenchConfig};
+//! The engine benchmark.
+//!
+//! - `cargo run --release --example sim_bench` runs the full table of the issue;
+//! - `... -- quick` a quick variant;
+//! - `... -- N T_OVER_TC` one case (mu = 40).
+use frostbed::sim::bench::{format_table, run_bench, BenchCase, BenchConfig};
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "quick");
-    let cfg = if quick {
-        BenchConfig::quick()
-    } else {
-        BenchConfig::default()
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cfg = match args.as_slice() {
+        [q] if q == "quick" => BenchConfig::quick(),
+        [n, f] => BenchConfig {
+            cases: vec![BenchCase {
+                label: "custom".into(),
+                n: n.parse().expect("N"),
+                mu: 40.0,
+                t_over_tc: f.parse().expect("T/Tc"),
+            }],
+            ..BenchConfig::default()
+        },
+        _ => BenchConfig::default(),
     };
     let rows = run_bench(&cfg).expect("benchmark runs");
     print!("{}", format_table(&rows));

@@ -179,6 +179,10 @@ pub(crate) struct Core {
     pub rng: Rng,
     pub t: f64,
     pub counters: Counters,
+    /// External id of each internal slot (internal order is spatial, see `synchronise`).
+    pub ids: Vec<u32>,
+    /// Internal slot of each external id.
+    pub slot: Vec<u32>,
 }
 
 impl Core {
@@ -536,10 +540,43 @@ impl Core {
             }
             *d = Disk { x, z, vx, vz, t };
         }
+        self.sort_spatially();
         let pos: Vec<(f64, f64)> = self.disks.iter().map(|d| (d.x, d.z)).collect();
         self.grid.rebuild(pos.into_iter());
         for i in 0..self.disks.len() {
             self.predict(i);
+        }
+    }
+
+    /// Reorder the internal slots by cell (column-major, then height cell, then external
+    /// id), so that neighbours sit close together in memory. The order depends on the
+    /// states alone, never on history, so a restored run reorders identically.
+    fn sort_spatially(&mut self) {
+        let n = self.disks.len();
+        let mut keys: Vec<(u32, u32, u32, u32)> = (0..n)
+            .map(|k| {
+                let (c, r) = self.grid.locate(self.disks[k].x, self.disks[k].z);
+                (c, r, self.ids[k], k as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        let order: Vec<usize> = keys.iter().map(|k| k.3 as usize).collect();
+        fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            let new: Vec<T> = order.iter().map(|&k| v[k]).collect();
+            *v = new;
+        }
+        permute(&mut self.disks, &order);
+        permute(&mut self.count, &order);
+        permute(&mut self.t_last, &order);
+        permute(&mut self.ids, &order);
+        if let Some(w) = &mut self.omega {
+            permute(w, &order);
+        }
+        if let Some(w) = &mut self.next_kick {
+            permute(w, &order);
+        }
+        for (k, &id) in self.ids.iter().enumerate() {
+            self.slot[id as usize] = k as u32;
         }
     }
 

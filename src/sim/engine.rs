@@ -206,6 +206,8 @@ impl Engine {
             rng: cp.rng,
             t: cp.t,
             counters: cp.counters,
+            ids: (0..n as u32).collect(),
+            slot: (0..n as u32).collect(),
         };
         let mut e = Engine {
             params: p,
@@ -231,15 +233,17 @@ impl Engine {
             return Err(SimError::NotAtSyncPoint);
         }
         let c = &self.core;
+        // Canonical (external id) order.
+        let ext = |v: &[f64]| -> Vec<f64> { c.slot.iter().map(|&k| v[k as usize]).collect() };
         Ok(Checkpoint {
             format: CHECKPOINT_FORMAT,
             params: self.params.clone(),
             t: c.t,
-            disks: c.disks.clone(),
-            count: c.count.clone(),
-            t_last: c.t_last.clone(),
-            omega: c.omega.clone(),
-            next_kick: c.next_kick.clone(),
+            disks: c.slot.iter().map(|&k| c.disks[k as usize]).collect(),
+            count: c.slot.iter().map(|&k| c.count[k as usize]).collect(),
+            t_last: ext(&c.t_last),
+            omega: c.omega.as_deref().map(ext),
+            next_kick: c.next_kick.as_deref().map(ext),
             rng: c.rng.clone(),
             counters: c.counters.clone(),
             schedule: self.schedule.clone(),
@@ -332,6 +336,9 @@ impl Engine {
             while self.core.next_event_time() < tg {
                 let info = self.core.step();
                 if want_events {
+                    let mut info = info;
+                    info.i = self.core.ids[info.i] as usize;
+                    info.j = info.j.map(|j| self.core.ids[j] as usize);
                     obs.event(self, &info).map_err(SimError::Sink)?;
                 }
                 if self.core.counters.events & PROGRESS_MASK == 0 {
@@ -427,7 +434,8 @@ impl Engine {
                 b.resize(n, 0.0);
             }
             let [bx, bz, bvx, bvz] = &mut self.buf;
-            for (i, d) in self.core.disks.iter().enumerate() {
+            for (d, &id) in self.core.disks.iter().zip(&self.core.ids) {
+                let i = id as usize;
                 let (mut x, z, vx, vz) = d.at(t);
                 if periodic {
                     if x >= l {
@@ -444,7 +452,8 @@ impl Engine {
             let omega = match (&self.core.omega, self.params.record_omega) {
                 (Some(w), true) => {
                     self.buf_omega.clear();
-                    self.buf_omega.extend_from_slice(w);
+                    let slot = &self.core.slot;
+                    self.buf_omega.extend(slot.iter().map(|&k| w[k as usize]));
                     Some(&self.buf_omega[..])
                 }
                 _ => None,
@@ -477,18 +486,19 @@ impl Engine {
 
     /// Positions and velocities of all disks at the current time: `(x, z, vx, vz)` each.
     pub fn state_now(&self) -> Vec<(f64, f64, f64, f64)> {
-        self.core.disks.iter().map(|d| d.at(self.core.t)).collect()
+        let c = &self.core;
+        c.slot.iter().map(|&k| c.disks[k as usize].at(c.t)).collect()
     }
 
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with its neighbours now (0 if none).
     pub fn overlap_near(&self, i: usize) -> f64 {
-        self.core.overlap_near(i)
+        self.core.overlap_near(self.core.slot[i] as usize)
     }
 
     /// How far (`D`) disk `i` lies outside the cell the engine files it under, now (0 when
     /// inside; a consistency check for tests).
     pub fn cell_error(&self, i: usize) -> f64 {
-        self.core.cell_error(i)
+        self.core.cell_error(self.core.slot[i] as usize)
     }
 
     #[doc(hidden)]
@@ -533,5 +543,6 @@ impl Engine {
             + c.events.capacity() * std::mem::size_of::<Event>()
             + c.tree.bytes()
             + c.grid.bytes()
+            + 4 * (c.ids.capacity() + c.slot.capacity())
     }
 }

@@ -62,7 +62,8 @@ impl Grid {
 
     #[inline(always)]
     fn index(&self, col: u32, row: u32) -> usize {
-        row as usize * self.ncols as usize + col as usize
+        // Column-major: a column of cells is contiguous, like the disks after sorting.
+        col as usize * self.nrows as usize + row as usize
     }
 
     /// The cell that contains the point `(x, z)` (columns clamped; above the grid: sky).
@@ -157,9 +158,9 @@ impl Grid {
         if r0 > r1 {
             return 0;
         }
-        for r in r0..=r1 {
-            for &c in &cols[..nc] {
-                let cell = &self.cells[self.index(c, r)];
+        for &c in &cols[..nc] {
+            let base = self.index(c, 0);
+            for cell in &self.cells[base + r0 as usize..=base + r1 as usize] {
                 out[k..k + SLOTS].copy_from_slice(&cell.s);
                 k += cell.n as usize;
             }
