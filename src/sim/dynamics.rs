@@ -83,11 +83,17 @@ pub enum EventKind {
     Stale,
 }
 
-/// A pending event of one disk.
+/// Per-disk bookkeeping, packed into 32 bytes so that one cache line serves an event: the
+/// pending event (kind, partner and the partner's counter at prediction), the collision
+/// counter, the time of the last collision (TC model) and the cell.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Event {
+pub(crate) struct Meta {
+    pub t_last: f64,
     pub partner: u32,
     pub pcount: u32,
+    pub count: u32,
+    pub col: u32,
+    pub row: u32,
     pub kind: EventKind,
 }
 
@@ -169,11 +175,9 @@ impl Setup {
 pub(crate) struct Core {
     pub s: Setup,
     pub disks: Vec<Disk>,
-    pub count: Vec<u32>,
-    pub t_last: Vec<f64>,
+    pub meta: Vec<Meta>,
     pub omega: Option<Vec<f64>>,
     pub next_kick: Option<Vec<f64>>,
-    pub events: Vec<Event>,
     pub tree: EventTree,
     pub grid: Grid,
     pub rng: Rng,
@@ -200,19 +204,35 @@ impl Core {
         let s = &self.s;
         let (x, z, vx, vz) = self.disks[i].at(now);
         let grid = &self.grid;
-        let (col, row) = grid.cell[i];
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
 
-        // Floor: always reached.
-        let mut best = fall_time(z - 0.5, vz);
-        let mut kind = EventKind::Floor;
+        // Down: from row 0 the floor, from higher rows the crossing into the row below,
+        // which always comes first (the floor lies inside row 0). Gravity guarantees it.
+        let (mut best, mut kind) = if row == 0 {
+            (fall_time(z - 0.5, vz), EventKind::Floor)
+        } else {
+            (fall_time(z - row as f64 * grid.h, vz), EventKind::CellDown)
+        };
         let mut partner = 0u32;
         let mut pcount = 0u32;
-
-        if s.z_ceil.is_finite() {
+        // Up: the ceiling if it lies below the top of this row, else the crossing up (from
+        // the top grid row into the sky; the sky has no top).
+        let top = if row < grid.nrows {
+            (row + 1) as f64 * grid.h
+        } else {
+            f64::INFINITY
+        };
+        if s.z_ceil < top {
             let t = rise_time(s.z_ceil - z, vz);
             if t < best {
                 best = t;
                 kind = EventKind::Ceiling;
+            }
+        } else if row < grid.nrows {
+            let t = rise_time(top - z, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::CellUp;
             }
         }
         // Horizontal: walls or cell crossings.
@@ -237,22 +257,6 @@ impl Core {
             if t < best {
                 best = t;
                 kind = k;
-            }
-        }
-        // Vertical cell crossings.
-        if row > 0 {
-            let t = fall_time(z - row as f64 * grid.h, vz);
-            if t < best {
-                best = t;
-                kind = EventKind::CellDown;
-            }
-        }
-        if row < grid.nrows {
-            // From the top grid row this crosses into the sky.
-            let t = rise_time((row + 1) as f64 * grid.h - z, vz);
-            if t < best {
-                best = t;
-                kind = EventKind::CellUp;
             }
         }
         if let Some(nk) = &self.next_kick {
@@ -300,21 +304,20 @@ impl Core {
             kind = EventKind::Pair;
         }
         if kind == EventKind::Pair {
-            pcount = self.count[partner as usize];
+            pcount = self.meta[partner as usize].count;
         }
         let te = now + best;
-        self.events[i] = Event {
-            partner,
-            pcount,
-            kind,
-        };
+        let m = &mut self.meta[i];
+        m.partner = partner;
+        m.pcount = pcount;
+        m.kind = kind;
         self.tree.update(i, te);
     }
 
     /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
     #[inline(always)]
     fn tc_eps(&self, e: f64, i: usize, t: f64) -> f64 {
-        if e < 1.0 && t - self.t_last[i] < self.s.tc {
+        if e < 1.0 && t - self.meta[i].t_last < self.s.tc {
             1.0
         } else {
             e
@@ -337,7 +340,7 @@ impl Core {
         let r = (dx * dx + dz * dz).sqrt();
         let (nx, nz) = (dx / r, dz / r);
         let mut e = self.s.eps;
-        if e < 1.0 && (t - self.t_last[i] < self.s.tc || t - self.t_last[j] < self.s.tc) {
+        if e < 1.0 && (t - self.meta[i].t_last < self.s.tc || t - self.meta[j].t_last < self.s.tc) {
             e = 1.0;
         }
         let spin = match (&self.omega, self.s.beta) {
@@ -357,10 +360,11 @@ impl Core {
             w[i] += imp.dw_i;
             w[j] += imp.dw_j;
         }
-        self.count[i] = self.count[i].wrapping_add(1);
-        self.count[j] = self.count[j].wrapping_add(1);
-        self.t_last[i] = t;
-        self.t_last[j] = t;
+        for k in [i, j] {
+            let m = &mut self.meta[k];
+            m.count = m.count.wrapping_add(1);
+            m.t_last = t;
+        }
         true
     }
 
@@ -412,8 +416,9 @@ impl Core {
             }
         };
         if hit {
-            self.count[i] = self.count[i].wrapping_add(1);
-            self.t_last[i] = t;
+            let m = &mut self.meta[i];
+            m.count = m.count.wrapping_add(1);
+            m.t_last = t;
             match kind {
                 EventKind::Floor => self.counters.floor += 1,
                 EventKind::Ceiling => self.counters.ceiling += 1,
@@ -423,7 +428,8 @@ impl Core {
     }
 
     fn cross(&mut self, i: usize, kind: EventKind) {
-        let (mut col, mut row) = self.grid.cell[i];
+        let from = (self.meta[i].col, self.meta[i].row);
+        let (mut col, mut row) = from;
         let ncols = self.grid.ncols;
         match kind {
             EventKind::CellRight => {
@@ -445,7 +451,9 @@ impl Core {
             EventKind::CellUp => row += 1,
             _ => row -= 1,
         }
-        self.grid.relocate(i, col, row);
+        self.grid.relocate(i, from, (col, row));
+        self.meta[i].col = col;
+        self.meta[i].row = row;
         self.counters.cell_crossings += 1;
     }
 
@@ -459,7 +467,7 @@ impl Core {
         if let Some(nk) = &mut self.next_kick {
             nk[i] += interval;
         }
-        self.count[i] = self.count[i].wrapping_add(1);
+        self.meta[i].count = self.meta[i].count.wrapping_add(1);
         self.counters.kicks += 1;
     }
 
@@ -474,7 +482,7 @@ impl Core {
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
         self.t = t;
-        let ev = self.events[i];
+        let ev = self.meta[i];
         self.counters.events += 1;
         let mut info = EventInfo {
             t,
@@ -485,7 +493,7 @@ impl Core {
         match ev.kind {
             EventKind::Pair => {
                 let j = ev.partner as usize;
-                if self.count[j] != ev.pcount {
+                if self.meta[j].count != ev.pcount {
                     self.counters.stale += 1;
                     info.kind = EventKind::Stale;
                     self.predict(i);
@@ -541,8 +549,16 @@ impl Core {
             *d = Disk { x, z, vx, vz, t };
         }
         self.sort_spatially();
-        let pos: Vec<(f64, f64)> = self.disks.iter().map(|d| (d.x, d.z)).collect();
-        self.grid.rebuild(pos.into_iter());
+        let cells: Vec<(u32, u32)> = self
+            .disks
+            .iter()
+            .map(|d| self.grid.locate(d.x, d.z))
+            .collect();
+        for (m, &(c, r)) in self.meta.iter_mut().zip(&cells) {
+            m.col = c;
+            m.row = r;
+        }
+        self.grid.rebuild(&cells);
         for i in 0..self.disks.len() {
             self.predict(i);
         }
@@ -566,8 +582,7 @@ impl Core {
             *v = new;
         }
         permute(&mut self.disks, &order);
-        permute(&mut self.count, &order);
-        permute(&mut self.t_last, &order);
+        permute(&mut self.meta, &order);
         permute(&mut self.ids, &order);
         if let Some(w) = &mut self.omega {
             permute(w, &order);
@@ -583,7 +598,7 @@ impl Core {
     /// Distance (`D`) of disk `i` outside its assigned cell at time `self.t`.
     pub fn cell_error(&self, i: usize) -> f64 {
         let (x, z, _, _) = self.disks[i].at(self.t);
-        let (col, row) = self.grid.cell[i];
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
         let g = &self.grid;
         let (x0, x1) = (col as f64 * g.w, (col + 1) as f64 * g.w);
         let z0 = row as f64 * g.h;
@@ -600,7 +615,7 @@ impl Core {
     /// (0 if none overlaps).
     pub fn overlap_near(&self, i: usize) -> f64 {
         let (x, z, _, _) = self.disks[i].at(self.t);
-        let (col, row) = self.grid.cell[i];
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
         let mut cand = [0u32; BLOCK];
         let k = self.grid.gather(col, row, self.s.periodic, &mut cand);
         let mut worst = 0.0f64;

@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::dynamics::{Core, Counters, Disk, Event, EventKind, Setup};
+use super::dynamics::{Core, Counters, Disk, EventKind, Meta, Setup};
 use super::grid::Grid;
 use super::init;
 use super::kernels::Q_DISK;
@@ -189,18 +189,22 @@ impl Engine {
         let core = Core {
             s: Setup::new(&p),
             disks: cp.disks,
-            count: cp.count,
-            t_last: cp.t_last,
-            omega: cp.omega,
-            next_kick: cp.next_kick,
-            events: vec![
-                Event {
+            meta: cp
+                .count
+                .iter()
+                .zip(&cp.t_last)
+                .map(|(&count, &t_last)| Meta {
+                    t_last,
                     partner: 0,
                     pcount: 0,
-                    kind: EventKind::None
-                };
-                n
-            ],
+                    count,
+                    col: 0,
+                    row: 0,
+                    kind: EventKind::None,
+                })
+                .collect(),
+            omega: cp.omega,
+            next_kick: cp.next_kick,
             tree: EventTree::new(n),
             grid,
             rng: cp.rng,
@@ -240,8 +244,8 @@ impl Engine {
             params: self.params.clone(),
             t: c.t,
             disks: c.slot.iter().map(|&k| c.disks[k as usize]).collect(),
-            count: c.slot.iter().map(|&k| c.count[k as usize]).collect(),
-            t_last: ext(&c.t_last),
+            count: c.slot.iter().map(|&k| c.meta[k as usize].count).collect(),
+            t_last: c.slot.iter().map(|&k| c.meta[k as usize].t_last).collect(),
             omega: c.omega.as_deref().map(ext),
             next_kick: c.next_kick.as_deref().map(ext),
             rng: c.rng.clone(),
@@ -506,7 +510,7 @@ impl Engine {
         let g = &self.core.grid;
         format!(
             "cell {:?} w {} h {} ncols {} nrows {}",
-            g.cell[i], g.w, g.h, g.ncols, g.nrows
+            (self.core.meta[i].col, self.core.meta[i].row), g.w, g.h, g.ncols, g.nrows
         )
     }
 
@@ -536,11 +540,9 @@ impl Engine {
     pub fn heap_bytes(&self) -> usize {
         let c = &self.core;
         c.disks.capacity() * std::mem::size_of::<Disk>()
-            + c.count.capacity() * 4
-            + c.t_last.capacity() * 8
+            + c.meta.capacity() * std::mem::size_of::<Meta>()
             + c.omega.as_ref().map_or(0, |w| w.capacity() * 8)
             + c.next_kick.as_ref().map_or(0, |w| w.capacity() * 8)
-            + c.events.capacity() * std::mem::size_of::<Event>()
             + c.tree.bytes()
             + c.grid.bytes()
             + 4 * (c.ids.capacity() + c.slot.capacity())

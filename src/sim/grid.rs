@@ -38,13 +38,12 @@ pub struct Grid {
     pub h: f64,
     cells: Vec<Cell>,
     sky: Vec<u32>,
-    /// `(column, row)` of each disk (`row == nrows`: in the sky).
-    pub cell: Vec<(u32, u32)>,
 }
 
 impl Grid {
     /// A grid of width `width` (`D`) and at least `height` (`D`) of rows, for `n` disks.
     pub fn new(n: usize, width: f64, height: f64) -> Self {
+        let _ = n;
         let ncols = ((width / MIN_CELL).floor() as u32).max(1);
         let w = width / ncols as f64;
         let h = MIN_CELL;
@@ -55,8 +54,7 @@ impl Grid {
             w,
             h,
             cells: vec![Cell::default(); ncols as usize * nrows as usize],
-            sky: Vec::new(),
-            cell: vec![(0, 0); n],
+            sky: Vec::with_capacity(n.min(64)),
         }
     }
 
@@ -79,7 +77,6 @@ impl Grid {
     /// If a cell would hold more than 4 disks, which non-overlapping disks cannot do.
     #[inline]
     pub fn insert(&mut self, i: usize, col: u32, row: u32) {
-        self.cell[i] = (col, row);
         if row == self.nrows {
             self.sky.push(i as u32);
             return;
@@ -94,10 +91,9 @@ impl Grid {
         c.n += 1;
     }
 
-    /// Take disk `i` out of its cell.
+    /// Take disk `i` out of cell `(col, row)`.
     #[inline]
-    pub fn remove(&mut self, i: usize) {
-        let (col, row) = self.cell[i];
+    pub fn remove(&mut self, i: usize, col: u32, row: u32) {
         let iu = i as u32;
         if row == self.nrows {
             if let Some(k) = self.sky.iter().position(|&j| j == iu) {
@@ -114,20 +110,19 @@ impl Grid {
         }
     }
 
-    /// Move disk `i` to cell `(col, row)`.
+    /// Move disk `i` from cell `from` to cell `to` (`(column, row)` each).
     #[inline]
-    pub fn relocate(&mut self, i: usize, col: u32, row: u32) {
-        self.remove(i);
-        self.insert(i, col, row);
+    pub fn relocate(&mut self, i: usize, from: (u32, u32), to: (u32, u32)) {
+        self.remove(i, from.0, from.1);
+        self.insert(i, to.0, to.1);
     }
 
-    /// Empty every cell and insert all disks from their positions, in index order (so the
-    /// cells after a rebuild depend on the positions alone).
-    pub fn rebuild(&mut self, positions: impl Iterator<Item = (f64, f64)>) {
+    /// Empty every cell and insert disk `i` into `cells[i]`, in index order (so the cells
+    /// after a rebuild depend on the assignment alone).
+    pub fn rebuild(&mut self, cells: &[(u32, u32)]) {
         self.cells.iter_mut().for_each(|c| c.n = 0);
         self.sky.clear();
-        for (i, (x, z)) in positions.enumerate() {
-            let (c, r) = self.locate(x, z);
+        for (i, &(c, r)) in cells.iter().enumerate() {
             self.insert(i, c, r);
         }
     }
@@ -183,7 +178,6 @@ impl Grid {
     pub fn bytes(&self) -> usize {
         self.cells.capacity() * std::mem::size_of::<Cell>()
             + 4 * self.sky.capacity()
-            + 8 * self.cell.capacity()
     }
 }
 
@@ -207,7 +201,7 @@ mod tests {
         assert_eq!(g.gather(0, 0, false, &mut out), 1);
         assert_eq!(g.sky_near(g.nrows - 1), &[3]);
         assert!(g.sky_near(0).is_empty());
-        g.relocate(3, 1, 0);
+        g.relocate(3, (1, g.nrows), (1, 0));
         assert!(g.sky_near(g.nrows - 1).is_empty());
         assert_eq!(g.gather(0, 0, false, &mut out), 2);
     }
