@@ -220,12 +220,18 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRow>, SimError> {
         let span = want / rate.max(1e-9);
         let (c0, ev0) = (e.counters().collisions, e.counters().events);
         let mut t_sum = 0.0;
-        let pieces = 10;
+        let step = span / 10.0;
         let cpu0 = thread_cpu_seconds();
         let wall = Instant::now();
-        for k in 1..=pieces {
-            e.run_until(t_eq + span * k as f64 / pieces as f64, &mut NullObserver)?;
+        // Ten pieces of the estimated span, more if the rate was overestimated.
+        let mut pieces = 0u32;
+        while pieces < 10 || ((e.counters().collisions - c0) as f64) < want {
+            pieces += 1;
+            e.run_until(t_eq + step * pieces as f64, &mut NullObserver)?;
             t_sum += e.energies().0 / case.n as f64;
+            if pieces >= 1000 {
+                break;
+            }
         }
         let seconds = wall.elapsed().as_secs_f64();
         let cpu_seconds = match (cpu0, thread_cpu_seconds()) {

@@ -491,7 +491,10 @@ impl Engine {
     /// Positions and velocities of all disks at the current time: `(x, z, vx, vz)` each.
     pub fn state_now(&self) -> Vec<(f64, f64, f64, f64)> {
         let c = &self.core;
-        c.slot.iter().map(|&k| c.disks[k as usize].at(c.t)).collect()
+        c.slot
+            .iter()
+            .map(|&k| c.disks[k as usize].at(c.t))
+            .collect()
     }
 
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with its neighbours now (0 if none).
@@ -510,7 +513,11 @@ impl Engine {
         let g = &self.core.grid;
         format!(
             "cell {:?} w {} h {} ncols {} nrows {}",
-            (self.core.meta[i].col, self.core.meta[i].row), g.w, g.h, g.ncols, g.nrows
+            (self.core.meta[i].col, self.core.meta[i].row),
+            g.w,
+            g.h,
+            g.ncols,
+            g.nrows
         )
     }
 

@@ -176,8 +176,7 @@ impl Grid {
 
     /// Heap bytes used by the grid.
     pub fn bytes(&self) -> usize {
-        self.cells.capacity() * std::mem::size_of::<Cell>()
-            + 4 * self.sky.capacity()
+        self.cells.capacity() * std::mem::size_of::<Cell>() + 4 * self.sky.capacity()
     }
 }
 

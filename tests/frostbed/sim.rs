@@ -624,3 +624,38 @@ fn example_scenes_are_valid() {
     }
     assert!(n >= 3);
 }
+
+#[test]
+fn bench_smoke_runs_and_reports() {
+    use frostbed::sim::bench::{format_table, run_bench, BenchCase, BenchConfig};
+    let cfg = BenchConfig {
+        cases: vec![BenchCase {
+            label: "smoke".into(),
+            n: 400,
+            mu: 40.0,
+            t_over_tc: 1.0,
+        }],
+        collisions_per_disk: 20.0,
+        min_collisions: 10_000,
+        equilibration: 4.0,
+        tc_star: None,
+        seed: 1,
+    };
+    let rows = run_bench(&cfg).unwrap();
+    assert_eq!(rows.len(), 1);
+    let r = &rows[0];
+    assert!(r.collisions >= 10_000 && r.collisions_per_second > 0.0);
+    assert!(r.engine_bytes_per_disk > 50.0 && r.engine_bytes_per_disk < 500.0);
+    assert!((r.tc_star - 2.68).abs() < 0.03);
+    assert!(format_table(&rows).contains("smoke"));
+}
+
+/// The full benchmark of issue 4 (minutes):
+/// `cargo test --release --test frostbed -- --ignored --nocapture bench_full`.
+#[test]
+#[ignore]
+fn bench_full() {
+    use frostbed::sim::bench::{format_table, run_bench, BenchConfig};
+    let rows = run_bench(&BenchConfig::default()).unwrap();
+    println!("{}", format_table(&rows));
+}
