@@ -170,6 +170,28 @@ impl Setup {
     }
 }
 
+/// Reused buffers of the neighbour scan (kept off the stack so they need no zeroing).
+#[derive(Debug, Clone)]
+pub(crate) struct Scratch {
+    pub cand: [u32; BLOCK],
+    pub hit_j: [u32; BLOCK],
+    pub hit_b: [f64; BLOCK],
+    pub hit_c: [f64; BLOCK],
+    pub hit_d: [f64; BLOCK],
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Scratch {
+            cand: [0; BLOCK],
+            hit_j: [0; BLOCK],
+            hit_b: [0.0; BLOCK],
+            hit_c: [0.0; BLOCK],
+            hit_d: [0.0; BLOCK],
+        }
+    }
+}
+
 /// Dynamic state shared by prediction and processing.
 #[derive(Debug, Clone)]
 pub(crate) struct Core {
@@ -187,6 +209,8 @@ pub(crate) struct Core {
     pub ids: Vec<u32>,
     /// Internal slot of each external id.
     pub slot: Vec<u32>,
+    /// Neighbour-scan buffers.
+    pub scratch: Box<Scratch>,
 }
 
 impl Core {
@@ -267,8 +291,8 @@ impl Core {
             }
         }
         // Pairs in the 3 x 3 block of cells (and the sky near the top).
-        let mut cand = [0u32; BLOCK];
-        let k = grid.gather(col, row, s.periodic, &mut cand);
+        let k = grid.gather(col, row, s.periodic, &mut self.scratch.cand);
+        let cand = self.scratch.cand;
         let disks = &self.disks;
         let (periodic, l, half_l) = (s.periodic, s.l, s.half_l);
         let scan = |j: u32, best: &mut f64, partner: &mut u32| {
@@ -293,8 +317,52 @@ impl Core {
             *partner = if better { j } else { *partner };
         };
         let mut best_pair = best;
+        // Grid candidates in two passes: first the cheap, branch-free test of which pairs
+        // approach and will touch (compacting those into a short list), then the square
+        // root and division for those alone. Whether a pair hits is unpredictable, so this
+        // avoids most branch mispredictions without paying a root for every candidate.
+        let Scratch {
+            cand: _,
+            hit_j,
+            hit_b,
+            hit_c,
+            hit_d,
+        } = &mut *self.scratch;
+        let mut nh = 0usize;
         for &j in &cand[..k] {
-            scan(j, &mut best_pair, &mut partner);
+            let dj = &disks[j as usize];
+            let dt = now - dj.t;
+            let xj = dj.x + dj.vx * dt;
+            let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
+            let vzj = dj.vz - dt;
+            let mut dx = x - xj;
+            if periodic {
+                dx = if dx > half_l {
+                    dx - l
+                } else if dx < -half_l {
+                    dx + l
+                } else {
+                    dx
+                };
+            }
+            let (dz, dvx, dvz) = (z - zj, vx - dj.vx, vz - vzj);
+            let b = dx * dvx + dz * dvz;
+            let v2 = dvx * dvx + dvz * dvz;
+            let c = dx * dx + dz * dz - 1.0;
+            let disc = b * b - v2 * c;
+            let hit = (b < 0.0) & (disc >= 0.0) & (j as usize != i);
+            hit_j[nh] = j;
+            hit_b[nh] = b;
+            hit_c[nh] = c;
+            hit_d[nh] = disc;
+            nh += hit as usize;
+        }
+        for h in 0..nh {
+            // Same formula as `pair_time`.
+            let t = (hit_c[h] / (hit_d[h].sqrt() - hit_b[h])).max(0.0);
+            let better = t < best_pair;
+            best_pair = if better { t } else { best_pair };
+            partner = if better { hit_j[h] } else { partner };
         }
         for &j in grid.sky_near(row) {
             scan(j, &mut best_pair, &mut partner);

@@ -212,6 +212,7 @@ impl Engine {
             counters: cp.counters,
             ids: (0..n as u32).collect(),
             slot: (0..n as u32).collect(),
+            scratch: Box::default(),
         };
         let mut e = Engine {
             params: p,
