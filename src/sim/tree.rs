@@ -46,11 +46,12 @@ impl EventTree {
 
     #[inline]
     fn pick(a: Node, b: Node) -> Node {
-        // Ties go to the left (lower index): deterministic.
-        if b.t < a.t {
-            b
-        } else {
-            a
+        // Ties go to the left (lower index): deterministic. Written as two scalar selects
+        // (conditional moves): which child wins is unpredictable.
+        let right = b.t < a.t;
+        Node {
+            t: if right { b.t } else { a.t },
+            i: if right { b.i } else { a.i },
         }
     }
 
