@@ -283,9 +283,21 @@ impl Engine {
         }
     }
 
-    fn n_samples(&self) -> u64 {
+    /// Number of samples the whole run delivers.
+    pub fn n_samples(&self) -> u64 {
         let span = self.params.t_end() - self.sample_start();
         (span / self.params.sample_interval * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1
+    }
+
+    /// Time of sample `k` (`sqrt(D/g)`), `k < n_samples()`.
+    pub fn sample_time(&self, k: u64) -> f64 {
+        self.sample_start() + k as f64 * self.params.sample_interval
+    }
+
+    /// Index of the next sample to be delivered (after a restore: the first one the resumed
+    /// run delivers; samples at the checkpoint time itself were delivered before it).
+    pub fn next_sample_index(&self) -> u64 {
+        self.schedule.sample
     }
 
     fn next_sample_time(&self) -> f64 {
