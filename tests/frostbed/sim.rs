@@ -659,3 +659,78 @@ fn bench_full() {
     let rows = run_bench(&BenchConfig::default()).unwrap();
     println!("{}", format_table(&rows));
 }
+
+#[test]
+fn no_overlap_after_any_event_rough_elastic_ceiling_random_start() {
+    let sc = scene(
+        r#"
+seed = 12
+[system]
+n = 500
+width = 20
+[boundary]
+ceiling = { height = 45.0, restitution = 1.0 }
+[particles]
+tangential_restitution = 1.0
+[initial]
+placement = "random"
+temperature = 4.0
+[run]
+production = 60
+sample_interval = 1
+"#,
+    );
+    let (w, e) = watch(&sc);
+    assert!(w.events > 300_000, "{}", w.events);
+    assert!(w.worst <= 1e-9, "overlap {:e}", w.worst);
+    assert!(e.counters().ceiling > 100, "{:?}", e.counters());
+    assert!(w.z_max <= 45.0 - 0.5 + 1e-9);
+}
+
+#[test]
+fn thermostat_acts_in_equilibration_only() {
+    let sc = scene(
+        r#"
+seed = 13
+[system]
+n = 400
+mu = 20
+[initial]
+temperature = 0.5
+[thermostat]
+temperature = 3.0
+interval = 0.7
+[run]
+equilibration = 20
+production = 30
+sample_interval = 0.5
+[record]
+equilibration = true
+snapshots = false
+"#,
+    );
+    let (_, rec) = run_recorded(&sc);
+    let eq: Vec<&Summary> = rec.summaries.iter().filter(|s| s.t < 20.0).collect();
+    let prod: Vec<&Summary> = rec.summaries.iter().filter(|s| s.t >= 20.0).collect();
+    // Equilibration: total energy is pumped up from the 0.5 burst towards T = 3.
+    let e_first = total_energy(eq[0]);
+    let e_last = total_energy(eq[eq.len() - 1]);
+    assert!(e_last > 1.5 * e_first, "{e_first} -> {e_last}");
+    // Late in equilibration the thermostat holds T near its target (rescaled to exactly 3
+    // every 0.7 time units; in between T relaxes by exchange with potential energy).
+    let late: Vec<f64> = eq
+        .iter()
+        .filter(|s| s.t > 15.0)
+        .map(|s| s.temperature)
+        .collect();
+    let t_late = late.iter().sum::<f64>() / late.len() as f64;
+    assert!(
+        (t_late / 3.0 - 1.0).abs() < 0.1,
+        "T late in equilibration {t_late}"
+    );
+    // Production: no thermostat, energy conserved.
+    let e0 = total_energy(prod[0]);
+    for s in &prod {
+        assert!(((total_energy(s) - e0) / e0).abs() < 1e-10, "t = {}", s.t);
+    }
+}
