@@ -360,9 +360,10 @@ impl Core {
         for h in 0..nh {
             // Same formula as `pair_time`.
             let t = (hit_c[h] / (hit_d[h].sqrt() - hit_b[h])).max(0.0);
-            let better = t < best_pair;
-            best_pair = if better { t } else { best_pair };
-            partner = if better { hit_j[h] } else { partner };
+            // Select by mask and `min` so the compiler cannot turn it into a branch.
+            let mask = ((t < best_pair) as u32).wrapping_neg();
+            partner = (hit_j[h] & mask) | (partner & !mask);
+            best_pair = best_pair.min(t);
         }
         for &j in grid.sky_near(row) {
             scan(j, &mut best_pair, &mut partner);
