@@ -13,7 +13,7 @@
 //! - [`scene`]: the TOML scene and its reduced form [`SimParams`];
 //! - [`Engine`]: construction, [`Engine::run`], observables, exact [`Checkpoint`]s;
 //! - [`observer`]: the [`Observer`] trait through which all output leaves the engine;
-//! - [`bench`]: the collisions-per-second benchmark;
+//! - [`mod@bench`]: the collisions-per-second benchmark;
 //! - internal: `kernels` (free flight, stable roots, collision rules), `dynamics`
 //!   (prediction and processing), `tree` (event queue), `grid` (cell lists), `init`, `rng`.
 //!
