@@ -619,6 +619,10 @@ fn example_scenes_are_valid() {
             let text = std::fs::read_to_string(&path).unwrap();
             let sc = Scene::from_toml(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
             sc.to_params().unwrap_or_else(|e| panic!("{path:?}: {e}"));
+            // The initial state builds and a short stretch runs without overlap.
+            let mut e = Engine::new(&sc).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+            e.run_until(0.5, &mut NullObserver).unwrap();
+            assert!(e.max_overlap() <= 1e-9, "{path:?}");
             n += 1;
         }
     }
