@@ -186,6 +186,31 @@ impl Engine {
             return bad("disks are not synchronised to the checkpoint time");
         }
         let grid = Grid::new(n, p.width, init::grid_height(&p));
+        // Disks must be finite, inside the box and not crowd a cell (which only overlapping
+        // disks can): a corrupt checkpoint is an error here, not a panic later.
+        let z_top = p.ceiling.map_or(f64::INFINITY, |c| c.0 - 0.5);
+        let mut fill = std::collections::HashMap::new();
+        for (k, d) in cp.disks.iter().enumerate() {
+            let finite = [d.x, d.z, d.vx, d.vz].iter().all(|v| v.is_finite());
+            if !finite
+                || d.z < 0.5 - 1e-6
+                || d.z > z_top + 1e-6
+                || d.x < -1e-6
+                || d.x > p.width + 1e-6
+            {
+                return Err(SimError::Checkpoint(format!(
+                    "disk {k} is outside the bed or not finite"
+                )));
+            }
+            let cell = grid.locate(d.x, d.z);
+            if cell.1 < grid.nrows {
+                let c = fill.entry(cell).or_insert(0usize);
+                *c += 1;
+                if *c > super::grid::SLOTS {
+                    return Err(SimError::Checkpoint(format!("disks overlap near disk {k}")));
+                }
+            }
+        }
         let core = Core {
             s: Setup::new(&p),
             disks: cp.disks,

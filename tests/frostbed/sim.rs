@@ -607,6 +607,13 @@ fn summary_only_and_omega_recording() {
     assert!(e.checkpoint().is_ok());
     e.run_until(0.7, &mut NullObserver).unwrap();
     assert!(e.checkpoint().is_err());
+    // A corrupt checkpoint (five disks piled on one spot) is refused with an error.
+    let mut cp = Engine::new(&sc2).unwrap().checkpoint().unwrap();
+    for k in 0..5 {
+        cp.disks[k].x = 2.2;
+        cp.disks[k].z = 3.3;
+    }
+    assert!(Engine::from_checkpoint(cp).is_err());
 }
 
 #[test]
