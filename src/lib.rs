@@ -7,9 +7,10 @@
 //! - [`eos`]: equation-of-state models `Z(nu)` (Luding's global EOS by default);
 //! - [`profile`]: the exact hydrostatic density profile `nu(z)` for a bed of `mu` layers;
 //! - [`theory`]: `T_c`, `h0`, `zeta_f(T)` and its slope;
-//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
+//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
+//! - [`sim`]: the event-driven MD engine (scenes, engine, observer trait, checkpoints, benchmark).
 //!
-//! The physics core (`eos`, `profile`, `theory`) has no storage or CLI dependencies.
+//! The physics core (`eos`, `profile`, `theory`, `sim`) has no storage or CLI dependencies.
 //!
 //! ## References
 //! - A. E. Koser and P. V. Quinn, arXiv:1011.5213; Physica A 674, 130637 (2025).
