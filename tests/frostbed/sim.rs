@@ -745,3 +745,25 @@ snapshots = false
         assert!(((total_energy(s) - e0) / e0).abs() < 1e-10, "t = {}", s.t);
     }
 }
+
+#[test]
+fn running_in_pieces_gives_the_same_trajectory() {
+    let sc = scene(
+        "seed = 5\n[system]\nn = 300\nmu = 15\n[initial]\ntemperature = 2.0\n\
+         [driving]\nkick_interval = 0.3\nkick_width = 0.4\n[particles]\nrestitution = 0.95\ntc = 1e-4\n\
+         [run]\nequilibration = 2\nproduction = 10\nsample_interval = 0.5\ncheckpoint_interval = 3\n",
+    );
+    let (_, whole) = run_recorded(&sc);
+    let mut e = Engine::new(&sc).unwrap();
+    let mut rec = Recorder::default();
+    let mut t = 0.0;
+    while !e.finished() {
+        t += 0.37;
+        e.run_until(t, &mut rec).unwrap();
+    }
+    assert_eq!(
+        digest(&whole.snapshots, &whole.summaries),
+        digest(&rec.snapshots, &rec.summaries)
+    );
+    assert_eq!(whole.snapshots.len(), rec.snapshots.len());
+}
