@@ -1,6 +1,7 @@
 //! The one integration-test binary (one link, shared helpers). Topic modules below.
 
 mod common;
+mod sim;
 mod theory_cli;
 mod theory_extremes;
 mod theory_pressures;

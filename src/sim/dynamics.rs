@@ -1,0 +1,706 @@
+//! The event-driven core: particle state with delayed update, event prediction and event
+//! processing.
+//!
+//! Every disk carries its state `(x, z, vx, vz)` at its own local time `t` and is advanced
+//! (exact parabola, `g = 1` along `-z`) only when it takes part in an event; this is the
+//! delayed-state-update scheme of B. D. Lubachevsky, J. Comput. Phys. 94, 255 (1991). Each
+//! disk owns one pending event (its earliest), kept in a tournament tree
+//! ([`super::tree::EventTree`]). A pair event records the partner's collision counter at
+//! prediction time; if the partner has collided (or been kicked) since, the event is stale
+//! and the owner is simply re-predicted. Cell crossings change no trajectory and therefore
+//! do not bump the counter.
+//!
+//! Collisions: normal restitution `eps` (tangential `beta` for rough disks), with the TC
+//! model of S. Luding and S. McNamara, Granular Matter 1, 113 (1998): a collision is elastic
+//! if either partner collided (with a disk or a boundary) less than `t_c` ago. The same rule
+//! applies to floor, wall and ceiling contacts, which is what stops a disk resting on an
+//! inelastic floor from bouncing infinitely often: once its bounces are shorter than `t_c`
+//! they become elastic. As a last round-off guard a floor bounce never leaves a disk with
+//! `vz <= 0`; it gets `vz = 1e-300` instead.
+//!
+//! Overlap safety: a pair that is (by round-off) overlapping and approaching collides at
+//! once; a "collision" whose partners turn out not to approach changes no velocity.
+
+use serde::{Deserialize, Serialize};
+
+use super::grid::{Grid, BLOCK};
+use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
+use super::rng::Rng;
+use super::scene::{Sides, SimParams};
+use super::tree::EventTree;
+
+/// State of one disk at its local time: position (`D`), velocity (`sqrt(g D)`), time
+/// (`sqrt(D/g)`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Disk {
+    /// Horizontal position of the centre (`D`), in `[0, L]` up to round-off.
+    pub x: f64,
+    /// Height of the centre above the floor (`D`), at least `1/2`.
+    pub z: f64,
+    /// Horizontal velocity (`sqrt(g D)`).
+    pub vx: f64,
+    /// Vertical velocity (`sqrt(g D)`).
+    pub vz: f64,
+    /// Local time at which this state holds (`sqrt(D/g)`).
+    pub t: f64,
+}
+
+impl Disk {
+    /// Position and velocity at time `t` (`sqrt(D/g)`), without changing the disk.
+    #[inline(always)]
+    pub fn at(&self, t: f64) -> (f64, f64, f64, f64) {
+        fly(self.x, self.z, self.vx, self.vz, t - self.t)
+    }
+}
+
+/// Kind of a per-disk event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum EventKind {
+    /// Nothing scheduled.
+    None,
+    /// Disk–disk collision.
+    Pair,
+    /// Bounce on the floor.
+    Floor,
+    /// Bounce on the ceiling.
+    Ceiling,
+    /// Bounce on the left wall.
+    WallLeft,
+    /// Bounce on the right wall.
+    WallRight,
+    /// Crossing into the cell on the left.
+    CellLeft,
+    /// Crossing into the cell on the right.
+    CellRight,
+    /// Crossing into the cell below.
+    CellDown,
+    /// Crossing into the cell above.
+    CellUp,
+    /// White-noise kick.
+    Kick,
+    /// A stale pair event (partner changed since prediction); the owner was re-predicted.
+    Stale,
+}
+
+/// Per-disk bookkeeping, packed into 32 bytes so that one cache line serves an event: the
+/// pending event (kind, partner and the partner's counter at prediction), the collision
+/// counter, the time of the last collision (TC model) and the cell.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Meta {
+    pub t_last: f64,
+    pub partner: u32,
+    pub pcount: u32,
+    pub count: u32,
+    pub col: u32,
+    pub row: u32,
+    pub kind: EventKind,
+}
+
+/// What one processed event was (for observers that watch every event).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventInfo {
+    /// Event time (`sqrt(D/g)`).
+    pub t: f64,
+    /// Kind.
+    pub kind: EventKind,
+    /// The disk that owned the event.
+    pub i: usize,
+    /// The partner of a pair collision.
+    pub j: Option<usize>,
+}
+
+/// Running counts of events.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    /// All processed events, stale ones included.
+    pub events: u64,
+    /// Disk–disk collisions.
+    pub collisions: u64,
+    /// Floor bounces.
+    pub floor: u64,
+    /// Side-wall bounces.
+    pub walls: u64,
+    /// Ceiling bounces.
+    pub ceiling: u64,
+    /// Kicks.
+    pub kicks: u64,
+    /// Cell crossings.
+    pub cell_crossings: u64,
+    /// Stale pair events.
+    pub stale: u64,
+}
+
+/// Constants derived from the parameters, copied for the hot loop.
+#[derive(Debug, Clone)]
+pub(crate) struct Setup {
+    pub l: f64,
+    pub half_l: f64,
+    pub periodic: bool,
+    pub x_lo: f64,
+    pub x_hi: f64,
+    pub z_ceil: f64,
+    pub eps: f64,
+    pub eps_floor: f64,
+    pub eps_wall: f64,
+    pub eps_ceil: f64,
+    pub tc: f64,
+    pub beta: Option<f64>,
+    pub kick: Option<(f64, f64)>,
+}
+
+impl Setup {
+    pub fn new(p: &SimParams) -> Self {
+        let periodic = p.sides == Sides::Periodic;
+        Setup {
+            l: p.width,
+            half_l: 0.5 * p.width,
+            periodic,
+            x_lo: 0.5,
+            x_hi: p.width - 0.5,
+            z_ceil: p.ceiling.map_or(f64::INFINITY, |c| c.0 - 0.5),
+            eps: p.restitution,
+            eps_floor: p.floor_restitution,
+            eps_wall: p.wall_restitution,
+            eps_ceil: p.ceiling.map_or(1.0, |c| c.1),
+            tc: p.tc,
+            beta: p.beta,
+            kick: p.driving,
+        }
+    }
+}
+
+/// Reused buffers of the neighbour scan (kept off the stack so they need no zeroing).
+#[derive(Debug, Clone)]
+pub(crate) struct Scratch {
+    pub cand: [u32; BLOCK],
+    pub hit_j: [u32; BLOCK],
+    pub hit_b: [f64; BLOCK],
+    pub hit_c: [f64; BLOCK],
+    pub hit_d: [f64; BLOCK],
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Scratch {
+            cand: [0; BLOCK],
+            hit_j: [0; BLOCK],
+            hit_b: [0.0; BLOCK],
+            hit_c: [0.0; BLOCK],
+            hit_d: [0.0; BLOCK],
+        }
+    }
+}
+
+/// Dynamic state shared by prediction and processing.
+#[derive(Debug, Clone)]
+pub(crate) struct Core {
+    pub s: Setup,
+    pub disks: Vec<Disk>,
+    pub meta: Vec<Meta>,
+    pub omega: Option<Vec<f64>>,
+    pub next_kick: Option<Vec<f64>>,
+    pub tree: EventTree,
+    pub grid: Grid,
+    pub rng: Rng,
+    pub t: f64,
+    pub counters: Counters,
+    /// External id of each internal slot (internal order is spatial, see `synchronise`).
+    pub ids: Vec<u32>,
+    /// Internal slot of each external id.
+    pub slot: Vec<u32>,
+    /// Neighbour-scan buffers.
+    pub scratch: Box<Scratch>,
+}
+
+impl Core {
+    /// Advance disk `i` to time `t` (stored).
+    #[inline(always)]
+    fn advance(&mut self, i: usize, t: f64) {
+        let d = &mut self.disks[i];
+        let (x, z, vx, vz) = d.at(t);
+        *d = Disk { x, z, vx, vz, t };
+    }
+
+    /// Predict disk `i`'s earliest event from time `self.t` and enter it in the tree.
+    pub fn predict(&mut self, i: usize) {
+        let now = self.t;
+        let s = &self.s;
+        let (x, z, vx, vz) = self.disks[i].at(now);
+        let grid = &self.grid;
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
+
+        // Down: from row 0 the floor, from higher rows the crossing into the row below,
+        // which always comes first (the floor lies inside row 0). Gravity guarantees it.
+        let (mut best, mut kind) = if row == 0 {
+            (fall_time(z - 0.5, vz), EventKind::Floor)
+        } else {
+            (fall_time(z - row as f64 * grid.h, vz), EventKind::CellDown)
+        };
+        let mut partner = 0u32;
+        let mut pcount = 0u32;
+        // Up: the ceiling if it lies below the top of this row, else the crossing up (from
+        // the top grid row into the sky; the sky has no top).
+        let top = if row < grid.nrows {
+            (row + 1) as f64 * grid.h
+        } else {
+            f64::INFINITY
+        };
+        if s.z_ceil < top {
+            let t = rise_time(s.z_ceil - z, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::Ceiling;
+            }
+        } else if row < grid.nrows {
+            let t = rise_time(top - z, vz);
+            if t < best {
+                best = t;
+                kind = EventKind::CellUp;
+            }
+        }
+        // Horizontal: walls or cell crossings.
+        if vx > 0.0 {
+            let (t, k) = if !s.periodic && col + 1 == grid.ncols {
+                ((s.x_hi - x) / vx, EventKind::WallRight)
+            } else {
+                (((col + 1) as f64 * grid.w - x) / vx, EventKind::CellRight)
+            };
+            let t = t.max(0.0);
+            if t < best {
+                best = t;
+                kind = k;
+            }
+        } else if vx < 0.0 {
+            let (t, k) = if !s.periodic && col == 0 {
+                ((s.x_lo - x) / vx, EventKind::WallLeft)
+            } else {
+                ((col as f64 * grid.w - x) / vx, EventKind::CellLeft)
+            };
+            let t = t.max(0.0);
+            if t < best {
+                best = t;
+                kind = k;
+            }
+        }
+        if let Some(nk) = &self.next_kick {
+            let t = (nk[i] - now).max(0.0);
+            if t < best {
+                best = t;
+                kind = EventKind::Kick;
+            }
+        }
+        // Pairs in the 3 x 3 block of cells (and the sky near the top).
+        let k = grid.gather(col, row, s.periodic, &mut self.scratch.cand);
+        let cand = self.scratch.cand;
+        let disks = &self.disks;
+        let (periodic, l, half_l) = (s.periodic, s.l, s.half_l);
+        let scan = |j: u32, best: &mut f64, partner: &mut u32| {
+            let ju = j as usize;
+            let dj = &disks[ju];
+            let dt = now - dj.t;
+            let xj = dj.x + dj.vx * dt;
+            let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
+            let vzj = dj.vz - dt;
+            let mut dx = x - xj;
+            if periodic {
+                if dx > half_l {
+                    dx -= l;
+                } else if dx < -half_l {
+                    dx += l;
+                }
+            }
+            let t = pair_time(dx, z - zj, vx - dj.vx, vz - vzj);
+            // Branch-free select: whether a candidate wins is unpredictable.
+            let better = (t < *best) & (ju != i);
+            *best = if better { t } else { *best };
+            *partner = if better { j } else { *partner };
+        };
+        let mut best_pair = best;
+        // Grid candidates in two passes: first the cheap, branch-free test of which pairs
+        // approach and will touch (compacting those into a short list), then the square
+        // root and division for those alone. Whether a pair hits is unpredictable, so this
+        // avoids most branch mispredictions without paying a root for every candidate.
+        let Scratch {
+            cand: _,
+            hit_j,
+            hit_b,
+            hit_c,
+            hit_d,
+        } = &mut *self.scratch;
+        let mut nh = 0usize;
+        for &j in &cand[..k] {
+            let dj = &disks[j as usize];
+            let dt = now - dj.t;
+            let xj = dj.x + dj.vx * dt;
+            let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
+            let vzj = dj.vz - dt;
+            let mut dx = x - xj;
+            if periodic {
+                dx = if dx > half_l {
+                    dx - l
+                } else if dx < -half_l {
+                    dx + l
+                } else {
+                    dx
+                };
+            }
+            let (dz, dvx, dvz) = (z - zj, vx - dj.vx, vz - vzj);
+            let b = dx * dvx + dz * dvz;
+            let v2 = dvx * dvx + dvz * dvz;
+            let c = dx * dx + dz * dz - 1.0;
+            let disc = b * b - v2 * c;
+            let hit = (b < 0.0) & (disc >= 0.0) & (j as usize != i);
+            hit_j[nh] = j;
+            hit_b[nh] = b;
+            hit_c[nh] = c;
+            hit_d[nh] = disc;
+            nh += hit as usize;
+        }
+        for h in 0..nh {
+            // Same formula as `pair_time`.
+            let t = (hit_c[h] / (hit_d[h].sqrt() - hit_b[h])).max(0.0);
+            // Select by mask and `min` so the compiler cannot turn it into a branch.
+            let mask = ((t < best_pair) as u32).wrapping_neg();
+            partner = (hit_j[h] & mask) | (partner & !mask);
+            best_pair = best_pair.min(t);
+        }
+        for &j in grid.sky_near(row) {
+            scan(j, &mut best_pair, &mut partner);
+        }
+        if best_pair < best {
+            best = best_pair;
+            kind = EventKind::Pair;
+        }
+        if kind == EventKind::Pair {
+            pcount = self.meta[partner as usize].count;
+        }
+        let te = now + best;
+        let m = &mut self.meta[i];
+        m.partner = partner;
+        m.pcount = pcount;
+        m.kind = kind;
+        self.tree.update(i, te);
+    }
+
+    /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
+    #[inline(always)]
+    fn tc_eps(&self, e: f64, i: usize, t: f64) -> f64 {
+        if e < 1.0 && t - self.meta[i].t_last < self.s.tc {
+            1.0
+        } else {
+            e
+        }
+    }
+
+    fn pair_collision(&mut self, i: usize, j: usize, t: f64) -> bool {
+        self.advance(i, t);
+        self.advance(j, t);
+        let (di, dj) = (self.disks[i], self.disks[j]);
+        let mut dx = di.x - dj.x;
+        if self.s.periodic {
+            if dx > self.s.half_l {
+                dx -= self.s.l;
+            } else if dx < -self.s.half_l {
+                dx += self.s.l;
+            }
+        }
+        let dz = di.z - dj.z;
+        let r = (dx * dx + dz * dz).sqrt();
+        let (nx, nz) = (dx / r, dz / r);
+        let mut e = self.s.eps;
+        if e < 1.0 && (t - self.meta[i].t_last < self.s.tc || t - self.meta[j].t_last < self.s.tc) {
+            e = 1.0;
+        }
+        let spin = match (&self.omega, self.s.beta) {
+            (Some(w), Some(beta)) => Some((w[i], w[j], beta)),
+            _ => None,
+        };
+        let Some(imp) = collide(nx, nz, di.vx - dj.vx, di.vz - dj.vz, e, spin) else {
+            return false;
+        };
+        let (a, b) = (&mut self.disks[i], imp);
+        a.vx += b.dvx;
+        a.vz += b.dvz;
+        let c = &mut self.disks[j];
+        c.vx -= b.dvx;
+        c.vz -= b.dvz;
+        if let Some(w) = &mut self.omega {
+            w[i] += imp.dw_i;
+            w[j] += imp.dw_j;
+        }
+        for k in [i, j] {
+            let m = &mut self.meta[k];
+            m.count = m.count.wrapping_add(1);
+            m.t_last = t;
+        }
+        true
+    }
+
+    fn bounce(&mut self, i: usize, t: f64, kind: EventKind) {
+        self.advance(i, t);
+        let e = match kind {
+            EventKind::Floor => self.s.eps_floor,
+            EventKind::Ceiling => self.s.eps_ceil,
+            _ => self.s.eps_wall,
+        };
+        let e = self.tc_eps(e, i, t);
+        let (x_lo, x_hi, z_ceil) = (self.s.x_lo, self.s.x_hi, self.s.z_ceil);
+        let d = &mut self.disks[i];
+        let hit = match kind {
+            EventKind::Floor => {
+                d.z = d.z.max(0.5);
+                let hit = d.vz < 0.0;
+                if hit {
+                    d.vz *= -e;
+                }
+                if d.vz <= 0.0 {
+                    d.vz = 1e-300;
+                }
+                hit
+            }
+            EventKind::Ceiling => {
+                d.z = d.z.min(z_ceil);
+                let hit = d.vz > 0.0;
+                if hit {
+                    d.vz *= -e;
+                }
+                hit
+            }
+            EventKind::WallLeft => {
+                d.x = d.x.max(x_lo);
+                let hit = d.vx < 0.0;
+                if hit {
+                    d.vx *= -e;
+                }
+                hit
+            }
+            _ => {
+                d.x = d.x.min(x_hi);
+                let hit = d.vx > 0.0;
+                if hit {
+                    d.vx *= -e;
+                }
+                hit
+            }
+        };
+        if hit {
+            let m = &mut self.meta[i];
+            m.count = m.count.wrapping_add(1);
+            m.t_last = t;
+            match kind {
+                EventKind::Floor => self.counters.floor += 1,
+                EventKind::Ceiling => self.counters.ceiling += 1,
+                _ => self.counters.walls += 1,
+            }
+        }
+    }
+
+    fn cross(&mut self, i: usize, kind: EventKind) {
+        let from = (self.meta[i].col, self.meta[i].row);
+        let (mut col, mut row) = from;
+        let ncols = self.grid.ncols;
+        match kind {
+            EventKind::CellRight => {
+                if col + 1 == ncols {
+                    col = 0;
+                    self.disks[i].x -= self.s.l;
+                } else {
+                    col += 1;
+                }
+            }
+            EventKind::CellLeft => {
+                if col == 0 {
+                    col = ncols - 1;
+                    self.disks[i].x += self.s.l;
+                } else {
+                    col -= 1;
+                }
+            }
+            EventKind::CellUp => row += 1,
+            _ => row -= 1,
+        }
+        self.grid.relocate(i, from, (col, row));
+        self.meta[i].col = col;
+        self.meta[i].row = row;
+        self.counters.cell_crossings += 1;
+    }
+
+    fn kick(&mut self, i: usize, t: f64) {
+        self.advance(i, t);
+        let (interval, width) = self.s.kick.expect("kick event without driving");
+        let (a, b) = self.rng.normal_pair();
+        let d = &mut self.disks[i];
+        d.vx += width * a;
+        d.vz += width * b;
+        if let Some(nk) = &mut self.next_kick {
+            nk[i] += interval;
+        }
+        self.meta[i].count = self.meta[i].count.wrapping_add(1);
+        self.counters.kicks += 1;
+    }
+
+    /// Time of the earliest pending disk event.
+    #[inline(always)]
+    pub fn next_event_time(&self) -> f64 {
+        self.tree.min().0
+    }
+
+    /// Process the earliest disk event.
+    #[inline]
+    pub fn step(&mut self) -> EventInfo {
+        let (t, i) = self.tree.min();
+        self.t = t;
+        let ev = self.meta[i];
+        self.counters.events += 1;
+        let mut info = EventInfo {
+            t,
+            kind: ev.kind,
+            i,
+            j: None,
+        };
+        match ev.kind {
+            EventKind::Pair => {
+                let j = ev.partner as usize;
+                if self.meta[j].count != ev.pcount {
+                    self.counters.stale += 1;
+                    info.kind = EventKind::Stale;
+                    self.predict(i);
+                } else {
+                    if self.pair_collision(i, j, t) {
+                        self.counters.collisions += 1;
+                    }
+                    info.j = Some(j);
+                    self.predict(i);
+                    self.predict(j);
+                }
+            }
+            EventKind::Floor | EventKind::Ceiling | EventKind::WallLeft | EventKind::WallRight => {
+                self.bounce(i, t, ev.kind);
+                self.predict(i);
+            }
+            EventKind::CellLeft
+            | EventKind::CellRight
+            | EventKind::CellDown
+            | EventKind::CellUp => {
+                self.cross(i, ev.kind);
+                self.predict(i);
+            }
+            EventKind::Kick => {
+                self.kick(i, t);
+                self.predict(i);
+            }
+            EventKind::None | EventKind::Stale => {
+                self.predict(i);
+            }
+        }
+        info
+    }
+
+    /// Advance every disk to `self.t`, fold `x` back into `[0, L)` (periodic), rebuild the
+    /// cell lists from the positions (in index order) and re-predict every disk. The result
+    /// depends on the disk states alone, which is what makes checkpoints exact.
+    pub fn synchronise(&mut self) {
+        let t = self.t;
+        let (l, periodic) = (self.s.l, self.s.periodic);
+        for d in &mut self.disks {
+            let (mut x, z, vx, vz) = d.at(t);
+            if periodic {
+                if x >= l {
+                    x -= l;
+                } else if x < 0.0 {
+                    x += l;
+                }
+                if x >= l {
+                    x = 0.0;
+                }
+            }
+            *d = Disk { x, z, vx, vz, t };
+        }
+        self.sort_spatially();
+        let cells: Vec<(u32, u32)> = self
+            .disks
+            .iter()
+            .map(|d| self.grid.locate(d.x, d.z))
+            .collect();
+        for (m, &(c, r)) in self.meta.iter_mut().zip(&cells) {
+            m.col = c;
+            m.row = r;
+        }
+        self.grid.rebuild(&cells);
+        for i in 0..self.disks.len() {
+            self.predict(i);
+        }
+    }
+
+    /// Reorder the internal slots by cell (column-major, then height cell, then external
+    /// id), so that neighbours sit close together in memory. The order depends on the
+    /// states alone, never on history, so a restored run reorders identically.
+    fn sort_spatially(&mut self) {
+        let n = self.disks.len();
+        let mut keys: Vec<(u32, u32, u32, u32)> = (0..n)
+            .map(|k| {
+                let (c, r) = self.grid.locate(self.disks[k].x, self.disks[k].z);
+                (c, r, self.ids[k], k as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        let order: Vec<usize> = keys.iter().map(|k| k.3 as usize).collect();
+        fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            let new: Vec<T> = order.iter().map(|&k| v[k]).collect();
+            *v = new;
+        }
+        permute(&mut self.disks, &order);
+        permute(&mut self.meta, &order);
+        permute(&mut self.ids, &order);
+        if let Some(w) = &mut self.omega {
+            permute(w, &order);
+        }
+        if let Some(w) = &mut self.next_kick {
+            permute(w, &order);
+        }
+        for (k, &id) in self.ids.iter().enumerate() {
+            self.slot[id as usize] = k as u32;
+        }
+    }
+
+    /// Distance (`D`) of disk `i` outside its assigned cell at time `self.t`.
+    pub fn cell_error(&self, i: usize) -> f64 {
+        let (x, z, _, _) = self.disks[i].at(self.t);
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
+        let g = &self.grid;
+        let (x0, x1) = (col as f64 * g.w, (col + 1) as f64 * g.w);
+        let z0 = row as f64 * g.h;
+        let z1 = if row >= g.nrows {
+            f64::INFINITY
+        } else {
+            (row + 1) as f64 * g.h
+        };
+        let z0 = if row == 0 { f64::NEG_INFINITY } else { z0 };
+        0.0f64.max(x0 - x).max(x - x1).max(z0 - z).max(z - z1)
+    }
+
+    /// Largest overlap `1 - r_ij` (`D`) of disk `i` with any neighbour at time `self.t`
+    /// (0 if none overlaps).
+    pub fn overlap_near(&self, i: usize) -> f64 {
+        let (x, z, _, _) = self.disks[i].at(self.t);
+        let (col, row) = (self.meta[i].col, self.meta[i].row);
+        let mut cand = [0u32; BLOCK];
+        let k = self.grid.gather(col, row, self.s.periodic, &mut cand);
+        let mut worst = 0.0f64;
+        for &j in cand[..k].iter().chain(self.grid.sky_near(row)) {
+            let ju = j as usize;
+            if ju == i {
+                continue;
+            }
+            let (xj, zj, _, _) = self.disks[ju].at(self.t);
+            let mut dx = x - xj;
+            if self.s.periodic {
+                dx -= self.s.l * (dx / self.s.l).round();
+            }
+            let dz = z - zj;
+            worst = worst.max(1.0 - (dx * dx + dz * dz).sqrt());
+        }
+        worst
+    }
+}
