@@ -28,6 +28,18 @@ pub struct BenchCmd {
 pub enum BenchWhat {
     /// Work-precision of profile solvers: Riemann sums, adaptive ODE, frostbed.
     Profile(ProfileBench),
+    /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5).
+    Sim(SimBench),
+}
+
+#[derive(Debug, Args)]
+pub struct SimBench {
+    /// A short run (fewer collisions per case, no N = 1e5) for smoke tests.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
 }
 
 #[derive(Debug, Args)]
@@ -52,7 +64,70 @@ pub struct ProfileBench {
 pub fn run(cmd: BenchCmd) -> Result<()> {
     match cmd.what {
         BenchWhat::Profile(b) => profile_bench(b),
+        BenchWhat::Sim(b) => sim_bench(b),
     }
+}
+
+fn sim_bench(b: SimBench) -> Result<()> {
+    use frostbed::sim::bench::{format_table, run_bench, BenchConfig};
+    let cfg = if b.quick {
+        BenchConfig::quick()
+    } else {
+        BenchConfig::default()
+    };
+    let rows = run_bench(&cfg)?;
+    match b.format {
+        Format::Table => {
+            let mut s = format_table(&rows);
+            let base = rows
+                .iter()
+                .find(|r| r.n == 1000 && (r.t_over_tc - 1.0).abs() < 1e-9);
+            if let (Some(b0), Some(big)) =
+                (base, rows.iter().filter(|r| r.n > 1000).max_by_key(|r| r.n))
+            {
+                s.push_str(&format!(
+                    "\ncost per collision at N = {} relative to N = 1000: {:.2}x (target <= 1.5x)\n",
+                    big.n,
+                    big.ns_per_collision / b0.ns_per_collision
+                ));
+            }
+            out(&s);
+        }
+        f => {
+            let mut t = Table::new(&[
+                "label",
+                "n",
+                "mu",
+                "t_over_tc",
+                "measured_t_over_tc",
+                "collisions",
+                "seconds",
+                "collisions_per_second",
+                "collisions_per_cpu_second",
+                "ns_per_collision",
+                "engine_bytes_per_disk",
+                "peak_rss_bytes",
+            ]);
+            for r in &rows {
+                t.push(vec![
+                    Value::from(r.label.clone()),
+                    Value::from(r.n),
+                    num(r.mu),
+                    num(r.t_over_tc),
+                    num(r.measured_t_over_tc),
+                    Value::from(r.collisions),
+                    num(r.seconds),
+                    num(r.collisions_per_second),
+                    num(r.collisions_per_cpu_second),
+                    num(r.ns_per_collision),
+                    num(r.engine_bytes_per_disk),
+                    r.peak_rss_bytes.map_or(Value::Null, Value::from),
+                ]);
+            }
+            emit(f, &[], Some(("rows", &t)));
+        }
+    }
+    Ok(())
 }
 
 struct Case {

@@ -10,9 +10,8 @@
 //!
 //! Temperatures are given relative to the critical temperature
 //! `T_c* = (pi/4) mu / (nu_th Z(nu_th))` at `nu_th = pi/4` (square packing), with Luding's
-//! global EOS `Z` (S. Luding, Phys. Rev. E 63, 042201 (2001); see
-//! `shared/notes/reading-the-seed.md`). `Z` is evaluated here by a private copy of the
-//! formula so that the engine does not depend on the EOS module; `T_c* ~ 2.68` for `mu = 40`.
+//! global EOS `Z` (S. Luding, Phys. Rev. E 63, 042201 (2001)), from [`crate::theory`];
+//! `T_c* ~ 2.68` for `mu = 40`.
 
 use std::time::Instant;
 
@@ -23,23 +22,15 @@ use super::scene::{
     UnitSystem,
 };
 
-/// Luding's global EOS `Z(nu)` (private copy; defaults of the seed notes).
-fn luding_z(nu: f64) -> f64 {
-    let g4 = (1.0 - 7.0 * nu / 16.0) / (1.0 - nu).powi(2)
-        - (nu.powi(3) / 16.0) / (8.0 * (1.0 - nu).powi(4));
-    let p4 = 2.0 * nu * g4;
-    let nu_max = std::f64::consts::PI / (2.0 * 3f64.sqrt());
-    let x = nu_max - nu;
-    let h = 1.0 - 0.04 * x + 3.25 * x.powi(3);
-    let p_dense = 2.0 * nu_max / x * h - 1.0;
-    let m = 1.0 / (1.0 + ((0.699 - nu) / 0.0111).exp());
-    1.0 + p4 + m * (p_dense - p4)
-}
-
-/// Reduced critical temperature `T_c* = (pi/4) mu / (nu_th Z(nu_th))`, `nu_th = pi/4`.
+/// Reduced critical temperature `T_c* = (pi/4) mu / (nu_th Z(nu_th))`, `nu_th = pi/4`,
+/// with Luding's global EOS at its default constants ([`crate::theory::Critical`]).
 pub fn critical_temperature(mu: f64) -> f64 {
-    let nu = std::f64::consts::FRAC_PI_4;
-    std::f64::consts::FRAC_PI_4 * mu / (nu * luding_z(nu))
+    crate::theory::Critical::new(
+        &crate::eos::Eos::default(),
+        mu,
+        crate::theory::NU_TH_DEFAULT,
+    )
+    .map_or(f64::NAN, |c| c.tc_reduced)
 }
 
 /// One benchmark case.

@@ -2,6 +2,7 @@
 
 mod common;
 mod sim;
+mod sim_profile;
 mod theory_cli;
 mod theory_extremes;
 mod theory_pressures;
