@@ -18,4 +18,5 @@
 pub mod eos;
 pub mod profile;
 pub mod theory;
+pub mod store;
 pub mod units;

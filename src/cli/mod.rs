@@ -5,7 +5,12 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod append;
+pub mod bench_store;
 pub mod output;
+pub mod query;
+pub mod runs;
+pub mod store_args;
 
 /// frostbed: vibrated hard-disk beds under gravity.
 #[derive(Debug, Parser)]
@@ -16,9 +21,23 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Append snapshot files (Parquet, CSV, LAMMPS dumps) to the store as runs.
+    Append(append::AppendArgs),
+    /// Run polars SQL over every table of the store.
+    Query(query::QueryArgs),
+    /// List the run catalog, or show one run.
+    Runs(runs::RunsArgs),
+    /// Benchmark the store (to become `bench store` once `bench` is merged).
+    BenchStore(bench_store::BenchStoreArgs),
+}
 
 /// Run the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Append(a) => append::run(a),
+        Command::Query(a) => query::run(a),
+        Command::Runs(a) => runs::run(a),
+        Command::BenchStore(a) => bench_store::run(a),
+    }
 }

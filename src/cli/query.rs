@@ -1,0 +1,173 @@
+//! `frostbed query "SQL"`: polars SQL over every table of the store, each registered
+//! by its name (`runs`, `snapshots`, `summary`, and stage tables as they appear).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use polars::prelude::{AnyValue, DataFrame, ParquetCompression, ParquetWriter};
+
+use super::store_args::StoreArgs;
+
+/// Output formats of a query.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Aligned text table.
+    Table,
+    /// CSV with a header.
+    Csv,
+    /// JSON array of row objects.
+    Json,
+    /// Parquet (zstd); needs --out.
+    Parquet,
+}
+
+/// Run a SQL query over the store.
+#[derive(Debug, Args)]
+pub struct QueryArgs {
+    /// The query, e.g. "SELECT run, count(*) AS n FROM snapshots GROUP BY run".
+    pub sql: String,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    /// Write to this file instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub store: StoreArgs,
+}
+
+fn cell(v: &AnyValue) -> String {
+    match v {
+        AnyValue::Null => String::new(),
+        AnyValue::String(s) => s.to_string(),
+        AnyValue::StringOwned(s) => s.to_string(),
+        AnyValue::Boolean(b) => b.to_string(),
+        AnyValue::Float64(f) => f.to_string(),
+        AnyValue::Float32(f) => f.to_string(),
+        AnyValue::Int64(i) => i.to_string(),
+        AnyValue::Int32(i) => i.to_string(),
+        AnyValue::UInt64(i) => i.to_string(),
+        AnyValue::UInt32(i) => i.to_string(),
+        other => other.to_string(),
+    }
+}
+
+fn json_value(v: &AnyValue) -> serde_json::Value {
+    use serde_json::Value;
+    match v {
+        AnyValue::Null => Value::Null,
+        AnyValue::Boolean(b) => Value::Bool(*b),
+        AnyValue::Float64(f) => serde_json::Number::from_f64(*f).map_or(Value::Null, Value::Number),
+        AnyValue::Float32(f) => serde_json::Number::from_f64(f64::from(*f)).map_or(Value::Null, Value::Number),
+        AnyValue::Int64(i) => Value::from(*i),
+        AnyValue::Int32(i) => Value::from(*i),
+        AnyValue::Int16(i) => Value::from(*i),
+        AnyValue::Int8(i) => Value::from(*i),
+        AnyValue::UInt64(i) => Value::from(*i),
+        AnyValue::UInt32(i) => Value::from(*i),
+        AnyValue::UInt16(i) => Value::from(*i),
+        AnyValue::UInt8(i) => Value::from(*i),
+        other => Value::String(cell(other)),
+    }
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Write a frame in a text format (`Table`, `Csv`, `Json`).
+pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::Result<()> {
+    let names: Vec<String> = df.get_column_names().iter().map(|s| s.to_string()).collect();
+    let cols = df.columns();
+    let rows = df.height();
+    let get = |c: usize, r: usize| -> anyhow::Result<AnyValue<'_>> { Ok(cols[c].get(r)?) };
+    match format {
+        Format::Csv => {
+            let header: Vec<String> = names.iter().map(|n| csv_field(n)).collect();
+            writeln!(w, "{}", header.join(","))?;
+            for r in 0..rows {
+                let mut line = Vec::with_capacity(names.len());
+                for c in 0..names.len() {
+                    line.push(csv_field(&cell(&get(c, r)?)));
+                }
+                writeln!(w, "{}", line.join(","))?;
+            }
+        }
+        Format::Json => {
+            let mut out = Vec::with_capacity(rows);
+            for r in 0..rows {
+                let mut obj = serde_json::Map::new();
+                for (c, n) in names.iter().enumerate() {
+                    obj.insert(n.clone(), json_value(&get(c, r)?));
+                }
+                out.push(serde_json::Value::Object(obj));
+            }
+            serde_json::to_writer_pretty(&mut *w, &out)?;
+            writeln!(w)?;
+        }
+        Format::Table | Format::Parquet => {
+            let mut cells: Vec<Vec<String>> = vec![names.clone()];
+            for r in 0..rows {
+                let mut line = Vec::with_capacity(names.len());
+                for c in 0..names.len() {
+                    let v = get(c, r)?;
+                    line.push(if matches!(v, AnyValue::Null) { "null".into() } else { cell(&v) });
+                }
+                cells.push(line);
+            }
+            let widths: Vec<usize> = (0..names.len())
+                .map(|c| cells.iter().map(|l| l[c].chars().count()).max().unwrap_or(0))
+                .collect();
+            for (k, line) in cells.iter().enumerate() {
+                let padded: Vec<String> = line.iter().zip(&widths).map(|(s, &wd)| format!("{s:<wd$}")).collect();
+                writeln!(w, "{}", padded.join("  ").trim_end())?;
+                if k == 0 {
+                    let rule: Vec<String> = widths.iter().map(|&wd| "-".repeat(wd)).collect();
+                    writeln!(w, "{}", rule.join("  "))?;
+                }
+            }
+            writeln!(w, "({rows} rows)")?;
+        }
+    }
+    Ok(())
+}
+
+/// Write a frame to `out` (or stdout) in `format`.
+pub fn emit(mut df: DataFrame, format: Format, out: Option<&std::path::Path>) -> anyhow::Result<()> {
+    if format == Format::Parquet {
+        let path = out.context("--format parquet needs --out FILE")?;
+        let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        ParquetWriter::new(f)
+            .with_compression(ParquetCompression::Zstd(None))
+            .finish(&mut df)?;
+        return Ok(());
+    }
+    match out {
+        Some(path) => {
+            let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+            let mut w = std::io::BufWriter::new(f);
+            write_text(&df, format, &mut w)?;
+            w.flush()?;
+        }
+        None => {
+            let stdout = std::io::stdout();
+            let mut w = std::io::BufWriter::new(stdout.lock());
+            write_text(&df, format, &mut w)?;
+            w.flush()?;
+        }
+    }
+    Ok(())
+}
+
+/// Run `query`.
+pub fn run(args: QueryArgs) -> anyhow::Result<()> {
+    let store = args.store.open()?;
+    let df = store.query(&args.sql)?;
+    emit(df, args.format, args.out.as_deref())
+}

@@ -1,0 +1,75 @@
+//! `frostbed runs` lists the catalog; `frostbed runs show RUN` shows one run.
+
+use clap::{Args, Subcommand};
+
+use super::query::{emit, Format};
+use super::store_args::StoreArgs;
+
+/// List the runs in the catalog, or show one.
+#[derive(Debug, Args)]
+pub struct RunsArgs {
+    #[command(subcommand)]
+    pub command: Option<RunsCommand>,
+    /// Output format of the list.
+    #[arg(long, value_enum, default_value_t = Format::Table, global = true)]
+    pub format: Format,
+    #[command(flatten)]
+    pub store: StoreArgs,
+}
+
+/// `runs` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum RunsCommand {
+    /// Show every field of one run (JSON with --format json).
+    Show {
+        /// The run id.
+        run: String,
+    },
+}
+
+/// Run `runs`.
+pub fn run(args: RunsArgs) -> anyhow::Result<()> {
+    let store = args.store.open()?;
+    match args.command {
+        None => {
+            let df = store.query(
+                "SELECT run, status, source_kind, source_format, param_set, n_particles, mu, boundary, \
+                 temperature, n_snapshots, n_rows, created_at FROM runs ORDER BY created_unix_ms, run",
+            )?;
+            emit(df, args.format, None)
+        }
+        Some(RunsCommand::Show { run }) => {
+            let e = store.run(&run)?;
+            if args.format == Format::Json {
+                println!("{}", serde_json::to_string_pretty(&e)?);
+                return Ok(());
+            }
+            let v = serde_json::to_value(&e)?;
+            if let serde_json::Value::Object(map) = v {
+                for (k, val) in map {
+                    match (k.as_str(), &val) {
+                        ("params", serde_json::Value::Array(ps)) => {
+                            println!("params:");
+                            for p in ps {
+                                let get = |f: &str| p.get(f).cloned().unwrap_or_default();
+                                let si = match get("si") {
+                                    serde_json::Value::Null => "-".to_string(),
+                                    s => format!("{s} {}", get("si_unit").as_str().unwrap_or("")),
+                                };
+                                println!(
+                                    "  {:<16} {} {}  (SI: {si})",
+                                    get("name").as_str().unwrap_or(""),
+                                    get("reduced"),
+                                    get("reduced_unit").as_str().unwrap_or("")
+                                );
+                            }
+                        }
+                        (_, serde_json::Value::String(s)) => println!("{k}: {s}"),
+                        _ => println!("{k}: {val}"),
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+}

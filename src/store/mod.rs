@@ -1,0 +1,308 @@
+//! # The columnar store
+//!
+//! An embedded dataset: one root directory of Parquet files, written with the `arrow`
+//! and `parquet` crates and read and queried with polars. Nothing needs to be running.
+//!
+//! ```text
+//! STORE/                         --store DIR, else $FROSTBED_STORE, else ./frostbed-data
+//!   runs/<run>.parquet           catalog: one file (one row) per run
+//!   snapshots/run=<run>/part-<seq>-<token>.parquet
+//!   summary/run=<run>/part-…     per-sample summary of simulated runs
+//!   <stage table>/<k>=<v>/<key>.parquet   e.g. profiles/run=<run>/<settings>.parquet
+//!   .staging/                    in-flight appends (ignored by every reader)
+//! ```
+//!
+//! Guarantees:
+//! - **Atomic visibility** ([`atomic`]): a file appears only complete (temporary name
+//!   in the same directory, fsync, rename, fsync of the directory).
+//! - **All-or-none appends** ([`txn`]): an append stages everything and commits with one
+//!   atomic marker; a crash leaves the dataset as it was, or is rolled forward.
+//! - **No lock**: catalog entries are one file per run ([`catalog`]); imported runs are
+//!   named after their content hash, so concurrent appends of different data never
+//!   touch the same path, and of the same data, collide harmlessly.
+//! - **Cleanup**: [`Store::open`] removes temporary files and staging directories
+//!   whose owner process is gone (same host) or that are older than 24 h.
+//!
+//! Units: data tables are in reduced units (see [`schema`]); the catalog holds the
+//! SI scales and every parameter in both systems.
+
+pub mod atomic;
+pub mod catalog;
+pub mod error;
+pub mod hash;
+pub mod ingest;
+pub mod read;
+pub mod schema;
+pub mod txn;
+pub mod writer;
+
+use std::path::{Path, PathBuf};
+
+use arrow::array::RecordBatch;
+use arrow::datatypes::SchemaRef;
+use polars::prelude::{DataFrame, LazyFrame};
+
+pub use catalog::{Param, RunEntry, RunStatus, Scales, SourceKind};
+pub use error::{Location, Result, StoreError};
+pub use hash::ContentHasher;
+pub use writer::{SnapshotWriter, TableWriter, WriterOptions};
+
+/// Environment variable naming the store root.
+pub const STORE_ENV: &str = "FROSTBED_STORE";
+/// Default store root, relative to the working directory.
+pub const DEFAULT_STORE: &str = "frostbed-data";
+
+/// Statistics of a run's committed snapshots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStats {
+    /// Content hash ([`hash`]).
+    pub content_hash: String,
+    /// Rows.
+    pub rows: u64,
+    /// Snapshots (distinct consecutive times).
+    pub snapshots: u64,
+    /// First and last time, `sqrt(D/g)`.
+    pub t_range: Option<(f64, f64)>,
+}
+
+/// A store rooted at one directory.
+#[derive(Debug, Clone)]
+pub struct Store {
+    root: PathBuf,
+}
+
+fn check_name(kind: &str, s: &str) -> Result<()> {
+    if s.is_empty()
+        || s.starts_with('.')
+        || !s.chars().all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
+    {
+        return Err(StoreError::BadName {
+            name: s.to_string(),
+            reason: format!("{kind} names use letters, digits, `_`, `.`, `-` and do not start with `.`"),
+        });
+    }
+    Ok(())
+}
+
+impl Store {
+    /// The root to use: `cli` if given, else `$FROSTBED_STORE`, else `./frostbed-data`.
+    pub fn resolve_root(cli: Option<&Path>) -> PathBuf {
+        if let Some(p) = cli {
+            return p.to_path_buf();
+        }
+        match std::env::var_os(STORE_ENV) {
+            Some(v) if !v.is_empty() => PathBuf::from(v),
+            _ => PathBuf::from(DEFAULT_STORE),
+        }
+    }
+
+    /// Open a store (the directory need not exist yet: it is created on first write).
+    /// Recovers interrupted appends and removes abandoned temporary files.
+    pub fn open(root: impl Into<PathBuf>) -> Result<Self> {
+        let store = Store { root: root.into() };
+        if store.root.is_dir() {
+            store.cleanup();
+        }
+        Ok(store)
+    }
+
+    /// Roll forward/remove interrupted transactions and remove abandoned temporary
+    /// files. Returns `(transactions rolled forward, staging dirs removed, temp files removed)`.
+    pub fn cleanup(&self) -> (usize, usize, usize) {
+        let (rolled, removed) = txn::recover(&self.root);
+        let temps = atomic::cleanup_stale(&self.root);
+        (rolled, removed, temps)
+    }
+
+    /// The root directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Directory of a table.
+    pub fn table_dir(&self, table: &str) -> PathBuf {
+        self.root.join(table)
+    }
+
+    /// Directory of a run's partition in a table (`table/run=<run>`).
+    pub fn run_dir(&self, table: &str, run: &str) -> PathBuf {
+        self.table_dir(table).join(format!("run={run}"))
+    }
+
+    /// Every catalog entry, oldest first.
+    pub fn runs(&self) -> Result<Vec<RunEntry>> {
+        catalog::read_all(&self.table_dir(schema::RUNS))
+    }
+
+    /// One catalog entry.
+    pub fn run(&self, run: &str) -> Result<RunEntry> {
+        catalog::check_run_id(run)?;
+        let p = catalog::entry_path(&self.table_dir(schema::RUNS), run);
+        if !p.exists() {
+            return Err(StoreError::UnknownRun(run.to_string()));
+        }
+        catalog::read_entry(&p)
+    }
+
+    /// Write or replace a run's catalog entry (atomically).
+    pub fn put_run(&self, entry: &RunEntry) -> Result<()> {
+        catalog::write_entry(&self.table_dir(schema::RUNS), entry).map(|_| ())
+    }
+
+    /// A fresh run id `PREFIX-<unique>` (e.g. `sim-…`).
+    pub fn new_run_id(prefix: &str) -> String {
+        format!("{prefix}-{}", atomic::unique_token())
+    }
+
+    /// Register a new run (status `running`) before streaming its data. Fails if the
+    /// run already exists.
+    pub fn begin_run(&self, entry: &RunEntry) -> Result<()> {
+        let dir = self.table_dir(schema::RUNS);
+        let path = catalog::entry_path(&dir, &entry.run);
+        let mut e = entry.clone();
+        e.status = RunStatus::Running;
+        let (atomic, w) = catalog::stage_entry(&path, &e)?;
+        atomic.commit_with(w, false).map(|_| ()).map_err(|err| match err {
+            StoreError::Io { source, .. } if source.kind() == std::io::ErrorKind::AlreadyExists => {
+                StoreError::RunConflict {
+                    run: entry.run.clone(),
+                    existing: "a catalog entry exists".into(),
+                }
+            }
+            other => other,
+        })
+    }
+
+    /// A streaming writer into `snapshots/run=<run>/` (reduced units).
+    pub fn snapshot_writer(
+        &self,
+        run: &str,
+        with_omega: bool,
+        scene_json: Option<&str>,
+        options: WriterOptions,
+    ) -> Result<SnapshotWriter> {
+        catalog::check_run_id(run)?;
+        let schema = schema::snapshot_schema(with_omega);
+        let units = schema::units_for(&schema, schema::SNAPSHOT_UNITS);
+        let meta = schema::file_metadata(schema::SNAPSHOTS, Some(run), &units, scene_json);
+        let tw = TableWriter::new(
+            &self.run_dir(schema::SNAPSHOTS, run),
+            schema::SNAPSHOTS,
+            schema,
+            &meta,
+            options,
+        )?;
+        SnapshotWriter::new(tw, with_omega)
+    }
+
+    /// A streaming writer into `table/run=<run>/` for any schema (e.g. `summary`).
+    /// `units` maps column names to units, recorded in the file metadata.
+    pub fn table_writer(
+        &self,
+        table: &str,
+        run: &str,
+        schema: SchemaRef,
+        units: &[(&str, &str)],
+        options: WriterOptions,
+    ) -> Result<TableWriter> {
+        check_name("table", table)?;
+        catalog::check_run_id(run)?;
+        let u = schema::units_for(&schema, units);
+        let meta = schema::file_metadata(table, Some(run), &u, None);
+        TableWriter::new(&self.run_dir(table, run), table, schema, &meta, options)
+    }
+
+    /// Committed snapshot part files of a run, in write order.
+    pub fn snapshot_files(&self, run: &str) -> Result<Vec<PathBuf>> {
+        Ok(read::table_files(&self.run_dir(schema::SNAPSHOTS, run))?
+            .into_iter()
+            .filter(|(_, d)| *d == 0)
+            .map(|(p, _)| p)
+            .collect())
+    }
+
+    /// Hash and count a run's committed snapshots.
+    pub fn run_stats(&self, run: &str, with_omega: bool) -> Result<RunStats> {
+        hash::snapshot_stats(&self.snapshot_files(run)?, with_omega)
+    }
+
+    /// Mark a run complete: hash its committed snapshots and update its catalog entry.
+    pub fn complete_run(&self, run: &str) -> Result<RunEntry> {
+        let mut e = self.run(run)?;
+        let s = self.run_stats(run, e.with_omega)?;
+        e.status = RunStatus::Complete;
+        e.content_hash = Some(s.content_hash);
+        e.n_rows = s.rows;
+        e.n_snapshots = s.snapshots;
+        e.t_first = s.t_range.map(|r| r.0);
+        e.t_last = s.t_range.map(|r| r.1);
+        self.put_run(&e)?;
+        Ok(e)
+    }
+
+    /// Write the rows of a stage table for one key, replacing any earlier output for
+    /// the same key: `table/<k1>=<v1>/…/<key>.parquet`, written atomically (a reader
+    /// sees the old file or the new one, never a mix). Use a key that encodes the
+    /// inputs and settings (e.g. a hash of them), and put the settings in the rows.
+    pub fn replace_rows(
+        &self,
+        table: &str,
+        partition: &[(&str, &str)],
+        key: &str,
+        schema: SchemaRef,
+        batches: &[RecordBatch],
+        units: &[(&str, &str)],
+    ) -> Result<PathBuf> {
+        check_name("table", table)?;
+        check_name("key", key)?;
+        let mut dir = self.table_dir(table);
+        let mut run = None;
+        for (k, v) in partition {
+            check_name("partition key", k)?;
+            check_name("partition value", v)?;
+            if *k == "run" {
+                run = Some(*v);
+            }
+            dir.push(format!("{k}={v}"));
+        }
+        atomic::create_dir_all_synced(&dir)?;
+        let u = schema::units_for(&schema, units);
+        let meta = schema::file_metadata(table, run, &u, None);
+        let props = writer::writer_properties(&schema, &WriterOptions::default(), &meta)?;
+        let final_path = dir.join(format!("{key}.parquet"));
+        let mut file = atomic::AtomicFile::create(&final_path)?;
+        let temp = file.temp_path().to_path_buf();
+        let pw = |e| StoreError::ParquetWrite {
+            path: temp.clone(),
+            source: e,
+        };
+        let mut w = parquet::arrow::ArrowWriter::try_new(file.take_writer(), schema.clone(), Some(props))
+            .map_err(pw)?;
+        for b in batches {
+            if b.schema().fields() != schema.fields() {
+                return Err(StoreError::Schema {
+                    table: table.into(),
+                    reason: "batch schema differs from the given schema".into(),
+                });
+            }
+            w.write(b).map_err(pw)?;
+        }
+        let inner = w.into_inner().map_err(pw)?;
+        file.commit_with(inner, true)
+    }
+
+    /// Names of the tables present (plus the built-in ones).
+    pub fn tables(&self) -> Vec<String> {
+        read::table_names(&self.root)
+    }
+
+    /// Lazily scan one table (hive partitions become columns).
+    pub fn scan(&self, table: &str) -> Result<Option<LazyFrame>> {
+        read::scan_table(&self.table_dir(table), table)
+    }
+
+    /// Run polars SQL over every table, registered by name.
+    pub fn query(&self, sql: &str) -> Result<DataFrame> {
+        read::query(&self.root, sql)
+    }
+}

@@ -1,0 +1,170 @@
+//! # Reading and querying tables with polars
+//!
+//! Every table is a directory under the store root. Its files are found with a glob
+//! (`runs/*.parquet`, `snapshots/*/*.parquet`, …: the depth is that of the table's
+//! partition directories), so temporary files (`.name.tmp-…`) are never read. Hive
+//! partitions (`run=<id>`) become string columns. Tables without files yet are
+//! registered as empty frames with their schema, so queries on them return no rows
+//! rather than failing.
+
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+use polars::sql::SQLContext;
+
+use super::error::{Result, StoreError};
+use super::schema::{snapshot_schema, summary_schema, RUNS, SNAPSHOTS, SUMMARY};
+
+/// Tables frostbed always registers, even when empty.
+pub const BUILTIN_TABLES: &[&str] = &[RUNS, SNAPSHOTS, SUMMARY];
+
+/// Parquet files of a table: `(path, hive depth)`, skipping hidden and temporary files.
+pub fn table_files(dir: &Path) -> Result<Vec<(PathBuf, usize)>> {
+    fn walk(dir: &Path, depth: usize, out: &mut Vec<(PathBuf, usize)>) -> Result<()> {
+        let rd = match std::fs::read_dir(dir) {
+            Ok(rd) => rd,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => return Err(StoreError::io(dir, e)),
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') || name.starts_with('_') {
+                continue;
+            }
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, depth + 1, out)?;
+            } else if name.ends_with(".parquet") {
+                out.push((p, depth));
+            }
+        }
+        Ok(())
+    }
+    let mut out = Vec::new();
+    walk(dir, 0, &mut out)?;
+    out.sort();
+    Ok(out)
+}
+
+fn utf8(p: &Path) -> Result<&str> {
+    p.to_str().ok_or_else(|| StoreError::BadName {
+        name: p.to_string_lossy().into_owned(),
+        reason: "the store path must be valid UTF-8 to be queried".into(),
+    })
+}
+
+fn empty_frame(table: &str) -> Option<DataFrame> {
+    let arrow_schema = match table {
+        SNAPSHOTS => snapshot_schema(true),
+        SUMMARY => summary_schema(),
+        RUNS => super::catalog::runs_schema(),
+        _ => return None,
+    };
+    let mut cols: Vec<Column> = Vec::new();
+    if table != RUNS {
+        cols.push(Column::new_empty("run".into(), &DataType::String));
+    }
+    for f in arrow_schema.fields() {
+        let dt = match f.data_type() {
+            arrow::datatypes::DataType::Float64 => DataType::Float64,
+            arrow::datatypes::DataType::Int64 => DataType::Int64,
+            arrow::datatypes::DataType::UInt64 => DataType::UInt64,
+            arrow::datatypes::DataType::Boolean => DataType::Boolean,
+            _ => DataType::String,
+        };
+        cols.push(Column::new_empty(f.name().as_str().into(), &dt));
+    }
+    DataFrame::new_infer_height(cols).ok()
+}
+
+/// Lazily scan table `name` in directory `dir`. `Ok(None)` if it has no files and no
+/// known schema.
+pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
+    let files = table_files(dir)?;
+    let Some(depth) = files.first().map(|f| f.1) else {
+        return Ok(empty_frame(name).map(IntoLazy::lazy));
+    };
+    if files.iter().any(|f| f.1 != depth) {
+        return Err(StoreError::Schema {
+            table: name.into(),
+            reason: "files at different partition depths".into(),
+        });
+    }
+    let mut pattern = utf8(dir)?.trim_end_matches('/').to_string();
+    for _ in 0..depth {
+        pattern.push_str("/*");
+    }
+    pattern.push_str("/*.parquet");
+    // Hive keys from the first file's directories; all strings.
+    let rel = files[0].0.strip_prefix(dir).unwrap_or(&files[0].0).to_path_buf();
+    let keys: Vec<String> = rel
+        .components()
+        .filter_map(|c| c.as_os_str().to_str())
+        .filter_map(|c| c.split_once('=').map(|(k, _)| k.to_string()))
+        .collect();
+    let mut hive = HiveOptions::new_enabled();
+    hive.try_parse_dates = false;
+    if depth > 0 && !keys.is_empty() {
+        let schema: Schema = keys
+            .iter()
+            .map(|k| Field::new(k.as_str().into(), DataType::String))
+            .collect();
+        hive.schema = Some(Arc::new(schema));
+    } else {
+        hive.enabled = Some(false);
+    }
+    // Snapshots of smooth disks have no `omega`: read every file against the full
+    // schema, so smooth and rough runs scan together (`omega` null for smooth ones).
+    let file_schema = (name == SNAPSHOTS).then(|| {
+        let mut s = Schema::default();
+        for (n, dt) in [("t", DataType::Float64), ("id", DataType::Int64), ("x", DataType::Float64), ("z", DataType::Float64), ("vx", DataType::Float64), ("vz", DataType::Float64), ("omega", DataType::Float64)] {
+            s.insert(n.into(), dt);
+        }
+        Arc::new(s)
+    });
+    let args = ScanArgsParquet {
+        hive_options: hive,
+        schema: file_schema,
+        allow_missing_columns: true,
+        ..Default::default()
+    };
+    let lf = LazyFrame::scan_parquet(PlRefPath::new(pattern.as_str()), args)?;
+    Ok(Some(lf))
+}
+
+/// Table names present under `root` (directories not starting with `.`), plus the
+/// built-in ones, sorted.
+pub fn table_names(root: &Path) -> Vec<String> {
+    let mut names: Vec<String> = BUILTIN_TABLES.iter().map(|s| s.to_string()).collect();
+    if let Ok(rd) = std::fs::read_dir(root) {
+        for e in rd.flatten() {
+            let n = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir()
+                && !n.starts_with('.')
+                && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && !names.contains(&n)
+            {
+                names.push(n);
+            }
+        }
+    }
+    names.sort();
+    names
+}
+
+/// A polars SQL context with every table of the store registered by name.
+pub fn sql_context(root: &Path) -> Result<SQLContext> {
+    let ctx = SQLContext::new();
+    for name in table_names(root) {
+        if let Some(lf) = scan_table(&root.join(&name), &name)? {
+            ctx.register(&name, lf);
+        }
+    }
+    Ok(ctx)
+}
+
+/// Run a SQL query over the store and collect the result.
+pub fn query(root: &Path, sql: &str) -> Result<DataFrame> {
+    let mut ctx = sql_context(root)?;
+    Ok(ctx.execute(sql)?.collect()?)
+}
