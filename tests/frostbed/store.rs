@@ -165,15 +165,15 @@ fn corpus(dir: &Path) -> Vec<Bad> {
         bad("empty.dump", "", &["empty.dump", "empty"]),
         bad("noheader.csv", csv_text(&good, false), &["noheader.csv", "header", "no header"]),
         bad("missingcol.csv", csv.replace("t,id,x,z,vx,vz", "t,id,x,y,vx,vz"), &["missingcol.csv", "`z`", "missing"]),
-        bad("nan.csv", with_line(5, "0,3,NaN,1.0,0,0"), &["nan.csv", "row 4", "`x`", "not finite"]),
-        bad("inf.csv", with_line(7, "0,5,3.0,inf,0,0"), &["inf.csv", "row 6", "`z`", "not finite"]),
-        bad("negvel.csv", with_line(8, "0,6,3.0,1.0,-inf,0"), &["negvel.csv", "`vx`", "not finite"]),
-        bad("text.csv", with_line(3, "0,1,abc,1.0,0,0"), &["text.csv", "row 2", "`x`", "cannot parse `abc`"]),
+        bad("nan.csv", with_line(5, "0,4,NaN,1.0,0,0"), &["nan.csv", "row 5", "`x`", "not finite"]),
+        bad("inf.csv", with_line(7, "0,6,3.0,inf,0,0"), &["inf.csv", "row 7", "`z`", "not finite"]),
+        bad("negvel.csv", with_line(8, "0,7,3.0,1.0,-inf,0"), &["negvel.csv", "`vx`", "not finite"]),
+        bad("text.csv", with_line(3, "0,2,abc,1.0,0,0"), &["text.csv", "row 3", "`x`", "cannot parse `abc`"]),
         bad("floatid.csv", with_line(3, "0,1.5,3.0,1.0,0,0"), &["floatid.csv", "`id`", "not an integer"]),
-        bad("short.csv", with_line(4, "0,2,3.0"), &["short.csv", "row 3", "fields"]),
-        bad("outx.csv", with_line(10, "0,8,25.0,1.0,0,0"), &["outx.csv", "row 9", "`x`", "outside the box"]),
-        bad("negx.csv", with_line(10, "0,8,-0.5,1.0,0,0"), &["negx.csv", "`x`", "outside the box"]),
-        bad("belowfloor.csv", with_line(11, "0,9,3.0,0.2,0,0"), &["belowfloor.csv", "row 10", "`z`", "below the floor"]),
+        bad("short.csv", with_line(4, "0,3,3.0"), &["short.csv", "row 4", "fields"]),
+        bad("outx.csv", with_line(10, "0,9,25.0,1.0,0,0"), &["outx.csv", "row 10", "`x`", "outside the box"]),
+        bad("negx.csv", with_line(10, "0,9,-0.5,1.0,0,0"), &["negx.csv", "`x`", "outside the box"]),
+        bad("belowfloor.csv", with_line(11, "0,10,3.0,0.2,0,0"), &["belowfloor.csv", "row 11", "`z`", "below the floor"]),
         bad("dupid.csv", with_line(12, "0,3,13.0,13.0,0,0"), &["dupid.csv", "`id`", "duplicate particle id 3"]),
         bad("timeback.csv", csv.clone() + "0.1,0,1.0,1.0,0,0\n", &["timeback.csv", "`t`", "before the previous"]),
         bad("countmismatch.csv", lines[..lines.len() - 1].join("\n") + "\n", &["countmismatch.csv", "snapshot 3", "19 particles", "20"]),
@@ -192,7 +192,7 @@ fn corpus(dir: &Path) -> Vec<Bad> {
         bad("unknown.txt", csv.clone(), &["unknown.txt", "unknown extension"]),
         bad("latin1.csv", b"t,id,x,z,vx,vz\n0,1,\xe9,1,0,0\n".to_vec(), &["latin1.csv", "UTF-8"]),
     ];
-    let mut ov = bad("overlap.csv", with_line(3, &format!("0,1,{},{},0,0", good[0].1[0].1 + 0.3, good[0].1[0].2)), &["overlap.csv", "overlap"]);
+    let mut ov = bad("overlap.csv", with_line(3, &format!("0,2,{},{},0,0", good[0].1[0].1 + 0.3, good[0].1[0].2)), &["overlap.csv", "overlap"]);
     ov.flags = vec!["--check-overlap"];
     v.push(ov);
     let mut walls = bad("walls.csv", with_line(1, "0,0,0.2,1.0,0,0"), &["walls.csv", "row 1", "`x`", "walls"]);
@@ -291,7 +291,7 @@ fn concurrent_appends_keep_every_row_exactly_once() {
     let store = d.join("store");
     let files: Vec<PathBuf> = (0..4)
         .map(|k| {
-            let p = d.join(format!("r{k}.parquet"));
+            let p = d.join(&format!("r{k}.parquet"));
             write_parquet(&p, &make_data(50, 200, 100 + k, k as f64 * 1000.0));
             p
         })
@@ -360,7 +360,7 @@ fn sigkill_during_append_keeps_all_or_none() {
     let mut rng = Lcg(42);
     let (mut none, mut all) = (0, 0);
     for k in 1..=22 {
-        let f = d.join(format!("big{k}.parquet"));
+        let f = d.join(&format!("big{k}.parquet"));
         write_parquet(&f, &make_data(400, 500, 1000 + k, 0.0));
         let run_id = format!("big{k}");
         let mut child = append_cmd(&f, &run_id).spawn().unwrap();

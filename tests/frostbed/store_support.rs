@@ -21,9 +21,6 @@ impl TempDir {
         std::fs::create_dir_all(&p).unwrap();
         TempDir(p)
     }
-    pub fn path(&self) -> &Path {
-        &self.0
-    }
     pub fn join(&self, s: &str) -> PathBuf {
         self.0.join(s)
     }
@@ -40,11 +37,6 @@ pub type Row = (i64, f64, f64, f64, f64);
 
 /// Snapshots `(t, rows)`.
 pub type Data = Vec<(f64, Vec<Row>)>;
-
-/// Width of the synthetic bed (in D) for `n` particles: 10 disks per layer, spacing 2.
-pub fn width_for(_n: usize) -> f64 {
-    20.0
-}
 
 /// `snaps` valid, non-overlapping snapshots of `n` disks; `seed` varies the values.
 pub fn make_data(snaps: usize, n: usize, seed: u64, t0: f64) -> Data {
@@ -68,11 +60,6 @@ pub fn make_data(snaps: usize, n: usize, seed: u64, t0: f64) -> Data {
             (t, rows)
         })
         .collect()
-}
-
-/// Total rows.
-pub fn rows(d: &Data) -> usize {
-    d.iter().map(|s| s.1.len()).sum()
 }
 
 /// CSV with header `t,id,x,z,vx,vz`, every value scaled by the given factors.
