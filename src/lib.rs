@@ -17,6 +17,6 @@
 
 pub mod eos;
 pub mod profile;
-pub mod theory;
 pub mod store;
+pub mod theory;
 pub mod units;

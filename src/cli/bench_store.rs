@@ -79,7 +79,12 @@ fn pool(n: usize, width: f64) -> Pool {
         s ^= s << 17;
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut p = Pool { x: vec![], z: vec![], vx: vec![], vz: vec![] };
+    let mut p = Pool {
+        x: vec![],
+        z: vec![],
+        vx: vec![],
+        vz: vec![],
+    };
     for _ in 0..64 {
         p.x.push((0..n).map(|_| u() * width).collect());
         p.z.push((0..n).map(|_| 0.5 + 60.0 * u() * u()).collect());
@@ -103,8 +108,20 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         }
     };
     let store = Store::open(&root)?;
-    let run = args.run.clone().unwrap_or_else(|| Store::new_run_id("bench"));
-    let mut entry = RunEntry::new(&run, SourceKind::Simulated, "frostbed bench store", "frostbed-simulate", n as u64, width, "periodic", Scales::default());
+    let run = args
+        .run
+        .clone()
+        .unwrap_or_else(|| Store::new_run_id("bench"));
+    let mut entry = RunEntry::new(
+        &run,
+        SourceKind::Simulated,
+        "frostbed bench store",
+        "frostbed-simulate",
+        n as u64,
+        width,
+        "periodic",
+        Scales::default(),
+    );
     entry.scene_json = Some(format!("{{\"bench\":true,\"particles\":{n}}}"));
     store.begin_run(&entry)?;
     let p = pool(n, width);
@@ -116,24 +133,44 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
     let mut w = store.snapshot_writer(&run, false, entry.scene_json.as_deref(), opts.clone())?;
     // The per-sample summary (reduced units, m = g = D = 1): energies of the pool's
     // snapshots; collisions are 0 (these are not simulated).
-    let mut sw = store.table_writer(schema::SUMMARY, &run, schema::summary_schema(), schema::SUMMARY_UNITS, opts)?;
+    let mut sw = store.table_writer(
+        schema::SUMMARY,
+        &run,
+        schema::summary_schema(),
+        schema::SUMMARY_UNITS,
+        opts,
+    )?;
     let energies: Vec<(f64, f64)> = (0..64)
         .map(|j| {
-            let ke: f64 = p.vx[j].iter().zip(&p.vz[j]).map(|(a, b)| 0.5 * (a * a + b * b)).sum();
+            let ke: f64 = p.vx[j]
+                .iter()
+                .zip(&p.vz[j])
+                .map(|(a, b)| 0.5 * (a * a + b * b))
+                .sum();
             (ke, p.z[j].iter().sum())
         })
         .collect();
     let mut summary: Vec<(f64, f64, f64)> = Vec::with_capacity(4096);
-    let flush_summary = |sw: &mut frostbed::store::TableWriter, rows: &mut Vec<(f64, f64, f64)>| -> anyhow::Result<()> {
+    let flush_summary = |sw: &mut frostbed::store::TableWriter,
+                         rows: &mut Vec<(f64, f64, f64)>|
+     -> anyhow::Result<()> {
         if rows.is_empty() {
             return Ok(());
         }
         let cols: Vec<ArrayRef> = vec![
-            Arc::new(Float64Array::from(rows.iter().map(|r| r.0).collect::<Vec<_>>())),
+            Arc::new(Float64Array::from(
+                rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+            )),
             Arc::new(Int64Array::from(vec![0i64; rows.len()])),
-            Arc::new(Float64Array::from(rows.iter().map(|r| r.1).collect::<Vec<_>>())),
-            Arc::new(Float64Array::from(rows.iter().map(|r| r.2).collect::<Vec<_>>())),
-            Arc::new(Float64Array::from(rows.iter().map(|r| r.1 / n as f64).collect::<Vec<_>>())),
+            Arc::new(Float64Array::from(
+                rows.iter().map(|r| r.1).collect::<Vec<_>>(),
+            )),
+            Arc::new(Float64Array::from(
+                rows.iter().map(|r| r.2).collect::<Vec<_>>(),
+            )),
+            Arc::new(Float64Array::from(
+                rows.iter().map(|r| r.1 / n as f64).collect::<Vec<_>>(),
+            )),
         ];
         sw.write(&RecordBatch::try_new(schema::summary_schema(), cols)?)?;
         rows.clear();
@@ -166,7 +203,11 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
     if args.commit_every > 0 {
         println!("committed {rows}");
     }
-    let bytes: u64 = files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum();
+    let bytes: u64 = files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
     let rss_write = peak_rss_mib().unwrap_or(f64::NAN);
     println!(
         "write: {rows} rows ({snaps} snapshots x {n}) in {write_s:.3} s = {:.2} M rows/s, {:.1} MB on disk ({:.2} B/row), peak RSS {rss_write:.1} MiB",
@@ -205,13 +246,23 @@ pub fn run(args: BenchStoreArgs) -> anyhow::Result<()> {
         "frostbed bench store: {} particles/snapshot, row groups of {} rows, zstd(1), one writer thread",
         args.particles, args.row_group_rows
     );
-    for (label, rows) in [("1x", args.rows), (&format!("{}x", args.factor) as &str, args.rows * args.factor)] {
+    for (label, rows) in [
+        ("1x", args.rows),
+        (
+            &format!("{}x", args.factor) as &str,
+            args.rows * args.factor,
+        ),
+    ] {
         println!("--- {label}: {rows} rows");
         let status = std::process::Command::new(&exe)
             .args(["bench-store", "--rows-only", "--rows", &rows.to_string()])
             .args(["--particles", &args.particles.to_string()])
             .args(["--row-group-rows", &args.row_group_rows.to_string()])
-            .args(if args.no_read { vec!["--no-read"] } else { vec![] })
+            .args(if args.no_read {
+                vec!["--no-read"]
+            } else {
+                vec![]
+            })
             .status()?;
         anyhow::ensure!(status.success(), "benchmark child failed");
     }

@@ -60,7 +60,9 @@ fn json_value(v: &AnyValue) -> serde_json::Value {
         AnyValue::Null => Value::Null,
         AnyValue::Boolean(b) => Value::Bool(*b),
         AnyValue::Float64(f) => serde_json::Number::from_f64(*f).map_or(Value::Null, Value::Number),
-        AnyValue::Float32(f) => serde_json::Number::from_f64(f64::from(*f)).map_or(Value::Null, Value::Number),
+        AnyValue::Float32(f) => {
+            serde_json::Number::from_f64(f64::from(*f)).map_or(Value::Null, Value::Number)
+        }
         AnyValue::Int64(i) => Value::from(*i),
         AnyValue::Int32(i) => Value::from(*i),
         AnyValue::Int16(i) => Value::from(*i),
@@ -83,7 +85,11 @@ fn csv_field(s: &str) -> String {
 
 /// Write a frame in a text format (`Table`, `Csv`, `Json`).
 pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::Result<()> {
-    let names: Vec<String> = df.get_column_names().iter().map(|s| s.to_string()).collect();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let cols = df.columns();
     let rows = df.height();
     let get = |c: usize, r: usize| -> anyhow::Result<AnyValue<'_>> { Ok(cols[c].get(r)?) };
@@ -117,15 +123,29 @@ pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::
                 let mut line = Vec::with_capacity(names.len());
                 for c in 0..names.len() {
                     let v = get(c, r)?;
-                    line.push(if matches!(v, AnyValue::Null) { "null".into() } else { cell(&v) });
+                    line.push(if matches!(v, AnyValue::Null) {
+                        "null".into()
+                    } else {
+                        cell(&v)
+                    });
                 }
                 cells.push(line);
             }
             let widths: Vec<usize> = (0..names.len())
-                .map(|c| cells.iter().map(|l| l[c].chars().count()).max().unwrap_or(0))
+                .map(|c| {
+                    cells
+                        .iter()
+                        .map(|l| l[c].chars().count())
+                        .max()
+                        .unwrap_or(0)
+                })
                 .collect();
             for (k, line) in cells.iter().enumerate() {
-                let padded: Vec<String> = line.iter().zip(&widths).map(|(s, &wd)| format!("{s:<wd$}")).collect();
+                let padded: Vec<String> = line
+                    .iter()
+                    .zip(&widths)
+                    .map(|(s, &wd)| format!("{s:<wd$}"))
+                    .collect();
                 writeln!(w, "{}", padded.join("  ").trim_end())?;
                 if k == 0 {
                     let rule: Vec<String> = widths.iter().map(|&wd| "-".repeat(wd)).collect();
@@ -139,10 +159,15 @@ pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::
 }
 
 /// Write a frame to `out` (or stdout) in `format`.
-pub fn emit(mut df: DataFrame, format: Format, out: Option<&std::path::Path>) -> anyhow::Result<()> {
+pub fn emit(
+    mut df: DataFrame,
+    format: Format,
+    out: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
     if format == Format::Parquet {
         let path = out.context("--format parquet needs --out FILE")?;
-        let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let f =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
         ParquetWriter::new(f)
             .with_compression(ParquetCompression::Zstd(None))
             .finish(&mut df)?;
@@ -150,7 +175,8 @@ pub fn emit(mut df: DataFrame, format: Format, out: Option<&std::path::Path>) ->
     }
     match out {
         Some(path) => {
-            let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+            let f = std::fs::File::create(path)
+                .with_context(|| format!("creating {}", path.display()))?;
             let mut w = std::io::BufWriter::new(f);
             write_text(&df, format, &mut w)?;
             w.flush()?;

@@ -44,7 +44,16 @@ pub fn run(args: RunsArgs) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&e)?);
                 return Ok(());
             }
-            let v = serde_json::to_value(&e)?;
+            let mut v = serde_json::to_value(&e)?;
+            if let Some(obj) = v.as_object_mut() {
+                // Show every parameter (N, D, m, g, L, mu, units, …), not only the extras.
+                obj.insert("params".into(), serde_json::to_value(e.all_params())?);
+                if let Some(serde_json::Value::Object(sc)) = obj.remove("scales") {
+                    for (k, val) in sc {
+                        obj.insert(k, val);
+                    }
+                }
+            }
             if let serde_json::Value::Object(map) = v {
                 for (k, val) in map {
                     match (k.as_str(), &val) {

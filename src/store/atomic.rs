@@ -247,7 +247,9 @@ pub fn cleanup_stale(dir: &Path) -> usize {
             if name != super::txn::STAGING_DIR {
                 removed += cleanup_stale(&path);
             }
-        } else if is_temp_name(&name) && is_abandoned(&path, &name) && fs::remove_file(&path).is_ok()
+        } else if is_temp_name(&name)
+            && is_abandoned(&path, &name)
+            && fs::remove_file(&path).is_ok()
         {
             removed += 1;
         }

@@ -15,7 +15,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt64Array};
+use arrow::array::{
+    ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt64Array,
+};
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::file::reader::{FileReader, SerializedFileReader};
@@ -100,7 +102,13 @@ pub struct Param {
 
 impl Param {
     /// A parameter given in reduced units, converted with `factor` (SI per reduced unit).
-    pub fn reduced(name: &str, value: f64, reduced_unit: &str, factor: Option<f64>, si_unit: &str) -> Self {
+    pub fn reduced(
+        name: &str,
+        value: f64,
+        reduced_unit: &str,
+        factor: Option<f64>,
+        si_unit: &str,
+    ) -> Self {
         Param {
             name: name.to_string(),
             reduced: value,
@@ -327,11 +335,18 @@ pub const RUNS_UNITS: &[(&str, &str)] = &[
 
 fn entry_batch(e: &RunEntry) -> Result<RecordBatch> {
     let s = |v: &str| -> ArrayRef { Arc::new(StringArray::from(vec![v.to_string()])) };
-    let os = |v: Option<&str>| -> ArrayRef { Arc::new(StringArray::from(vec![v.map(str::to_string)])) };
+    let os =
+        |v: Option<&str>| -> ArrayRef { Arc::new(StringArray::from(vec![v.map(str::to_string)])) };
     let f = |v: Option<f64>| -> ArrayRef { Arc::new(Float64Array::from(vec![v])) };
     let i = |v: i64| -> ArrayRef { Arc::new(Int64Array::from(vec![v])) };
-    let status = serde_json::to_value(e.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
-    let kind = serde_json::to_value(e.source_kind).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+    let status = serde_json::to_value(e.status)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    let kind = serde_json::to_value(e.source_kind)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
     let params = serde_json::to_string(&e.all_params()).unwrap_or_else(|_| "[]".into());
     let sc = &e.scales;
     let cols: Vec<ArrayRef> = vec![
@@ -385,7 +400,10 @@ pub fn check_run_id(run: &str) -> Result<()> {
     if !run.starts_with(|c: char| c.is_ascii_alphabetic()) {
         return bad("run ids start with a letter");
     }
-    if !run.chars().all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c)) {
+    if !run
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
+    {
         return bad("run ids use only letters, digits, `_`, `.` and `-`");
     }
     Ok(())
@@ -398,7 +416,10 @@ pub fn entry_path(runs_dir: &Path, run: &str) -> PathBuf {
 
 /// Build the catalog file for `e` under a temporary name next to `final_path`.
 /// Commit it with [`AtomicFile::commit`] (replace) or `commit_with(.., false)`.
-pub fn stage_entry(final_path: &Path, e: &RunEntry) -> Result<(AtomicFile, std::io::BufWriter<std::fs::File>)> {
+pub fn stage_entry(
+    final_path: &Path,
+    e: &RunEntry,
+) -> Result<(AtomicFile, std::io::BufWriter<std::fs::File>)> {
     check_run_id(&e.run)?;
     if let Some(dir) = final_path.parent() {
         create_dir_all_synced(dir)?;

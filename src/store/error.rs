@@ -80,7 +80,9 @@ pub enum StoreError {
     #[error("table `{table}`: {reason}")]
     Schema { table: String, reason: String },
     /// The run already exists with different content.
-    #[error("run `{run}` already exists with different content ({existing}); choose another run id")]
+    #[error(
+        "run `{run}` already exists with different content ({existing}); choose another run id"
+    )]
     RunConflict { run: String, existing: String },
 }
 

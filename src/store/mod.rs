@@ -74,11 +74,15 @@ pub struct Store {
 fn check_name(kind: &str, s: &str) -> Result<()> {
     if s.is_empty()
         || s.starts_with('.')
-        || !s.chars().all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
+        || !s
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
     {
         return Err(StoreError::BadName {
             name: s.to_string(),
-            reason: format!("{kind} names use letters, digits, `_`, `.`, `-` and do not start with `.`"),
+            reason: format!(
+                "{kind} names use letters, digits, `_`, `.`, `-` and do not start with `.`"
+            ),
         });
     }
     Ok(())
@@ -162,15 +166,20 @@ impl Store {
         let mut e = entry.clone();
         e.status = RunStatus::Running;
         let (atomic, w) = catalog::stage_entry(&path, &e)?;
-        atomic.commit_with(w, false).map(|_| ()).map_err(|err| match err {
-            StoreError::Io { source, .. } if source.kind() == std::io::ErrorKind::AlreadyExists => {
-                StoreError::RunConflict {
-                    run: entry.run.clone(),
-                    existing: "a catalog entry exists".into(),
+        atomic
+            .commit_with(w, false)
+            .map(|_| ())
+            .map_err(|err| match err {
+                StoreError::Io { source, .. }
+                    if source.kind() == std::io::ErrorKind::AlreadyExists =>
+                {
+                    StoreError::RunConflict {
+                        run: entry.run.clone(),
+                        existing: "a catalog entry exists".into(),
+                    }
                 }
-            }
-            other => other,
-        })
+                other => other,
+            })
     }
 
     /// A streaming writer into `snapshots/run=<run>/` (reduced units).
@@ -276,8 +285,9 @@ impl Store {
             path: temp.clone(),
             source: e,
         };
-        let mut w = parquet::arrow::ArrowWriter::try_new(file.take_writer(), schema.clone(), Some(props))
-            .map_err(pw)?;
+        let mut w =
+            parquet::arrow::ArrowWriter::try_new(file.take_writer(), schema.clone(), Some(props))
+                .map_err(pw)?;
         for b in batches {
             if b.schema().fields() != schema.fields() {
                 return Err(StoreError::Schema {

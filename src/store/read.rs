@@ -96,7 +96,11 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
     }
     pattern.push_str("/*.parquet");
     // Hive keys from the first file's directories; all strings.
-    let rel = files[0].0.strip_prefix(dir).unwrap_or(&files[0].0).to_path_buf();
+    let rel = files[0]
+        .0
+        .strip_prefix(dir)
+        .unwrap_or(&files[0].0)
+        .to_path_buf();
     let keys: Vec<String> = rel
         .components()
         .filter_map(|c| c.as_os_str().to_str())
@@ -117,7 +121,15 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
     // schema, so smooth and rough runs scan together (`omega` null for smooth ones).
     let file_schema = (name == SNAPSHOTS).then(|| {
         let mut s = Schema::default();
-        for (n, dt) in [("t", DataType::Float64), ("id", DataType::Int64), ("x", DataType::Float64), ("z", DataType::Float64), ("vx", DataType::Float64), ("vz", DataType::Float64), ("omega", DataType::Float64)] {
+        for (n, dt) in [
+            ("t", DataType::Float64),
+            ("id", DataType::Int64),
+            ("x", DataType::Float64),
+            ("z", DataType::Float64),
+            ("vx", DataType::Float64),
+            ("vz", DataType::Float64),
+            ("omega", DataType::Float64),
+        ] {
             s.insert(n.into(), dt);
         }
         Arc::new(s)
@@ -166,5 +178,9 @@ pub fn sql_context(root: &Path) -> Result<SQLContext> {
 /// Run a SQL query over the store and collect the result.
 pub fn query(root: &Path, sql: &str) -> Result<DataFrame> {
     let mut ctx = sql_context(root)?;
-    Ok(ctx.execute(sql)?.collect()?)
+    // The streaming engine keeps memory bounded on full scans of large tables.
+    Ok(ctx
+        .execute(sql)?
+        .collect_with_engine(Engine::Streaming)?
+        .unwrap_single())
 }

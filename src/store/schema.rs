@@ -108,7 +108,12 @@ pub fn summary_schema() -> SchemaRef {
 pub fn units_json(units: &[(&str, &str)]) -> String {
     let map: serde_json::Map<String, serde_json::Value> = units
         .iter()
-        .map(|(k, v)| ((*k).to_string(), serde_json::Value::String((*v).to_string())))
+        .map(|(k, v)| {
+            (
+                (*k).to_string(),
+                serde_json::Value::String((*v).to_string()),
+            )
+        })
         .collect();
     serde_json::Value::Object(map).to_string()
 }
@@ -136,7 +141,10 @@ pub fn file_metadata(
     units: &[(String, String)],
     scene_json: Option<&str>,
 ) -> Vec<(String, String)> {
-    let pairs: Vec<(&str, &str)> = units.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let pairs: Vec<(&str, &str)> = units
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     let mut kv = vec![
         (keys::SCHEMA_VERSION.to_string(), SCHEMA_VERSION.to_string()),
         (keys::TABLE.to_string(), table.to_string()),

@@ -108,7 +108,10 @@ impl Drop for Txn {
 
 /// fsync every file and directory under `dir`.
 fn sync_tree(dir: &Path) -> Result<()> {
-    for e in fs::read_dir(dir).map_err(|e| StoreError::io(dir, e))?.flatten() {
+    for e in fs::read_dir(dir)
+        .map_err(|e| StoreError::io(dir, e))?
+        .flatten()
+    {
         let p = e.path();
         if p.is_dir() {
             sync_tree(&p)?;

@@ -16,7 +16,8 @@ impl TempDir {
     pub fn new(tag: &str) -> Self {
         static N: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!("frostbed-test-{tag}-{}-{n}", std::process::id()));
+        let p =
+            std::env::temp_dir().join(format!("frostbed-test-{tag}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&p);
         std::fs::create_dir_all(&p).unwrap();
         TempDir(p)
@@ -40,7 +41,10 @@ pub type Data = Vec<(f64, Vec<Row>)>;
 
 /// `snaps` valid, non-overlapping snapshots of `n` disks; `seed` varies the values.
 pub fn make_data(snaps: usize, n: usize, seed: u64, t0: f64) -> Data {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) | 1;
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407)
+        | 1;
     let mut u = move || {
         s ^= s << 13;
         s ^= s >> 7;
@@ -88,8 +92,16 @@ pub fn lammps_text_opts(d: &Data, xlo: f64, ylo: f64, with_time: bool) -> String
         if with_time {
             s.push_str(&format!("ITEM: TIME\n{t}\n"));
         }
-        s.push_str(&format!("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\n", k * 100, rows.len()));
-        s.push_str(&format!("ITEM: BOX BOUNDS pp fm pp\n{xlo} {}\n{ylo} {}\n-0.5 0.5\n", xlo + 20.0, ylo + 100.0));
+        s.push_str(&format!(
+            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\n",
+            k * 100,
+            rows.len()
+        ));
+        s.push_str(&format!(
+            "ITEM: BOX BOUNDS pp fm pp\n{xlo} {}\n{ylo} {}\n-0.5 0.5\n",
+            xlo + 20.0,
+            ylo + 100.0
+        ));
         s.push_str("ITEM: ATOMS id type x y z vx vy vz\n");
         for (id, x, z, vx, vz) in rows {
             s.push_str(&format!("{id} 1 {} {} 0 {vx} {vz} 0\n", x + xlo, z + ylo));
@@ -103,7 +115,17 @@ pub fn write_parquet(path: &Path, d: &Data) {
     let schema = Arc::new(Schema::new(
         ["t", "id", "x", "z", "vx", "vz"]
             .iter()
-            .map(|n| Field::new(*n, if *n == "id" { DataType::Int64 } else { DataType::Float64 }, false))
+            .map(|n| {
+                Field::new(
+                    *n,
+                    if *n == "id" {
+                        DataType::Int64
+                    } else {
+                        DataType::Float64
+                    },
+                    false,
+                )
+            })
             .collect::<Vec<_>>(),
     ));
     let mut cols: [Vec<f64>; 5] = Default::default();
@@ -176,7 +198,9 @@ pub fn scalar_i64(store: &Path, sql: &str) -> i64 {
 /// Hash of a directory tree: every path (dirs too) and every file's bytes.
 pub fn tree_hash(dir: &Path) -> String {
     fn walk(base: &Path, dir: &Path, h: &mut Sha256) {
-        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
         let mut entries: Vec<_> = rd.flatten().map(|e| e.path()).collect();
         entries.sort();
         for p in entries {
@@ -200,7 +224,9 @@ pub fn tree_hash(dir: &Path) -> String {
 /// Names of temporary or staging entries left under `dir`.
 pub fn leftovers(dir: &Path) -> Vec<String> {
     fn walk(dir: &Path, out: &mut Vec<String>) {
-        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
         for e in rd.flatten() {
             let n = e.file_name().to_string_lossy().into_owned();
             if n.contains(".tmp-") || n == ".staging" {

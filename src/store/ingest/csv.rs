@@ -28,8 +28,13 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
             Some(Err(e)) => return Err(StoreError::io(path, e)),
             Some(Ok(bytes)) => {
                 line_no += 1;
-                let s = String::from_utf8(bytes)
-                    .map_err(|_| inv(Location::Line(line_no), "header", "not valid UTF-8 text".into()))?;
+                let s = String::from_utf8(bytes).map_err(|_| {
+                    inv(
+                        Location::Line(line_no),
+                        "header",
+                        "not valid UTF-8 text".into(),
+                    )
+                })?;
                 let s = s.trim_start_matches('\u{feff}').trim().to_string();
                 if !s.is_empty() {
                     break s;
@@ -37,12 +42,16 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
             }
         }
     };
-    let names: Vec<String> = header.split(',').map(|f| clean(f).to_ascii_lowercase()).collect();
+    let names: Vec<String> = header
+        .split(',')
+        .map(|f| clean(f).to_ascii_lowercase())
+        .collect();
     if names.iter().all(|n| n.parse::<f64>().is_ok()) {
         return Err(inv(
             Location::Line(line_no),
             "header",
-            "no header: the first line is numeric; a CSV needs a header naming t,id,x,z,vx,vz".into(),
+            "no header: the first line is numeric; a CSV needs a header naming t,id,x,z,vx,vz"
+                .into(),
         ));
     }
     let mut idx = [0usize; 6];
@@ -51,13 +60,20 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
             inv(
                 Location::Line(line_no),
                 req,
-                format!("required column `{req}` is missing from the header (found: {})", names.join(",")),
+                format!(
+                    "required column `{req}` is missing from the header (found: {})",
+                    names.join(",")
+                ),
             )
         })?;
     }
     for (i, n) in names.iter().enumerate() {
         if names[..i].contains(n) {
-            return Err(inv(Location::Line(line_no), n, "column named twice in the header".into()));
+            return Err(inv(
+                Location::Line(line_no),
+                n,
+                "column named twice in the header".into(),
+            ));
         }
     }
     let omega = names.iter().position(|n| n == "omega");
@@ -99,7 +115,12 @@ impl CsvIter {
             let bytes = line.map_err(|e| StoreError::io(&self.path, e))?;
             self.line_no += 1;
             let s = std::str::from_utf8(&bytes).map_err(|_| {
-                StoreError::invalid(&self.path, Location::Line(self.line_no), "row", "not valid UTF-8 text")
+                StoreError::invalid(
+                    &self.path,
+                    Location::Line(self.line_no),
+                    "row",
+                    "not valid UTF-8 text",
+                )
             })?;
             let s = s.trim();
             if s.is_empty() {
@@ -113,19 +134,34 @@ impl CsvIter {
                     &self.path,
                     loc,
                     "row",
-                    format!("has {} fields, the header has {} (line {})", fields.len(), self.ncols, self.line_no),
+                    format!(
+                        "has {} fields, the header has {} (line {})",
+                        fields.len(),
+                        self.ncols,
+                        self.line_no
+                    ),
                 ));
             }
             let num = |k: usize, name: &str| -> Result<f64> {
                 let f = fields[k];
                 f.parse::<f64>().map_err(|_| {
-                    StoreError::invalid(&self.path, Location::Row(self.row), name, format!("cannot parse `{f}` as a number"))
+                    StoreError::invalid(
+                        &self.path,
+                        Location::Row(self.row),
+                        name,
+                        format!("cannot parse `{f}` as a number"),
+                    )
                 })
             };
             let t = num(self.idx[0], "t")?;
             let idf = fields[self.idx[1]];
             let id = idf.parse::<i64>().map_err(|_| {
-                StoreError::invalid(&self.path, Location::Row(self.row), "id", format!("`{idf}` is not an integer particle id"))
+                StoreError::invalid(
+                    &self.path,
+                    Location::Row(self.row),
+                    "id",
+                    format!("`{idf}` is not an integer particle id"),
+                )
             })?;
             let vals = [
                 num(self.idx[2], "x")?,

@@ -56,7 +56,12 @@ impl Reader {
             match self.lines.next() {
                 None => return Ok(None),
                 Some(Err(e)) if e.kind() == std::io::ErrorKind::InvalidData => {
-                    return Err(StoreError::invalid(&self.path, Location::Line(self.line + 1), "line", "not valid UTF-8 text"))
+                    return Err(StoreError::invalid(
+                        &self.path,
+                        Location::Line(self.line + 1),
+                        "line",
+                        "not valid UTF-8 text",
+                    ))
                 }
                 Some(Err(e)) => return Err(StoreError::io(&self.path, e)),
                 Some(Ok(l)) => {
@@ -75,9 +80,12 @@ impl Reader {
         let l = self
             .next_line()?
             .ok_or_else(|| self.err(item, format!("file ends after `ITEM: {item}`")))?;
-        l.trim()
-            .parse::<T>()
-            .map_err(|_| self.err(item, format!("cannot parse `{}` as the value of ITEM: {item}", l.trim())))
+        l.trim().parse::<T>().map_err(|_| {
+            self.err(
+                item,
+                format!("cannot parse `{}` as the value of ITEM: {item}", l.trim()),
+            )
+        })
     }
 }
 
@@ -93,9 +101,15 @@ pub fn probe_box(path: &Path) -> Result<Option<LammpsBox>> {
     while let Some(l) = r.next_line()? {
         if let Some(rest) = l.trim().strip_prefix("ITEM: BOX BOUNDS") {
             let flags: Vec<&str> = rest.split_whitespace().collect();
-            let periodic_x = flags.iter().find(|f| f.len() == 2 && !["xy", "xz", "yz"].contains(f)).map(|f| *f == "pp");
+            let periodic_x = flags
+                .iter()
+                .find(|f| f.len() == 2 && !["xy", "xz", "yz"].contains(f))
+                .map(|f| *f == "pp");
             let b = r.next_line()?.unwrap_or_default();
-            let v: Vec<f64> = b.split_whitespace().filter_map(|s| s.parse().ok()).collect();
+            let v: Vec<f64> = b
+                .split_whitespace()
+                .filter_map(|s| s.parse().ok())
+                .collect();
             if v.len() >= 2 {
                 return Ok(Some(LammpsBox {
                     width: v[1] - v[0],
@@ -116,7 +130,12 @@ pub fn probe_box(path: &Path) -> Result<Option<LammpsBox>> {
 pub fn open(path: &Path, conv: Convert, dt: Option<f64>) -> Result<SnapshotIter> {
     let file = File::open(path).map_err(|e| StoreError::io(path, e))?;
     if file.metadata().map(|m| m.len()).unwrap_or(0) == 0 {
-        return Err(StoreError::invalid(path, Location::File, "file", "the file is empty"));
+        return Err(StoreError::invalid(
+            path,
+            Location::File,
+            "file",
+            "the file is empty",
+        ));
     }
     Ok(Box::new(DumpIter {
         r: Reader {
@@ -152,15 +171,22 @@ impl DumpIter {
             let Some(l) = self.r.next_line()? else {
                 if time.is_none() && step.is_none() && natoms.is_none() {
                     if self.index == 0 {
-                        return Err(self.r.err("ITEM", "no `ITEM: TIMESTEP` section in the file"));
+                        return Err(self
+                            .r
+                            .err("ITEM", "no `ITEM: TIMESTEP` section in the file"));
                     }
                     return Ok(None);
                 }
-                return Err(self.r.err("ITEM: ATOMS", "file ends before the `ITEM: ATOMS` section"));
+                return Err(self
+                    .r
+                    .err("ITEM: ATOMS", "file ends before the `ITEM: ATOMS` section"));
             };
             let t = l.trim();
             let Some(item) = t.strip_prefix("ITEM:") else {
-                return Err(self.r.err("ITEM", format!("expected an `ITEM:` line, found `{}`", trunc(t))));
+                return Err(self.r.err(
+                    "ITEM",
+                    format!("expected an `ITEM:` line, found `{}`", trunc(t)),
+                ));
             };
             let item = item.trim();
             if item == "TIME" {
@@ -170,16 +196,35 @@ impl DumpIter {
             } else if item == "NUMBER OF ATOMS" {
                 natoms = Some(self.r.expect_value("NUMBER OF ATOMS")?);
             } else if let Some(flags) = item.strip_prefix("BOX BOUNDS") {
-                if flags.split_whitespace().any(|f| ["xy", "xz", "yz"].contains(&f)) {
-                    return Err(self.r.err("BOX BOUNDS", "triclinic boxes are not supported"));
+                if flags
+                    .split_whitespace()
+                    .any(|f| ["xy", "xz", "yz"].contains(&f))
+                {
+                    return Err(self
+                        .r
+                        .err("BOX BOUNDS", "triclinic boxes are not supported"));
                 }
                 let mut b = [(0.0, 0.0); 3];
                 for bi in b.iter_mut() {
-                    let line = self.r.next_line()?.ok_or_else(|| self.r.err("BOX BOUNDS", "file ends inside BOX BOUNDS"))?;
-                    let v: Vec<f64> = line.split_whitespace().map(|s| s.parse::<f64>()).collect::<std::result::Result<_, _>>()
-                        .map_err(|_| self.r.err("BOX BOUNDS", format!("cannot parse `{}` as `lo hi`", trunc(&line))))?;
+                    let line = self
+                        .r
+                        .next_line()?
+                        .ok_or_else(|| self.r.err("BOX BOUNDS", "file ends inside BOX BOUNDS"))?;
+                    let v: Vec<f64> = line
+                        .split_whitespace()
+                        .map(|s| s.parse::<f64>())
+                        .collect::<std::result::Result<_, _>>()
+                        .map_err(|_| {
+                            self.r.err(
+                                "BOX BOUNDS",
+                                format!("cannot parse `{}` as `lo hi`", trunc(&line)),
+                            )
+                        })?;
                     if v.len() != 2 {
-                        return Err(self.r.err("BOX BOUNDS", format!("expected `lo hi`, found `{}`", trunc(&line))));
+                        return Err(self.r.err(
+                            "BOX BOUNDS",
+                            format!("expected `lo hi`, found `{}`", trunc(&line)),
+                        ));
                     }
                     *bi = (v[0], v[1]);
                 }
@@ -188,13 +233,20 @@ impl DumpIter {
                 have_box = true;
             } else if let Some(cols) = item.strip_prefix("ATOMS") {
                 let Some(step) = step else {
-                    return Err(self.r.err("TIMESTEP", "ATOMS section before any `ITEM: TIMESTEP`"));
+                    return Err(self
+                        .r
+                        .err("TIMESTEP", "ATOMS section before any `ITEM: TIMESTEP`"));
                 };
                 let Some(n) = natoms else {
-                    return Err(self.r.err("NUMBER OF ATOMS", "ATOMS section before `ITEM: NUMBER OF ATOMS`"));
+                    return Err(self.r.err(
+                        "NUMBER OF ATOMS",
+                        "ATOMS section before `ITEM: NUMBER OF ATOMS`",
+                    ));
                 };
                 if !have_box {
-                    return Err(self.r.err("BOX BOUNDS", "ATOMS section before `ITEM: BOX BOUNDS`"));
+                    return Err(self
+                        .r
+                        .err("BOX BOUNDS", "ATOMS section before `ITEM: BOX BOUNDS`"));
                 }
                 let t_in = match (time, self.dt) {
                     (Some(t), _) => t,
@@ -203,16 +255,35 @@ impl DumpIter {
                 };
                 return self.atoms(cols, n, t_in, lo, hi).map(Some);
             } else {
-                return Err(self.r.err("ITEM", format!("unknown section `ITEM: {}`", trunc(item))));
+                return Err(self
+                    .r
+                    .err("ITEM", format!("unknown section `ITEM: {}`", trunc(item))));
             }
         }
     }
 
-    fn atoms(&mut self, cols: &str, n: usize, t_in: f64, lo: (f64, f64), hi: (f64, f64)) -> Result<Snapshot> {
+    fn atoms(
+        &mut self,
+        cols: &str,
+        n: usize,
+        t_in: f64,
+        lo: (f64, f64),
+        hi: (f64, f64),
+    ) -> Result<Snapshot> {
         let names: Vec<&str> = cols.split_whitespace().collect();
-        let find = |alts: &[&'static str]| alts.iter().find_map(|a| names.iter().position(|n| n == a).map(|i| (i, *a)));
+        let find = |alts: &[&'static str]| {
+            alts.iter()
+                .find_map(|a| names.iter().position(|n| n == a).map(|i| (i, *a)))
+        };
         let need = |alts: &[&'static str], ours: &str| {
-            find(alts).ok_or_else(|| self.r.err("ATOMS", format!("no column for `{ours}`: expected one of {alts:?} in `ITEM: ATOMS{cols}`")))
+            find(alts).ok_or_else(|| {
+                self.r.err(
+                    "ATOMS",
+                    format!(
+                        "no column for `{ours}`: expected one of {alts:?} in `ITEM: ATOMS{cols}`"
+                    ),
+                )
+            })
         };
         let id = need(&["id"], "id")?;
         let x = need(&["x", "xu", "xs", "xsu"], "x")?;
@@ -230,19 +301,38 @@ impl DumpIter {
         let (lx, ly) = (hi.0 - lo.0, hi.1 - lo.1);
         for k in 0..n {
             let Some(line) = self.r.next_line()? else {
-                return Err(self.r.err("ATOMS", format!("NUMBER OF ATOMS is {n} but the file ends after {k} atom lines")));
+                return Err(self.r.err(
+                    "ATOMS",
+                    format!("NUMBER OF ATOMS is {n} but the file ends after {k} atom lines"),
+                ));
             };
             if line.trim_start().starts_with("ITEM:") {
-                return Err(self.r.err("ATOMS", format!("NUMBER OF ATOMS is {n} but the ATOMS section has {k} lines")));
+                return Err(self.r.err(
+                    "ATOMS",
+                    format!("NUMBER OF ATOMS is {n} but the ATOMS section has {k} lines"),
+                ));
             }
             let f: Vec<&str> = line.split_whitespace().collect();
             if f.len() != names.len() {
-                return Err(self.r.err("ATOMS", format!("atom line has {} fields, the ATOMS header has {}", f.len(), names.len())));
+                return Err(self.r.err(
+                    "ATOMS",
+                    format!(
+                        "atom line has {} fields, the ATOMS header has {}",
+                        f.len(),
+                        names.len()
+                    ),
+                ));
             }
             let num = |(i, name): (usize, &str)| -> Result<f64> {
-                f[i].parse::<f64>().map_err(|_| self.r.err(name, format!("cannot parse `{}` as a number", trunc(f[i]))))
+                f[i].parse::<f64>().map_err(|_| {
+                    self.r
+                        .err(name, format!("cannot parse `{}` as a number", trunc(f[i])))
+                })
             };
-            let idv = f[id.0].parse::<i64>().map_err(|_| self.r.err("id", format!("`{}` is not an integer id", trunc(f[id.0]))))?;
+            let idv = f[id.0].parse::<i64>().map_err(|_| {
+                self.r
+                    .err("id", format!("`{}` is not an integer id", trunc(f[id.0])))
+            })?;
             let mut xv = num(x)?;
             if x.1.starts_with("xs") {
                 xv = lo.0 + xv * lx;

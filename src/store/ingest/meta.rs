@@ -96,9 +96,28 @@ impl RunMeta {
             ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f; } )* };
         }
         over!(
-            run, param_set, source_code, units, diameter_m, mass_kg, gravity_m_s2, width, width_m, mu, boundary,
-            ceiling, restitution, temperature, temperature_j, seed, lammps_dt, tolerance, check_overlap, format,
-            params, scene
+            run,
+            param_set,
+            source_code,
+            units,
+            diameter_m,
+            mass_kg,
+            gravity_m_s2,
+            width,
+            width_m,
+            mu,
+            boundary,
+            ceiling,
+            restitution,
+            temperature,
+            temperature_j,
+            seed,
+            lammps_dt,
+            tolerance,
+            check_overlap,
+            format,
+            params,
+            scene
         );
         self
     }
@@ -114,7 +133,9 @@ impl RunMeta {
 
     fn check_positive(name: &str, v: Option<f64>) -> Result<()> {
         match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(StoreError::Meta(format!("{name} must be positive and finite, got {x}"))),
+            Some(x) if !(x.is_finite() && x > 0.0) => Err(StoreError::Meta(format!(
+                "{name} must be positive and finite, got {x}"
+            ))),
             _ => Ok(()),
         }
     }
@@ -136,9 +157,14 @@ impl RunMeta {
             "reduced" => Ok(Convert::REDUCED),
             "si" => match (self.diameter_m, self.gravity_m_s2) {
                 (Some(d), Some(g)) => Ok(Convert::si(d, g)),
-                _ => Err(StoreError::Meta("--units si needs the diameter (--diameter, m) and gravity (--gravity, m/s^2)".into())),
+                _ => Err(StoreError::Meta(
+                    "--units si needs the diameter (--diameter, m) and gravity (--gravity, m/s^2)"
+                        .into(),
+                )),
             },
-            other => Err(StoreError::Meta(format!("units must be `reduced` or `si`, not `{other}`"))),
+            other => Err(StoreError::Meta(format!(
+                "units must be `reduced` or `si`, not `{other}`"
+            ))),
         }
     }
 
@@ -146,17 +172,27 @@ impl RunMeta {
     pub fn box_spec(&self) -> Result<BoxSpec> {
         let width = match (self.width, self.width_m) {
             (Some(w), _) => Some(w),
-            (None, Some(wm)) => Some(wm / self.diameter_m.ok_or_else(|| StoreError::Meta("width_m needs diameter_m".into()))?),
+            (None, Some(wm)) => Some(
+                wm / self
+                    .diameter_m
+                    .ok_or_else(|| StoreError::Meta("width_m needs diameter_m".into()))?,
+            ),
             _ => None,
         };
         let periodic = match self.boundary.as_deref().unwrap_or("periodic") {
             "periodic" => true,
             "walls" => false,
-            other => return Err(StoreError::Meta(format!("boundary must be `periodic` or `walls`, not `{other}`"))),
+            other => {
+                return Err(StoreError::Meta(format!(
+                    "boundary must be `periodic` or `walls`, not `{other}`"
+                )))
+            }
         };
         let tolerance = self.tolerance.unwrap_or(1e-6);
         if !(tolerance.is_finite() && tolerance >= 0.0) {
-            return Err(StoreError::Meta(format!("tolerance must be >= 0, got {tolerance}")));
+            return Err(StoreError::Meta(format!(
+                "tolerance must be >= 0, got {tolerance}"
+            )));
         }
         Ok(BoxSpec {
             width,
@@ -170,7 +206,9 @@ impl RunMeta {
 
     /// The scene as JSON.
     pub fn scene_json(&self) -> Option<String> {
-        self.scene.as_ref().and_then(|s| serde_json::to_string(s).ok())
+        self.scene
+            .as_ref()
+            .and_then(|s| serde_json::to_string(s).ok())
     }
 
     /// The catalog entry for an imported run.
@@ -180,20 +218,29 @@ impl RunMeta {
         e.restitution = self.restitution;
         e.temperature = match (self.temperature, self.temperature_j) {
             (Some(t), _) => Some(t),
-            (None, Some(tj)) => Some(tj / e.scales.energy_j().ok_or_else(|| StoreError::Meta("temperature_j needs diameter_m, mass_kg and gravity_m_s2".into()))?),
+            (None, Some(tj)) => Some(
+                tj / e.scales.energy_j().ok_or_else(|| {
+                    StoreError::Meta(
+                        "temperature_j needs diameter_m, mass_kg and gravity_m_s2".into(),
+                    )
+                })?,
+            ),
             _ => None,
         };
         e.seed = self.seed;
         e.scene_json = self.scene_json();
         if let Some(c) = self.ceiling {
-            e.params.push(Param::reduced("ceiling", c, "D", e.scales.length_m(), "m"));
+            e.params
+                .push(Param::reduced("ceiling", c, "D", e.scales.length_m(), "m"));
         }
         if let Some(p) = &self.params {
             for (k, v) in p {
                 let x = v
                     .as_float()
                     .or_else(|| v.as_integer().map(|i| i as f64))
-                    .ok_or_else(|| StoreError::Meta(format!("params.{k} must be a number (reduced units)")))?;
+                    .ok_or_else(|| {
+                        StoreError::Meta(format!("params.{k} must be a number (reduced units)"))
+                    })?;
                 e.params.push(Param::reduced(k, x, "reduced", None, "?"));
             }
         }

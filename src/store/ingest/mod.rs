@@ -157,7 +157,11 @@ impl RowGrouper {
     fn push(&mut self, row: u64, t: f64, id: i64, v: [f64; 4], omega: f64) -> Option<Snapshot> {
         let t = self.conv.time(t);
         let mut done = None;
-        if self.cur.as_ref().is_some_and(|c| c.t.to_bits() != t.to_bits()) {
+        if self
+            .cur
+            .as_ref()
+            .is_some_and(|c| c.t.to_bits() != t.to_bits())
+        {
             done = self.cur.take();
         }
         let c = self.conv;
@@ -243,13 +247,22 @@ impl Input {
             ));
         }
         if !path.is_file() {
-            let reason = if path.exists() { "not a regular file" } else { "no such file" };
+            let reason = if path.exists() {
+                "not a regular file"
+            } else {
+                "no such file"
+            };
             return Err(StoreError::invalid(path, Location::File, "path", reason));
         }
         let format = match meta.format {
             Some(f) => f,
             None => InputFormat::from_path(path).ok_or_else(|| {
-                StoreError::invalid(path, Location::File, "format", "unknown extension: use .parquet, .csv, .dump/.lammpstrj, or --format")
+                StoreError::invalid(
+                    path,
+                    Location::File,
+                    "format",
+                    "unknown extension: use .parquet, .csv, .dump/.lammpstrj, or --format",
+                )
             })?,
         };
         let conv = meta.convert()?;
@@ -318,12 +331,19 @@ pub struct AppendOutcome {
 
 /// Append `files` to `store` as imported runs described by `meta`: all are validated
 /// first, then written in one all-or-none transaction. See the module docs.
-pub fn append(store: &Store, files: &[PathBuf], meta: &RunMeta, options: WriterOptions) -> Result<Vec<AppendOutcome>> {
+pub fn append(
+    store: &Store,
+    files: &[PathBuf],
+    meta: &RunMeta,
+    options: WriterOptions,
+) -> Result<Vec<AppendOutcome>> {
     if files.is_empty() {
         return Err(StoreError::Meta("no input files".into()));
     }
     if meta.run.is_some() && files.len() > 1 {
-        return Err(StoreError::Meta("--run names one run: give one file, or no --run".into()));
+        return Err(StoreError::Meta(
+            "--run names one run: give one file, or no --run".into(),
+        ));
     }
     if let Some(r) = &meta.run {
         super::catalog::check_run_id(r)?;
@@ -350,7 +370,10 @@ pub fn append(store: &Store, files: &[PathBuf], meta: &RunMeta, options: WriterO
             .or_else(|| {
                 outcomes
                     .iter()
-                    .chain(todo.iter().map(|(_, _, o): &(Input, Validated, AppendOutcome)| o))
+                    .chain(
+                        todo.iter()
+                            .map(|(_, _, o): &(Input, Validated, AppendOutcome)| o),
+                    )
                     .find(|o| o.content_hash == v.content_hash)
                     .map(|o| o.run.clone())
             });
@@ -358,7 +381,10 @@ pub fn append(store: &Store, files: &[PathBuf], meta: &RunMeta, options: WriterO
             if dup.is_none() {
                 return Err(StoreError::RunConflict {
                     run,
-                    existing: format!("its content hash is {}", e.content_hash.as_deref().unwrap_or("unknown")),
+                    existing: format!(
+                        "its content hash is {}",
+                        e.content_hash.as_deref().unwrap_or("unknown")
+                    ),
                 });
             }
         }
@@ -395,19 +421,41 @@ pub fn append(store: &Store, files: &[PathBuf], meta: &RunMeta, options: WriterO
         for s in input.open()? {
             let s = s?;
             let n = s.id.len();
-            h.push_columns(&vec![s.t; n], &s.id, &s.x, &s.z, &s.vx, &s.vz, s.omega.as_deref());
+            h.push_columns(
+                &vec![s.t; n],
+                &s.id,
+                &s.x,
+                &s.z,
+                &s.vx,
+                &s.vz,
+                s.omega.as_deref(),
+            );
             w.push_snapshot(s.t, &s.id, &s.x, &s.z, &s.vx, &s.vz, s.omega.as_deref())?;
         }
         if h.finish() != v.content_hash {
-            return Err(StoreError::invalid(&input.path, Location::File, "file", "the file changed while it was being appended"));
+            return Err(StoreError::invalid(
+                &input.path,
+                Location::File,
+                "file",
+                "the file changed while it was being appended",
+            ));
         }
         w.finish()?;
         let entry = meta.entry(&o.run, input, v)?;
         debug_assert_eq!(entry.status, RunStatus::Complete);
-        let cat = txn.dir().join(super::schema::RUNS).join(format!("{}.parquet", o.run));
+        let cat = txn
+            .dir()
+            .join(super::schema::RUNS)
+            .join(format!("{}.parquet", o.run));
         super::catalog::write_entry(cat.parent().unwrap_or(txn.dir()), &entry)?;
-        txn.add_move(&staged, &Path::new(SNAPSHOTS).join(format!("run={}", o.run)))?;
-        txn.add_move(&cat, &Path::new(super::schema::RUNS).join(format!("{}.parquet", o.run)))?;
+        txn.add_move(
+            &staged,
+            &Path::new(SNAPSHOTS).join(format!("run={}", o.run)),
+        )?;
+        txn.add_move(
+            &cat,
+            &Path::new(super::schema::RUNS).join(format!("{}.parquet", o.run)),
+        )?;
     }
     let moved = txn.commit()?;
     for (k, (_, _, mut o)) in todo.into_iter().enumerate() {
@@ -425,8 +473,21 @@ pub(crate) fn imported_entry(run: &str, input: &Input, v: &Validated, meta: &Run
         Some(code) => format!("{code}: {}", input.path.display()),
         None => input.path.display().to_string(),
     };
-    let boundary = if input.periodic() { "periodic" } else { "walls" };
-    let mut e = RunEntry::new(run, SourceKind::Imported, &source, input.format.name(), v.n_particles, v.width, boundary, meta.scales());
+    let boundary = if input.periodic() {
+        "periodic"
+    } else {
+        "walls"
+    };
+    let mut e = RunEntry::new(
+        run,
+        SourceKind::Imported,
+        &source,
+        input.format.name(),
+        v.n_particles,
+        v.width,
+        boundary,
+        meta.scales(),
+    );
     e.status = RunStatus::Complete;
     e.content_hash = Some(v.content_hash.clone());
     e.with_omega = v.with_omega;

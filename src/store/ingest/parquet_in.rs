@@ -23,17 +23,34 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
     let file = File::open(path).map_err(|e| StoreError::io(path, e))?;
     let len = file.metadata().map_err(|e| StoreError::io(path, e))?.len();
     if len == 0 {
-        return Err(StoreError::invalid(path, Location::File, "file", "the file is empty"));
+        return Err(StoreError::invalid(
+            path,
+            Location::File,
+            "file",
+            "the file is empty",
+        ));
     }
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
-        StoreError::invalid(path, Location::File, "file", format!("not a readable Parquet file (truncated or corrupt?): {e}"))
+        StoreError::invalid(
+            path,
+            Location::File,
+            "file",
+            format!("not a readable Parquet file (truncated or corrupt?): {e}"),
+        )
     })?;
     let schema = builder.schema().clone();
-    let inv = |field: &str, reason: String| StoreError::invalid(path, Location::File, field, reason);
+    let inv =
+        |field: &str, reason: String| StoreError::invalid(path, Location::File, field, reason);
     for name in FLOATS.iter().chain(["id"].iter()) {
         let Ok(f) = schema.field_with_name(name) else {
             let found: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
-            return Err(inv(name, format!("required column `{name}` is missing (found: {})", found.join(","))));
+            return Err(inv(
+                name,
+                format!(
+                    "required column `{name}` is missing (found: {})",
+                    found.join(",")
+                ),
+            ));
         };
         let ok = if *name == "id" {
             f.data_type().is_integer()
@@ -41,16 +58,31 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
             matches!(f.data_type(), DataType::Float64 | DataType::Float32)
         };
         if !ok {
-            let want = if *name == "id" { "an integer" } else { "a floating-point" };
-            return Err(inv(name, format!("expected {want} column, found {}", f.data_type())));
+            let want = if *name == "id" {
+                "an integer"
+            } else {
+                "a floating-point"
+            };
+            return Err(inv(
+                name,
+                format!("expected {want} column, found {}", f.data_type()),
+            ));
         }
     }
     let omega = match schema.field_with_name("omega") {
         Ok(f) if matches!(f.data_type(), DataType::Float64 | DataType::Float32) => true,
-        Ok(f) => return Err(inv("omega", format!("expected a floating-point column, found {}", f.data_type()))),
+        Ok(f) => {
+            return Err(inv(
+                "omega",
+                format!("expected a floating-point column, found {}", f.data_type()),
+            ))
+        }
         Err(_) => false,
     };
-    let reader = builder.with_batch_size(65_536).build().map_err(|e| inv("file", e.to_string()))?;
+    let reader = builder
+        .with_batch_size(65_536)
+        .build()
+        .map_err(|e| inv("file", e.to_string()))?;
     Ok(Box::new(ParquetIter {
         path: path.to_path_buf(),
         reader,
@@ -87,11 +119,20 @@ impl ParquetIter {
         }
         let mut arrays = Vec::new();
         for n in &names {
-            let to = if *n == "id" { DataType::Int64 } else { DataType::Float64 };
+            let to = if *n == "id" {
+                DataType::Int64
+            } else {
+                DataType::Float64
+            };
             let a = col(&b, n, &to, &self.path)?;
             if a.null_count() > 0 {
                 let i = (0..a.len()).find(|&i| a.is_null(i)).unwrap_or(0);
-                return Err(StoreError::invalid(&self.path, Location::Row(self.row + i as u64 + 1), *n, "null value"));
+                return Err(StoreError::invalid(
+                    &self.path,
+                    Location::Row(self.row + i as u64 + 1),
+                    *n,
+                    "null value",
+                ));
             }
             arrays.push(a);
         }
@@ -101,19 +142,26 @@ impl ParquetIter {
                 .as_any()
                 .downcast_ref::<arrow::array::Float64Array>()
                 .map(|a| a.values().clone())
-                .ok_or_else(|| StoreError::invalid(&path, Location::File, names[k], "not a float column"))
+                .ok_or_else(|| {
+                    StoreError::invalid(&path, Location::File, names[k], "not a float column")
+                })
         };
         let ids = arrays[1]
             .as_any()
             .downcast_ref::<arrow::array::Int64Array>()
             .map(|a| a.values().clone())
-            .ok_or_else(|| StoreError::invalid(&path, Location::File, "id", "not an integer column"))?;
+            .ok_or_else(|| {
+                StoreError::invalid(&path, Location::File, "id", "not an integer column")
+            })?;
         let (t, x, z, vx, vz) = (f(0)?, f(2)?, f(3)?, f(4)?, f(5)?);
         let om = if self.omega { Some(f(6)?) } else { None };
         for i in 0..b.num_rows() {
             self.row += 1;
             let o = om.as_ref().map_or(0.0, |o| o[i]);
-            if let Some(s) = self.grouper.push(self.row, t[i], ids[i], [x[i], z[i], vx[i], vz[i]], o) {
+            if let Some(s) =
+                self.grouper
+                    .push(self.row, t[i], ids[i], [x[i], z[i], vx[i], vz[i]], o)
+            {
                 self.pending.push_back(s);
             }
         }

@@ -119,21 +119,42 @@ impl Validator {
                 return Err(self.err(s, Some(0), "t", format!("time {} is before the previous snapshot's time {prev}: times must not decrease", s.t)));
             }
             if s.t.to_bits() == prev.to_bits() {
-                return Err(self.err(s, Some(0), "t", format!("time {} repeats the previous snapshot's time (duplicate snapshot)", s.t)));
+                return Err(self.err(
+                    s,
+                    Some(0),
+                    "t",
+                    format!(
+                        "time {} repeats the previous snapshot's time (duplicate snapshot)",
+                        s.t
+                    ),
+                ));
             }
         }
         let omega = s.omega.is_some();
         match self.with_omega {
             None => self.with_omega = Some(omega),
             Some(w) if w != omega => {
-                return Err(self.err(s, None, "omega", "some snapshots have omega and others do not".into()))
+                return Err(self.err(
+                    s,
+                    None,
+                    "omega",
+                    "some snapshots have omega and others do not".into(),
+                ))
             }
             _ => {}
         }
         let cols: [(&str, &[f64]); 4] = [("x", &s.x), ("z", &s.z), ("vx", &s.vx), ("vz", &s.vz)];
-        for (name, col) in cols.iter().chain(s.omega.as_ref().map(|o| ("omega", o.as_slice())).iter()) {
+        for (name, col) in cols
+            .iter()
+            .chain(s.omega.as_ref().map(|o| ("omega", o.as_slice())).iter())
+        {
             if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(self.err(s, Some(i), name, format!("value is not finite ({})", col[i])));
+                return Err(self.err(
+                    s,
+                    Some(i),
+                    name,
+                    format!("value is not finite ({})", col[i]),
+                ));
             }
         }
         // Duplicate ids.
@@ -144,7 +165,21 @@ impl Validator {
         for w in self.order.windows(2) {
             if ids[w[0]] == ids[w[1]] {
                 let (a, b) = (w[0].min(w[1]), w[0].max(w[1]));
-                return Err(self.err(s, Some(b), "id", format!("duplicate particle id {} (also at row {} of this snapshot)", ids[b], a + 1)));
+                return Err(self.err(
+                    s,
+                    Some(b),
+                    "id",
+                    format!(
+                        "duplicate particle id {} (also at {} {})",
+                        ids[b],
+                        if s.row_kind == super::RowKind::Line {
+                            "line"
+                        } else {
+                            "row"
+                        },
+                        s.first_loc + a as u64
+                    ),
+                ));
             }
         }
         if self.snapshots == 0 {
@@ -155,11 +190,24 @@ impl Validator {
             }
         } else {
             if n != self.first_ids.len() {
-                return Err(self.err(s, None, "id", format!("snapshot has {n} particles but the first snapshot has {}", self.first_ids.len())));
+                return Err(self.err(
+                    s,
+                    None,
+                    "id",
+                    format!(
+                        "snapshot has {n} particles but the first snapshot has {}",
+                        self.first_ids.len()
+                    ),
+                ));
             }
             if let Some(k) = (0..n).find(|&k| ids[self.order[k]] != self.first_ids[k]) {
                 let i = self.order[k];
-                return Err(self.err(s, Some(i), "id", format!("particle id {} is not in the first snapshot", ids[i])));
+                return Err(self.err(
+                    s,
+                    Some(i),
+                    "id",
+                    format!("particle id {} is not in the first snapshot", ids[i]),
+                ));
             }
         }
         self.check_box(s)?;
@@ -167,7 +215,15 @@ impl Validator {
             self.check_overlap(s)?;
         }
         let h = self.hasher.get_or_insert_with(|| ContentHasher::new(omega));
-        h.push_columns(&vec![s.t; n], &s.id, &s.x, &s.z, &s.vx, &s.vz, s.omega.as_deref());
+        h.push_columns(
+            &vec![s.t; n],
+            &s.id,
+            &s.x,
+            &s.z,
+            &s.vx,
+            &s.vz,
+            s.omega.as_deref(),
+        );
         self.last_t = Some(s.t);
         self.rows += n as u64;
         self.snapshots += 1;
@@ -177,22 +233,43 @@ impl Validator {
     fn check_box(&self, s: &Snapshot) -> Result<()> {
         let tol = self.spec.tolerance;
         let Some(l) = self.width else {
-            return Err(StoreError::Meta("the bed width is unknown: give --width, --width-m or --mu (or a LAMMPS box)".into()));
+            return Err(StoreError::Meta(
+                "the bed width is unknown: give --width, --width-m or --mu (or a LAMMPS box)"
+                    .into(),
+            ));
         };
-        let (xlo, xhi) = if self.spec.periodic { (0.0, l) } else { (0.5, l - 0.5) };
+        let (xlo, xhi) = if self.spec.periodic {
+            (0.0, l)
+        } else {
+            (0.5, l - 0.5)
+        };
         for i in 0..s.x.len() {
             let x = s.x[i];
             if x < xlo - tol || x > xhi + tol {
-                let side = if self.spec.periodic { "periodic box" } else { "walls" };
+                let side = if self.spec.periodic {
+                    "periodic box"
+                } else {
+                    "walls"
+                };
                 return Err(self.err(s, Some(i), "x", format!("x = {x} is outside the box: [{xlo}, {xhi}] D for {side} of width L = {l} D")));
             }
             let z = s.z[i];
             if z < 0.5 - tol {
-                return Err(self.err(s, Some(i), "z", format!("z = {z} is below the floor: disk centres have z >= 0.5 D")));
+                return Err(self.err(
+                    s,
+                    Some(i),
+                    "z",
+                    format!("z = {z} is below the floor: disk centres have z >= 0.5 D"),
+                ));
             }
             if let Some(h) = self.spec.ceiling {
                 if z > h - 0.5 + tol {
-                    return Err(self.err(s, Some(i), "z", format!("z = {z} is above the ceiling at {h} D")));
+                    return Err(self.err(
+                        s,
+                        Some(i),
+                        "z",
+                        format!("z = {z} is above the ceiling at {h} D"),
+                    ));
                 }
             }
         }
@@ -237,7 +314,17 @@ impl Validator {
                         let ddz = s.z[i] - s.z[j];
                         let d2 = ddx * ddx + ddz * ddz;
                         if d2 < min2 {
-                            return Err(self.err(s, Some(j), "x", format!("particles {} and {} overlap: centre distance {:.6} D < D", s.id[i], s.id[j], d2.sqrt())));
+                            return Err(self.err(
+                                s,
+                                Some(j),
+                                "x",
+                                format!(
+                                    "particles {} and {} overlap: centre distance {:.6} D < D",
+                                    s.id[i],
+                                    s.id[j],
+                                    d2.sqrt()
+                                ),
+                            ));
                         }
                     }
                 }
@@ -249,7 +336,12 @@ impl Validator {
     /// Finish: the file's summary, or an error if it held no snapshot.
     pub fn finish(self) -> Result<Validated> {
         let Some(h) = self.hasher else {
-            return Err(StoreError::invalid(&self.path, Location::File, "t", "no snapshot rows in the file"));
+            return Err(StoreError::invalid(
+                &self.path,
+                Location::File,
+                "t",
+                "no snapshot rows in the file",
+            ));
         };
         Ok(Validated {
             path: self.path,
