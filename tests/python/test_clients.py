@@ -51,7 +51,7 @@ def make_store(tmp):
                 "ITEM: BOX BOUNDS pp ff pp\n0 30\n0 100\n-0.5 0.5", "ITEM: ATOMS id type x y vx vy"]
         for i in range(n):
             x = 1.0 + 2.0 * (i % 15) + 0.01 * k
-            z = 0.5 + 2.0 * (i // 15) + 0.1 * math.sin(i + k)
+            z = 0.6 + 2.0 * (i // 15) + 0.1 * math.sin(i + k)
             vx, vz = math.cos(3 * i + k) / 3, math.sin(5 * i - k) / 7
             csv_lines.append(f"{t},{i},{x},{z},{vx},{vz}")
             lmp.append(f"{i} 1 {x + 0.001} {z} {vx} {vz}")
