@@ -666,7 +666,7 @@ fn sigkill_during_append_keeps_all_or_none() {
     assert!(append_cmd(&f0, "big0").status().unwrap().success());
     let full = t0.elapsed().as_secs_f64();
     let mut rng = Lcg(42);
-    let (mut none, mut all) = (0, 0);
+    let (mut none, mut all, mut mid_write) = (0, 0, 0);
     for k in 1..=22 {
         let f = d.join(&format!("big{k}.parquet"));
         write_parquet(&f, &make_data(400, 500, 1000 + k, 0.0));
@@ -676,6 +676,10 @@ fn sigkill_during_append_keeps_all_or_none() {
         std::thread::sleep(at);
         let _ = child.kill(); // SIGKILL
         let _ = child.wait();
+        // Killed mid-write: a staging area or temporary file was left behind.
+        if !leftovers(&store).is_empty() {
+            mid_write += 1;
+        }
         // The next command recovers and cleans up; the dataset reads cleanly.
         let rows = scalar_i64(
             &store,
@@ -725,9 +729,13 @@ fn sigkill_during_append_keeps_all_or_none() {
         );
     }
     eprintln!(
-        "append kills: {none} left nothing, {all} left the whole append (full append {full:.2} s)"
+        "append kills: {none} left nothing, {all} left the whole append, {mid_write} interrupted a write (full append {full:.2} s)"
     );
     assert!(none >= 3, "too few kills landed before the commit: {none}");
+    assert!(
+        mid_write >= 3,
+        "too few kills landed while files were being written: {mid_write}"
+    );
 }
 
 #[test]
@@ -735,7 +743,7 @@ fn sigkill_during_streaming_write_loses_no_committed_row() {
     let d = TempDir::new("killstream");
     let store = d.join("store");
     let mut rng = Lcg(7);
-    let mut landed_mid = 0;
+    let (mut landed_mid, mut temp_left) = (0, 0);
     for k in 0..21 {
         let run_id = format!("stream{k}");
         let mut child = frostbed()
@@ -777,6 +785,9 @@ fn sigkill_during_streaming_write_loses_no_committed_row() {
         let _ = child.kill();
         let _ = child.wait();
         let committed = reader.join().unwrap();
+        if !leftovers(&store).is_empty() {
+            temp_left += 1; // killed with a part file half-written
+        }
         let rows = scalar_i64(
             &store,
             &format!("SELECT count(*) FROM snapshots WHERE run = '{run_id}'"),
@@ -813,7 +824,12 @@ fn sigkill_during_streaming_write_loses_no_committed_row() {
             leftovers(&store)
         );
     }
-    assert!(landed_mid >= 10, "only {landed_mid} kills landed mid-write");
+    eprintln!("stream kills: {landed_mid} before the run ended, {temp_left} with a part file half-written");
+    assert!(landed_mid >= 10, "only {landed_mid} kills landed mid-run");
+    assert!(
+        temp_left >= 5,
+        "only {temp_left} kills interrupted a part file"
+    );
 }
 
 #[test]
