@@ -23,7 +23,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Append snapshot files (Parquet, CSV, LAMMPS dumps) to the store as runs.
-    Append(append::AppendArgs),
+    Append(Box<append::AppendArgs>),
     /// Run polars SQL over every table of the store.
     Query(query::QueryArgs),
     /// List the run catalog, or show one run.
@@ -35,7 +35,7 @@ pub enum Command {
 /// Run the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Append(a) => append::run(a),
+        Command::Append(a) => append::run(*a),
         Command::Query(a) => query::run(a),
         Command::Runs(a) => runs::run(a),
         Command::BenchStore(a) => bench_store::run(a),

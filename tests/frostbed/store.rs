@@ -150,7 +150,7 @@ fn lammps_dump_maps_xy_to_xz_and_box() {
     assert!((rows[0]["z"].as_f64().unwrap() - r.2).abs() < 1e-9);
     assert!((rows[0]["vz"].as_f64().unwrap() - r.4).abs() < 1e-12);
     let e = query(&store, "SELECT width_d, boundary, source FROM runs");
-    assert_eq!(e[0]["width_d"].as_f64().unwrap(), 20.0);
+    assert!((e[0]["width_d"].as_f64().unwrap() - 20.0).abs() < 1e-12);
     assert_eq!(e[0]["boundary"], "periodic");
     assert!(e[0]["source"]
         .as_str()
@@ -909,7 +909,7 @@ fn stage_tables_replace_rows_for_the_same_key_and_are_queryable() {
     );
     assert_eq!(scalar_i64(&root, "SELECT count(*) FROM profiles"), 14);
     let s = query(&root, "SELECT sum(nu) AS s FROM profiles WHERE run = 'r1'");
-    assert_eq!(s[0]["s"].as_f64().unwrap(), 7.0 * 2.0 + 3.0 * 3.0);
+    assert!((s[0]["s"].as_f64().unwrap() - (7.0 * 2.0 + 3.0 * 3.0)).abs() < 1e-12);
     assert!(store
         .replace_rows("../evil", &[], "k", schema.clone(), &[], &units)
         .is_err());
