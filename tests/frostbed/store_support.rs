@@ -241,3 +241,10 @@ pub fn leftovers(dir: &Path) -> Vec<String> {
     walk(dir, &mut out);
     out
 }
+
+/// `append FILE --width 20 EXTRA…`, required to succeed.
+pub fn append_ok(store: &Path, file: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["append", file.to_str().unwrap(), "--width", "20"];
+    args.extend_from_slice(extra);
+    ok(store, &args)
+}
