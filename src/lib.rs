@@ -7,7 +7,9 @@
 //! - [`eos`]: equation-of-state models `Z(nu)` (Luding's global EOS by default);
 //! - [`profile`]: the exact hydrostatic density profile `nu(z)` for a bed of `mu` layers;
 //! - [`theory`]: `T_c`, `h0`, `zeta_f(T)` and its slope;
-//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
+//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
+//! - [`store`]: the Parquet dataset (runs catalog, snapshots, stage tables): streaming writes,
+//!   validated appends, polars queries.
 //!
 //! The physics core (`eos`, `profile`, `theory`) has no storage or CLI dependencies.
 //!
