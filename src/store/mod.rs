@@ -25,6 +25,35 @@
 //!
 //! Units: data tables are in reduced units (see [`schema`]); the catalog holds the
 //! SI scales and every parameter in both systems.
+//!
+//! ## Streaming a run (what `simulate` does)
+//!
+//! ```
+//! use frostbed::store::{RunEntry, Scales, SourceKind, Store, WriterOptions};
+//!
+//! # fn main() -> Result<(), frostbed::store::StoreError> {
+//! # let dir = std::env::temp_dir().join(format!("frostbed-doc-{}", std::process::id()));
+//! let store = Store::open(&dir)?;
+//! let run = Store::new_run_id("sim");
+//! // N = 2 disks in a bed of width L = 10 D, periodic; SI scales unknown here.
+//! let entry = RunEntry::new(&run, SourceKind::Simulated, "frostbed simulate scene.toml",
+//!                           "frostbed-simulate", 2, 10.0, "periodic", Scales::default());
+//! store.begin_run(&entry)?; // catalog entry, status `running`
+//! let mut w = store.snapshot_writer(&run, false, None, WriterOptions::default())?;
+//! for k in 0..3 {
+//!     let t = 0.5 * k as f64; // sqrt(D/g)
+//!     w.push_snapshot(t, &[0, 1], &[1.0, 3.0], &[0.5, 0.7], &[0.1, -0.1], &[0.0, 0.2], None)?;
+//! }
+//! w.commit()?; // everything pushed so far is now visible and survives a crash
+//! w.finish()?;
+//! let done = store.complete_run(&run)?; // content hash, counts, status `complete`
+//! assert_eq!(done.n_rows, 6);
+//! let df = store.query("SELECT count(*) AS n FROM snapshots")?;
+//! assert_eq!(df.height(), 1);
+//! # std::fs::remove_dir_all(&dir).ok();
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod atomic;
 pub mod catalog;
@@ -219,6 +248,17 @@ impl Store {
         let u = schema::units_for(&schema, units);
         let meta = schema::file_metadata(table, Some(run), &u, None);
         TableWriter::new(&self.run_dir(table, run), table, schema, &meta, options)
+    }
+
+    /// A streaming writer into `summary/run=<run>/` (schema [`schema::summary_schema`]).
+    pub fn summary_writer(&self, run: &str, options: WriterOptions) -> Result<TableWriter> {
+        self.table_writer(
+            schema::SUMMARY,
+            run,
+            schema::summary_schema(),
+            schema::SUMMARY_UNITS,
+            options,
+        )
     }
 
     /// Committed snapshot part files of a run, in write order.

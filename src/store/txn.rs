@@ -12,7 +12,9 @@
 //! [`recover`] once its owner is gone. A crash during step 3 leaves a committed
 //! transaction, which [`recover`] rolls forward: every move is idempotent (a move whose
 //! source is gone is done; a move whose target exists is a duplicate and is dropped).
-//! Every store command runs [`recover`] when it opens the store.
+//! Every store command runs [`recover`] when it opens the store. The (empty) staging
+//! directory itself stays once created: removing it could race with another process
+//! creating its transaction inside it.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -99,9 +101,6 @@ impl Drop for Txn {
     fn drop(&mut self) {
         if !self.done {
             let _ = fs::remove_dir_all(&self.dir);
-            if let Some(parent) = self.dir.parent() {
-                let _ = fs::remove_dir(parent); // only if empty
-            }
         }
     }
 }
@@ -152,9 +151,6 @@ fn apply(root: &Path, dir: &Path, moves: &[Move]) -> Result<Vec<MoveOutcome>> {
         out.push(outcome);
     }
     fs::remove_dir_all(dir).map_err(|e| StoreError::io(dir, e))?;
-    if let Some(parent) = dir.parent() {
-        let _ = fs::remove_dir(parent); // the staging area, if now empty
-    }
     Ok(out)
 }
 
@@ -188,6 +184,5 @@ pub fn recover(root: &Path) -> (usize, usize) {
             }
         }
     }
-    let _ = fs::remove_dir(&staging); // only if empty
     (rolled, removed)
 }

@@ -19,12 +19,17 @@ fn concurrent_appends_keep_every_row_exactly_once() {
         })
         .collect();
     for round in 0..3 {
+        // Each file twice at once: identical concurrent appends must not duplicate.
         let children: Vec<_> = files
             .iter()
+            .chain(files.iter())
             .map(|f| {
                 frostbed()
                     .args(["append", f.to_str().unwrap(), "--width", "20", "--store"])
                     .arg(&store)
+                    // Slow writes (10 row groups of 1000 rows, 20 ms each) so they overlap.
+                    .env("FROSTBED_TEST_ROW_GROUP_ROWS", "1000")
+                    .env("FROSTBED_TEST_ROW_GROUP_DELAY_MS", "20")
                     .stdout(std::process::Stdio::piped())
                     .stderr(std::process::Stdio::piped())
                     .spawn()

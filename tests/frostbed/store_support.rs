@@ -221,7 +221,7 @@ pub fn tree_hash(dir: &Path) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Names of temporary or staging entries left under `dir`.
+/// Temporary files and staged transactions left under `dir`.
 pub fn leftovers(dir: &Path) -> Vec<String> {
     fn walk(dir: &Path, out: &mut Vec<String>) {
         let Ok(rd) = std::fs::read_dir(dir) else {
@@ -229,7 +229,8 @@ pub fn leftovers(dir: &Path) -> Vec<String> {
         };
         for e in rd.flatten() {
             let n = e.file_name().to_string_lossy().into_owned();
-            if n.contains(".tmp-") || n == ".staging" {
+            let in_staging = dir.file_name().is_some_and(|d| d == ".staging");
+            if n.contains(".tmp-") || in_staging {
                 out.push(e.path().display().to_string());
             }
             if e.path().is_dir() {
