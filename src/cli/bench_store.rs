@@ -56,6 +56,10 @@ pub struct BenchStoreArgs {
     pub no_read: bool,
 }
 
+/// How this benchmark is invoked, for its child processes. Change to `["bench", "store"]`
+/// when it moves under the shared `bench` subcommand.
+pub const INVOCATION: &[&str] = &["bench-store"];
+
 /// Peak resident set size (VmHWM) in MiB, from /proc/self/status.
 pub fn peak_rss_mib() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -255,7 +259,8 @@ pub fn run(args: BenchStoreArgs) -> anyhow::Result<()> {
     ] {
         println!("--- {label}: {rows} rows");
         let status = std::process::Command::new(&exe)
-            .args(["bench-store", "--rows-only", "--rows", &rows.to_string()])
+            .args(INVOCATION)
+            .args(["--rows-only", "--rows", &rows.to_string()])
             .args(["--particles", &args.particles.to_string()])
             .args(["--row-group-rows", &args.row_group_rows.to_string()])
             .args(if args.no_read {
