@@ -444,3 +444,69 @@ fn query_output_formats_and_rough_disks_with_smooth_ones() {
     let no_out = run(&store, &["query", "SELECT 1", "--format", "parquet"]);
     assert!(!no_out.status.success());
 }
+
+#[test]
+fn lammps_scaled_coordinates_walls_and_run_conflicts() {
+    let d = TempDir::new("lmp2");
+    let store = d.join("store");
+    let data = make_data(2, N, 31, 0.0);
+    // Scaled coordinates xs, ys in a box [2, 22] x [1, 101]; no ITEM: TIME, so --lammps-dt.
+    let mut s = String::new();
+    for (k, (_, rows)) in data.iter().enumerate() {
+        s.push_str(&format!(
+            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\n",
+            k * 100,
+            rows.len()
+        ));
+        s.push_str(
+            "ITEM: BOX BOUNDS ff ff pp\n2 22\n1 101\n-0.5 0.5\nITEM: ATOMS id xs ys vx vy\n",
+        );
+        for (id, x, z, vx, vz) in rows {
+            s.push_str(&format!("{id} {} {} {vx} {vz}\n", x / 20.0, z / 100.0));
+        }
+    }
+    let f = d.join("scaled.dump");
+    std::fs::write(&f, s).unwrap();
+    let out = ok(
+        &store,
+        &[
+            "append",
+            f.to_str().unwrap(),
+            "--lammps-dt",
+            "0.0025",
+            "--run",
+            "scaled",
+        ],
+    );
+    assert!(out.contains("appended"), "{out}");
+    let rows = query(
+        &store,
+        "SELECT t, x, z FROM snapshots WHERE id = 4 ORDER BY t",
+    );
+    assert!((rows[1]["t"].as_f64().unwrap() - 0.25).abs() < 1e-12);
+    assert!((rows[1]["x"].as_f64().unwrap() - data[1].1[4].1).abs() < 1e-9);
+    assert!((rows[1]["z"].as_f64().unwrap() - data[1].1[4].2).abs() < 1e-9);
+    let e = query(&store, "SELECT boundary FROM runs");
+    assert_eq!(e[0]["boundary"], "walls"); // from the `ff` x flag
+                                           // The same run id with different data is refused, and nothing changes.
+    let other = d.join("other.csv");
+    std::fs::write(&other, csv_text(&make_data(2, N, 32, 0.0), true)).unwrap();
+    let before = tree_hash(&store);
+    let o = run(
+        &store,
+        &[
+            "append",
+            other.to_str().unwrap(),
+            "--width",
+            "20",
+            "--run",
+            "scaled",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("already exists with different content"),
+        "{err}"
+    );
+    assert_eq!(tree_hash(&store), before);
+}
