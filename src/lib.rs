@@ -7,9 +7,10 @@
 //! - [`eos`]: equation-of-state models `Z(nu)` (Luding's global EOS by default);
 //! - [`profile`]: the exact hydrostatic density profile `nu(z)` for a bed of `mu` layers;
 //! - [`theory`]: `T_c`, `h0`, `zeta_f(T)` and its slope;
-//! - [`sim`]: the event-driven MD engine of the bed (no storage or CLI dependencies);
-//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
-//! - [`sim`]: the event-driven MD engine (scenes, engine, observer trait, checkpoints, benchmark).
+//! - [`sim`]: the event-driven MD engine of the bed (scenes, engine, observer trait, checkpoints, benchmark; no storage or CLI dependencies);
+//! - [`store`]: the Parquet dataset (runs catalog, snapshots, stage tables): streaming writes,
+//!   validated appends, polars queries;
+//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
 //! The physics core (`eos`, `profile`, `theory`, `sim`) has no storage or CLI dependencies.
 //!
@@ -20,5 +21,6 @@
 pub mod eos;
 pub mod profile;
 pub mod sim;
+pub mod store;
 pub mod theory;
 pub mod units;

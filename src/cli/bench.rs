@@ -28,6 +28,8 @@ pub struct BenchCmd {
 pub enum BenchWhat {
     /// Work-precision of profile solvers: Riemann sums, adaptive ODE, frostbed.
     Profile(ProfileBench),
+    /// Streaming write and full-scan read throughput of the Parquet store.
+    Store(super::bench_store::BenchStoreArgs),
     /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5).
     Sim(SimBench),
 }
@@ -65,6 +67,7 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
     match cmd.what {
         BenchWhat::Profile(b) => profile_bench(b),
         BenchWhat::Sim(b) => sim_bench(b),
+        BenchWhat::Store(b) => super::bench_store::run(b),
     }
 }
 

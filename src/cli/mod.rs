@@ -5,11 +5,16 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod append;
 pub mod args;
 pub mod bench;
+pub mod bench_store;
 pub mod eos;
 pub mod output;
 pub mod profile;
+pub mod query;
+pub mod runs;
+pub mod store_args;
 pub mod summary;
 pub mod theory;
 
@@ -33,6 +38,12 @@ pub enum Command {
     Bench(bench::BenchCmd),
     /// The default job: theory and profile of the seed's mu = 40 bed.
     Summary(summary::SummaryCmd),
+    /// Append snapshot files (Parquet, CSV, LAMMPS dumps) to the store as runs.
+    Append(Box<append::AppendArgs>),
+    /// Run polars SQL over every table of the store.
+    Query(query::QueryArgs),
+    /// List the run catalog, or show one run.
+    Runs(runs::RunsArgs),
 }
 
 /// Run the parsed command.
@@ -43,5 +54,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Theory(c) => theory::run(c),
         Command::Bench(c) => bench::run(c),
         Command::Summary(c) => summary::run(c),
+        Command::Append(a) => append::run(*a),
+        Command::Query(a) => query::run(a),
+        Command::Runs(a) => runs::run(a),
     }
 }

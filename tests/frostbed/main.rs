@@ -3,6 +3,10 @@
 mod common;
 mod sim;
 mod sim_profile;
+mod store;
+mod store_corpus;
+mod store_crash;
+mod store_support;
 mod theory_cli;
 mod theory_extremes;
 mod theory_pressures;
