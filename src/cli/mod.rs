@@ -14,6 +14,7 @@ pub mod output;
 pub mod profile;
 pub mod query;
 pub mod runs;
+pub mod simulate;
 pub mod store_args;
 pub mod summary;
 pub mod theory;
@@ -38,6 +39,8 @@ pub enum Command {
     Bench(bench::BenchCmd),
     /// The default job: theory and profile of the seed's mu = 40 bed.
     Summary(summary::SummaryCmd),
+    /// Run an EDMD scene and stream snapshots and summaries into the store.
+    Simulate(Box<simulate::SimulateCmd>),
     /// Append snapshot files (Parquet, CSV, LAMMPS dumps) to the store as runs.
     Append(Box<append::AppendArgs>),
     /// Run polars SQL over every table of the store.
@@ -54,6 +57,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Theory(c) => theory::run(c),
         Command::Bench(c) => bench::run(c),
         Command::Summary(c) => summary::run(c),
+        Command::Simulate(c) => simulate::run(*c),
         Command::Append(a) => append::run(*a),
         Command::Query(a) => query::run(a),
         Command::Runs(a) => runs::run(a),

@@ -3,6 +3,7 @@
 mod common;
 mod sim;
 mod sim_profile;
+mod sim_resume;
 mod store;
 mod store_corpus;
 mod store_crash;

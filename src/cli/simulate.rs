@@ -1,0 +1,364 @@
+//! `frostbed simulate SCENE.toml`: run the EDMD engine and stream its output into the store.
+//!
+//! - Snapshots go to `snapshots/run=<id>/`, the per-sample summary to `summary/run=<id>/`,
+//!   and a `runs` catalog entry (status `running`, then `complete` with its content hash).
+//! - At every checkpoint time the writers commit (the rows up to that time become durable
+//!   part files) and then the engine checkpoint, with the list of part files committed so
+//!   far, is written atomically to `<store>/checkpoints/<run>/checkpoint.json`, beside the
+//!   scene. Nothing is committed between checkpoints. `--resume RUN` removes any part file
+//!   not in that list (committed after the checkpoint, before a kill), restores the engine
+//!   bit for bit and continues; it delivers only later samples, so the final rows equal an
+//!   uninterrupted run's.
+//! - A progress line on stderr shows simulated time, events per second and the ETA.
+
+use super::store_args::StoreArgs;
+use anyhow::{bail, Context, Result};
+use arrow::array::{ArrayRef, Float64Array, Int64Array};
+use arrow::record_batch::RecordBatch;
+use clap::Args;
+use frostbed::sim::{Checkpoint, Engine, Observer, Progress, Scene, SinkError, Snapshot, Summary};
+use frostbed::store::catalog::{RunEntry, Scales, SourceKind};
+use frostbed::store::writer::{SnapshotWriter, TableWriter, WriterOptions};
+use frostbed::store::Store;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Run a simulation scene into the store.
+#[derive(Debug, Args)]
+pub struct SimulateCmd {
+    /// Scene file (TOML, see docs/scenes.md). Not needed with --resume.
+    #[arg(required_unless_present = "resume")]
+    pub scene: Option<PathBuf>,
+    /// Run id [default: the scene name plus a unique token].
+    #[arg(long)]
+    pub run: Option<String>,
+    /// Parameter-set label recorded in the catalog (e.g. table1-set5).
+    #[arg(long = "param-set")]
+    pub param_set: Option<String>,
+    /// Continue a killed run from its last checkpoint.
+    #[arg(long, conflicts_with_all = ["scene", "run"])]
+    pub resume: Option<String>,
+    /// No progress line on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub store: StoreArgs,
+}
+
+fn checkpoint_dir(store: &Store, run: &str) -> PathBuf {
+    store.root().join("checkpoints").join(run)
+}
+
+/// What a checkpoint file holds: the engine state and the part files committed with it.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Saved {
+    files: Vec<String>,
+    engine: Checkpoint,
+}
+
+/// The run's partition directories that `simulate` writes.
+fn part_dirs(store: &Store, run: &str) -> [PathBuf; 2] {
+    [
+        store.run_dir("snapshots", run),
+        store.run_dir("summary", run),
+    ]
+}
+
+/// Visible part files of the run, as `table/name` strings.
+fn list_parts(store: &Store, run: &str) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    for (table, dir) in ["snapshots", "summary"].iter().zip(part_dirs(store, run)) {
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in rd {
+            let name = e
+                .with_context(|| format!("{}", dir.display()))?
+                .file_name()
+                .to_string_lossy()
+                .to_string();
+            if name.ends_with(".parquet") && !frostbed::store::atomic::is_temp_name(&name) {
+                out.push(format!("{table}/{name}"));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn drop_parts_except(store: &Store, run: &str, keep: &[String]) -> Result<()> {
+    for name in list_parts(store, run)? {
+        if !keep.contains(&name) {
+            let (table, file) = name.split_once('/').expect("table/name");
+            let path = store.run_dir(table, run).join(file);
+            std::fs::remove_file(&path)
+                .with_context(|| format!("{}: cannot remove", path.display()))?;
+        }
+    }
+    for dir in part_dirs(store, run) {
+        if dir.exists() {
+            frostbed::store::atomic::fsync_dir(&dir)?;
+        }
+    }
+    Ok(())
+}
+
+pub fn run(cmd: SimulateCmd) -> Result<()> {
+    let store = cmd.store.open()?;
+    let (run, scene_text, engine) = match &cmd.resume {
+        Some(run) => {
+            let dir = checkpoint_dir(&store, run);
+            let scene_path = dir.join("scene.toml");
+            let text = std::fs::read_to_string(&scene_path).with_context(|| {
+                format!("--resume {run}: {}: no saved scene", scene_path.display())
+            })?;
+            let cp_path = dir.join("checkpoint.json");
+            let (engine, keep) = if cp_path.exists() {
+                let bytes =
+                    std::fs::read(&cp_path).with_context(|| format!("{}", cp_path.display()))?;
+                let saved: Saved = serde_json::from_slice(&bytes).with_context(|| {
+                    format!("{}: checkpoint: not valid JSON", cp_path.display())
+                })?;
+                let engine = Engine::from_checkpoint(saved.engine)
+                    .with_context(|| format!("{}: checkpoint", cp_path.display()))?;
+                (engine, saved.files)
+            } else {
+                // Killed before the first checkpoint: start over.
+                let scene =
+                    Scene::from_toml(&text).with_context(|| format!("{}", scene_path.display()))?;
+                (
+                    Engine::new(&scene).with_context(|| format!("{}", scene_path.display()))?,
+                    Vec::new(),
+                )
+            };
+            // Rows committed after the checkpoint (a kill between commit and checkpoint
+            // write) are dropped: the restored engine delivers them again.
+            drop_parts_except(&store, run, &keep)?;
+            eprintln!(
+                "resuming run {run} from its checkpoint at t = {}",
+                engine.time()
+            );
+            let entry = store.run(run).with_context(|| format!("--resume {run}"))?;
+            if entry.status == frostbed::store::catalog::RunStatus::Complete {
+                bail!("--resume {run}: the run is already complete");
+            }
+            (run.clone(), text, engine)
+        }
+        None => {
+            let path = cmd.scene.as_ref().expect("clap requires a scene");
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read scene", path.display()))?;
+            let scene = Scene::from_toml(&text).with_context(|| format!("{}", path.display()))?;
+            let engine = Engine::new(&scene).with_context(|| format!("{}", path.display()))?;
+            let prefix = scene.name.clone().unwrap_or_else(|| "sim".into());
+            let prefix: String = prefix
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                        c
+                    } else {
+                        '-'
+                    }
+                })
+                .collect();
+            let run = cmd
+                .run
+                .clone()
+                .unwrap_or_else(|| Store::new_run_id(&prefix));
+            register(
+                &store,
+                &run,
+                &scene,
+                &text,
+                path,
+                cmd.param_set.as_deref(),
+                &engine,
+            )?;
+            (run, text, engine)
+        }
+    };
+    simulate(&store, &run, &scene_text, engine, cmd.quiet)?;
+    let e = store.complete_run(&run)?;
+    eprintln!(
+        "run {run}: {} snapshots, {} rows, content hash {}",
+        e.n_snapshots,
+        e.n_rows,
+        e.content_hash.as_deref().unwrap_or("-")
+    );
+    println!("{run}");
+    Ok(())
+}
+
+fn register(
+    store: &Store,
+    run: &str,
+    scene: &Scene,
+    text: &str,
+    path: &Path,
+    param_set: Option<&str>,
+    engine: &Engine,
+) -> Result<()> {
+    let p = engine.params();
+    let sc = scene
+        .scales()
+        .with_context(|| format!("{}", path.display()))?;
+    let si = matches!(scene.system.units, frostbed::sim::scene::UnitSystem::Si);
+    let scales = if si {
+        Scales {
+            diameter_m: Some(sc.length),
+            mass_kg: Some(sc.mass),
+            gravity_m_s2: Some(sc.gravity),
+        }
+    } else {
+        Scales::default()
+    };
+    let sides = format!("{:?}", p.sides).to_lowercase();
+    let mut e = RunEntry::new(
+        run,
+        SourceKind::Simulated,
+        &format!("frostbed simulate {}", path.display()),
+        "frostbed-simulate",
+        p.n as u64,
+        p.width,
+        &sides,
+        scales,
+    );
+    e.param_set = param_set.map(str::to_string);
+    e.restitution = Some(p.restitution);
+    e.temperature = p.thermostat.map(|t| t.0).or(p.initial_temperature);
+    e.scene_json = Some(serde_json::to_string(scene)?);
+    e.seed = Some(p.seed);
+    e.with_omega = p.record_omega && p.beta.is_some();
+    store
+        .begin_run(&e)
+        .with_context(|| format!("--run {run}"))?;
+    let dir = checkpoint_dir(store, run);
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+    frostbed::store::atomic::write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    Ok(())
+}
+
+/// The sink: store writers plus checkpoint files and a progress line.
+struct Sink<'a> {
+    store: &'a Store,
+    run: &'a str,
+    snaps: Option<SnapshotWriter>,
+    summary: TableWriter,
+    ids: Vec<i64>,
+    quiet: bool,
+    started: Instant,
+    events0: u64,
+    t0: f64,
+}
+
+impl Observer for Sink<'_> {
+    fn snapshot(&mut self, s: &Snapshot<'_>) -> Result<(), SinkError> {
+        if let Some(w) = self.snaps.as_mut() {
+            if self.ids.len() != s.x.len() {
+                self.ids = (0..s.x.len() as i64).collect();
+            }
+            w.push_snapshot(s.t, &self.ids, s.x, s.z, s.vx, s.vz, s.omega)?;
+        }
+        Ok(())
+    }
+
+    fn summary(&mut self, s: &Summary) -> Result<(), SinkError> {
+        let cols: Vec<ArrayRef> = vec![
+            Arc::new(Float64Array::from(vec![s.t])),
+            Arc::new(Int64Array::from(vec![s.collisions as i64])),
+            Arc::new(Float64Array::from(vec![
+                s.kinetic_energy + s.rotational_energy,
+            ])),
+            Arc::new(Float64Array::from(vec![s.potential_energy])),
+            Arc::new(Float64Array::from(vec![s.temperature])),
+        ];
+        let batch = RecordBatch::try_new(self.summary.schema().clone(), cols)?;
+        self.summary.write(&batch)?;
+        Ok(())
+    }
+
+    fn checkpoint(&mut self, engine: &Engine) -> Result<(), SinkError> {
+        // Rows first, then the checkpoint listing exactly the files that go with it; a kill
+        // in between leaves extra files, which `--resume` removes.
+        if let Some(w) = self.snaps.as_mut() {
+            w.commit()?;
+        }
+        self.summary.commit()?;
+        let saved = Saved {
+            files: list_parts(self.store, self.run)?,
+            engine: engine.checkpoint()?,
+        };
+        let bytes = serde_json::to_vec(&saved)?;
+        frostbed::store::atomic::write_atomic(
+            &checkpoint_dir(self.store, self.run).join("checkpoint.json"),
+            &bytes,
+        )?;
+        Ok(())
+    }
+
+    fn progress(&mut self, p: &Progress) -> Result<(), SinkError> {
+        if self.quiet {
+            return Ok(());
+        }
+        let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+        let rate = (p.events - self.events0) as f64 / wall;
+        let frac = ((p.t - self.t0) / (p.t_end - self.t0).max(1e-300)).clamp(0.0, 1.0);
+        let eta = if frac > 0.0 {
+            wall * (1.0 - frac) / frac
+        } else {
+            f64::NAN
+        };
+        let mut err = std::io::stderr().lock();
+        let _ = write!(
+            err,
+            "\r  t = {:.1}/{:.1}  {:5.1}%  {:.2} M events/s  ETA {:.0} s   ",
+            p.t,
+            p.t_end,
+            100.0 * frac,
+            rate / 1e6,
+            eta
+        );
+        let _ = err.flush();
+        Ok(())
+    }
+}
+
+fn simulate(store: &Store, run: &str, _scene: &str, mut engine: Engine, quiet: bool) -> Result<()> {
+    let p = engine.params().clone();
+    // Only checkpoints commit, so a file never becomes visible between them.
+    let opts = WriterOptions {
+        rows_per_file: usize::MAX,
+        ..WriterOptions::from_env()
+    };
+    let with_omega = p.record_omega && p.beta.is_some();
+    let snaps = if p.record_snapshots {
+        Some(store.snapshot_writer(run, with_omega, None, opts.clone())?)
+    } else {
+        None
+    };
+    let summary = store.summary_writer(run, opts)?;
+    let mut sink = Sink {
+        store,
+        run,
+        snaps,
+        summary,
+        ids: Vec::new(),
+        quiet,
+        started: Instant::now(),
+        events0: engine.counters().events,
+        t0: engine.time(),
+    };
+    engine
+        .run(&mut sink)
+        .map_err(|e| anyhow::anyhow!("simulation of run {run}: {e}"))?;
+    if !quiet {
+        eprintln!();
+    }
+    if let Some(w) = sink.snaps.take() {
+        w.finish()?;
+    }
+    sink.summary.finish()?;
+    Ok(())
+}

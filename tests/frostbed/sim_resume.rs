@@ -1,0 +1,148 @@
+//! `frostbed simulate` killed with SIGKILL and resumed gives exactly the output of an
+//! uninterrupted run: same rows (content hash) and same snapshot values.
+
+use crate::common::frostbed;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const SCENE: &str = r#"
+name = "resume-test"
+seed = 11
+[system]
+n = 1000
+mu = 40
+[boundary]
+sides = "periodic"
+[initial]
+placement = "random"
+temperature = 4.0
+[thermostat]
+temperature = 3.0
+interval = 5.0
+[run]
+equilibration = 40.0
+production = 600.0
+sample_interval = 2.0
+checkpoint_interval = 40.0
+[record]
+snapshots = true
+"#;
+
+fn hash_of(store: &std::path::Path, run: &str) -> String {
+    let out = frostbed(&[
+        "runs",
+        "show",
+        run,
+        "--store",
+        store.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let h = v
+        .get("content_hash")
+        .or_else(|| v.pointer("/run/content_hash"))
+        .cloned()
+        .unwrap_or_default();
+    assert_eq!(
+        v["status"]
+            .as_str()
+            .or(v.pointer("/run/status").and_then(|s| s.as_str())),
+        Some("complete"),
+        "{v}"
+    );
+    h.as_str().unwrap().to_string()
+}
+
+fn rows(store: &std::path::Path, run: &str) -> String {
+    let q = format!("select t, id, x, z, vx, vz from snapshots where run = '{run}' order by t, id");
+    let out = frostbed(&[
+        "query",
+        &q,
+        "--store",
+        store.to_str().unwrap(),
+        "--format",
+        "csv",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
+    let dir = std::env::temp_dir().join(format!("frostbed-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let store = dir.join("store");
+    let s = store.to_str().unwrap();
+    let sc = scene.to_str().unwrap();
+    let ok = frostbed(&["simulate", sc, "--store", s, "--run", "whole", "--quiet"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+
+    // Kill the second run at three different points, resuming each time.
+    let cp = store
+        .join("checkpoints")
+        .join("killed")
+        .join("checkpoint.json");
+    let mut kills = 0;
+    let mut first = true;
+    for delay_ms in [150u64, 400, 250] {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_frostbed"));
+        if first {
+            cmd.args(["simulate", sc, "--store", s, "--run", "killed", "--quiet"]);
+        } else {
+            cmd.args(["simulate", "--resume", "killed", "--store", s, "--quiet"]);
+        }
+        let before = std::fs::metadata(&cp).and_then(|m| m.modified()).ok();
+        let mut child = cmd.spawn().unwrap();
+        // Wait for a new checkpoint, then a little more, then SIGKILL mid-run.
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(60) {
+            let now = std::fs::metadata(&cp).and_then(|m| m.modified()).ok();
+            if now.is_some() && now != before {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        let _ = child.wait();
+        first = false;
+    }
+    assert!(kills >= 2, "only {kills} kills landed mid-run");
+    let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(res.status.success(), "{err}");
+    // It continued from a checkpoint, not from the start (which would also be deterministic).
+    let t: f64 = err
+        .split("from its checkpoint at t = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no resume line: {err}"));
+    assert!(t > 40.0, "resumed at t = {t}");
+
+    assert_eq!(hash_of(&store, "whole"), hash_of(&store, "killed"));
+    let (a, b) = (rows(&store, "whole"), rows(&store, "killed"));
+    assert!(a.lines().count() > 300_000, "{} rows", a.lines().count());
+    assert!(a == b, "snapshot rows differ after kill and resume");
+    let _ = std::fs::remove_dir_all(&dir);
+}
