@@ -4,7 +4,7 @@
 //!   and a `runs` catalog entry (status `running`, then `complete` with its content hash).
 //! - At every checkpoint time the writers commit (the rows up to that time become durable
 //!   part files) and then the engine checkpoint, with the list of part files committed so
-//!   far, is written atomically to `<store>/checkpoints/<run>/checkpoint.json`, beside the
+//!   far, is written atomically to `<store>/.checkpoints/<run>/checkpoint.json`, beside the
 //!   scene. Nothing is committed between checkpoints. `--resume RUN` removes any part file
 //!   not in that list (committed after the checkpoint, before a kill), restores the engine
 //!   bit for bit and continues; it delivers only later samples, so the final rows equal an
@@ -48,7 +48,7 @@ pub struct SimulateCmd {
 }
 
 fn checkpoint_dir(store: &Store, run: &str) -> PathBuf {
-    store.root().join("checkpoints").join(run)
+    store.root().join(".checkpoints").join(run)
 }
 
 /// What a checkpoint file holds: the engine state and the part files committed with it.

@@ -96,7 +96,7 @@ fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
 
     // Kill the second run at three different points, resuming each time.
     let cp = store
-        .join("checkpoints")
+        .join(".checkpoints")
         .join("killed")
         .join("checkpoint.json");
     let mut kills = 0;
