@@ -42,7 +42,7 @@ pub fn run(cmd: SummaryCmd) -> Result<()> {
     };
     if cmd.format == Format::Table {
         out(&format!(
-            "# Seed parameter set 5: mu = {mu}, m = {m} kg, g = {g} m/s^2, D = {d} m, T = {} T_c\n\n## Theory\n",
+            "# Seed parameter set 5: mu = {mu}, m = {m:e} kg, g = {g} m/s^2, D = {d:e} m, T = {} T_c\n\n## Theory\n",
             cmd.t_over_tc
         ));
     }
