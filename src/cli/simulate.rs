@@ -107,7 +107,7 @@ fn drop_parts_except(store: &Store, run: &str, keep: &[String]) -> Result<()> {
 
 pub fn run(cmd: SimulateCmd) -> Result<()> {
     let store = cmd.store.open()?;
-    let (run, scene_text, engine) = match &cmd.resume {
+    let (run, engine) = match &cmd.resume {
         Some(run) => {
             let dir = checkpoint_dir(&store, run);
             let scene_path = dir.join("scene.toml");
@@ -144,7 +144,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             if entry.status == frostbed::store::catalog::RunStatus::Complete {
                 bail!("--resume {run}: the run is already complete");
             }
-            (run.clone(), text, engine)
+            (run.clone(), engine)
         }
         None => {
             let path = cmd.scene.as_ref().expect("clap requires a scene");
@@ -176,10 +176,10 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 cmd.param_set.as_deref(),
                 &engine,
             )?;
-            (run, text, engine)
+            (run, engine)
         }
     };
-    simulate(&store, &run, &scene_text, engine, cmd.quiet)?;
+    simulate(&store, &run, engine, cmd.quiet)?;
     let e = store.complete_run(&run)?;
     eprintln!(
         "run {run}: {} snapshots, {} rows, content hash {}",
@@ -325,7 +325,7 @@ impl Observer for Sink<'_> {
     }
 }
 
-fn simulate(store: &Store, run: &str, _scene: &str, mut engine: Engine, quiet: bool) -> Result<()> {
+fn simulate(store: &Store, run: &str, mut engine: Engine, quiet: bool) -> Result<()> {
     let p = engine.params().clone();
     // Only checkpoints commit, so a file never becomes visible between them.
     let opts = WriterOptions {

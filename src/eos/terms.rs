@@ -36,15 +36,6 @@ pub fn logistic_pair(x: f64) -> (f64, f64) {
     }
 }
 
-/// `ln(1 + e^x)` without overflow.
-pub fn softplus(x: f64) -> f64 {
-    if x > 0.0 {
-        x + (-x).exp().ln_1p()
-    } else {
-        x.exp().ln_1p()
-    }
-}
-
 /// Henderson part `2 nu (1 - a nu)/(1-nu)^2` and its derivative in `nu`.
 #[inline]
 pub fn henderson(nu: f64, u: f64, a: f64) -> (f64, f64) {
