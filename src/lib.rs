@@ -10,14 +10,16 @@
 //! - [`sim`]: the event-driven MD engine of the bed (scenes, engine, observer trait, checkpoints, benchmark; no storage or CLI dependencies);
 //! - [`store`]: the Parquet dataset (runs catalog, snapshots, stage tables): streaming writes,
 //!   validated appends, polars queries;
+//! - [`analysis`]: the numerical cores of the analysis stages (profile fits of `T`), pure numerics;
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
-//! The physics core (`eos`, `profile`, `theory`, `sim`) has no storage or CLI dependencies.
+//! The physics core (`eos`, `profile`, `theory`, `sim`) and `analysis` have no storage or CLI dependencies.
 //!
 //! ## References
 //! - A. E. Koser and P. V. Quinn, arXiv:1011.5213; Physica A 674, 130637 (2025).
 //! - S. Luding, Phys. Rev. E 63, 042201 (2001).
 
+pub mod analysis;
 pub mod eos;
 pub mod profile;
 pub mod sim;

@@ -1,0 +1,25 @@
+//! # Analysis numerics
+//!
+//! Pure numerical cores of the analysis stages, with no storage or CLI dependencies:
+//! - [`mod@fit`]: the temperature (and optionally base height) of a measured, binned density
+//!   profile, by Nelder–Mead on the weighted `χ²` of the exact bin-averaged EOS profile,
+//!   with lmfit-style errors and statistics;
+//! - [`objective`]: that fit's `χ²` in transformed parameters, finite everywhere;
+//! - [`mod@report`]: an lmfit-style text report of a fit.
+//!
+//! Units as everywhere in frostbed: lengths in `D`, temperatures in `m g D`.
+//!
+//! ## References
+//! - J. A. Nelder and R. Mead, Comput. J. 7, 308 (1965).
+//! - M. Newville et al., LMFIT: Non-Linear Least-Squares Minimization and Curve-Fitting
+//!   for Python, doi:10.5281/zenodo.11813.
+//! - S. Luding, Phys. Rev. E 63, 042201 (2001).
+
+pub mod covariance;
+pub mod fit;
+pub mod objective;
+pub mod report;
+pub mod spec;
+
+pub use fit::{fit, BinnedProfile, FitError, FitOptions, FitResult, ModelSpec, Z0Fit};
+pub use report::report;
