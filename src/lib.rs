@@ -10,7 +10,8 @@
 //! - [`sim`]: the event-driven MD engine of the bed (scenes, engine, observer trait, checkpoints, benchmark; no storage or CLI dependencies);
 //! - [`store`]: the Parquet dataset (runs catalog, snapshots, stage tables): streaming writes,
 //!   validated appends, polars queries;
-//! - [`analysis`]: the numerical cores of the analysis stages (profile fits of `T`), pure numerics;
+//! - [`analysis`]: the numerics of the analysis stages (binning, fits, frozen layers, regressions; no storage);
+//! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
 //! The physics core (`eos`, `profile`, `theory`, `sim`) and `analysis` have no storage or CLI dependencies.
@@ -23,6 +24,7 @@ pub mod analysis;
 pub mod eos;
 pub mod profile;
 pub mod sim;
+pub mod stages;
 pub mod store;
 pub mod theory;
 pub mod units;

@@ -32,6 +32,8 @@ pub enum BenchWhat {
     Store(super::bench_store::BenchStoreArgs),
     /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5).
     Sim(SimBench),
+    /// Analysis stages: bin throughput against DuckDB, bin memory at 1x and 10x, time per fit.
+    Stages(super::bench_stages::BenchStagesArgs),
 }
 
 #[derive(Debug, Args)]
@@ -68,6 +70,7 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
         BenchWhat::Profile(b) => profile_bench(b),
         BenchWhat::Sim(b) => sim_bench(b),
         BenchWhat::Store(b) => super::bench_store::run(b),
+        BenchWhat::Stages(b) => super::bench_stages::run(b),
     }
 }
 

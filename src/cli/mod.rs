@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 pub mod append;
 pub mod args;
 pub mod bench;
+pub mod bench_stages;
 pub mod bench_store;
 pub mod eos;
 pub mod output;
@@ -15,6 +16,7 @@ pub mod profile;
 pub mod query;
 pub mod runs;
 pub mod simulate;
+pub mod stages;
 pub mod store_args;
 pub mod summary;
 pub mod theory;
@@ -47,6 +49,14 @@ pub enum Command {
     Query(query::QueryArgs),
     /// List the run catalog, or show one run.
     Runs(runs::RunsArgs),
+    /// Stage: bin snapshot heights into density profiles (table `profiles`).
+    Bin(Box<stages::BinArgs>),
+    /// Stage: fit T of each profile by Nelder–Mead, per EOS model (table `fits`).
+    Fit(Box<stages::FitArgs>),
+    /// Stage: frozen layers by mobility and density, beside theory (table `frozen`).
+    Frozen(Box<stages::FrozenArgs>),
+    /// Stage: frozen layers against T per parameter set, OLS (table `regressions`).
+    Regress(Box<stages::RegressArgs>),
 }
 
 /// Run the parsed command.
@@ -61,5 +71,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Append(a) => append::run(*a),
         Command::Query(a) => query::run(a),
         Command::Runs(a) => runs::run(a),
+        Command::Bin(a) => stages::run_bin(*a),
+        Command::Fit(a) => stages::run_fit(*a),
+        Command::Frozen(a) => stages::run_frozen(*a),
+        Command::Regress(a) => stages::run_regress(*a),
     }
 }

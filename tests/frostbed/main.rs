@@ -4,6 +4,7 @@ mod common;
 mod sim;
 mod sim_profile;
 mod sim_resume;
+mod stages;
 mod store;
 mod store_corpus;
 mod store_crash;

@@ -1,0 +1,384 @@
+//! # Frozen layers: by mobility and by density
+//!
+//! Two measurements of the number of frozen layers `zeta_f` (in layers of `L/D` disks):
+//!
+//! - **Mobility** ([`CageTracker`]): the seed's criterion, "frozen particles never exchange
+//!   positions with their neighbours", made operational as a cage test. Time is cut into
+//!   consecutive observation windows of length `tau` (default [`DEFAULT_WINDOW`]
+//!   `sqrt(D/g)`); a disk is frozen in a window if its displacement from its position at
+//!   the start of the window stays below `delta` (default [`DEFAULT_THRESHOLD`] `= D/2`)
+//!   at every snapshot of the window. To swap places with a neighbour a disk must move by
+//!   about one diameter, so `D/2` separates rattling in a cage (amplitude of the order of
+//!   the free gap, `≲ 0.1 D` in the crystal) from escape. `zeta_mob = N_frozen D / L`,
+//!   averaged over windows, with the window-to-window standard error. Horizontal
+//!   displacements use the minimum image for periodic sides.
+//! - **Density** ([`density_layers`]): the particles in the region where `nu > nu_th`
+//!   (default `pi/4`, the threshold of `T_c`). The measured profile is first averaged
+//!   over a running window of `smooth` (default 2 D) to remove the aliasing of crystal
+//!   rows with the bins, the height `z_th` where it last crosses `nu_th` (from below,
+//!   scanning upward) is interpolated linearly, and `zeta_den = (4/pi) ∫_0^{z_th} nu dz`.
+//!
+//! Reduced units: lengths in `D`, times in `sqrt(D/g)`.
+//!
+//! References: A. E. Koser and P. V. Quinn, arXiv:1011.5213 (Fig. 8, frozen particles);
+//! the cage picture of dense hard disks: B. J. Alder and T. E. Wainwright,
+//! Phys. Rev. 127, 359 (1962).
+
+use std::collections::HashMap;
+use std::f64::consts::FRAC_1_PI;
+
+/// Default observation window `tau` (`sqrt(D/g)`).
+pub const DEFAULT_WINDOW: f64 = 50.0;
+/// Default cage threshold `delta` (`D`).
+pub const DEFAULT_THRESHOLD: f64 = 0.5;
+/// Default smoothing width of the density method (`D`).
+pub const DEFAULT_SMOOTH: f64 = 2.0;
+
+/// Result of the mobility measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mobility {
+    /// Frozen layers, mean over complete windows (layers of `L/D` disks).
+    pub zeta: f64,
+    /// Its standard error over windows; `None` with fewer than two windows.
+    pub zeta_err: Option<f64>,
+    /// Complete windows used.
+    pub windows: usize,
+    /// Frozen flags of the last complete window, by particle id (for pictures).
+    pub last_frozen: Vec<(i64, bool)>,
+    /// Mean height of the highest frozen disk over windows (`D`); `None` if none froze.
+    pub front: Option<f64>,
+}
+
+/// Streams snapshots (in time order) and applies the cage test per window.
+#[derive(Debug)]
+pub struct CageTracker {
+    window: f64,
+    threshold2: f64,
+    period: Option<f64>,
+    bed_width: f64,
+    index: HashMap<i64, usize>,
+    ids: Vec<i64>,
+    start_t: Option<f64>,
+    last_t: f64,
+    snaps_in_window: usize,
+    ref_x: Vec<f64>,
+    ref_z: Vec<f64>,
+    escaped: Vec<bool>,
+    seen: Vec<bool>,
+    zetas: Vec<f64>,
+    fronts: Vec<f64>,
+    last_frozen: Vec<(i64, bool)>,
+}
+
+/// Errors of the cage test.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrozenError {
+    /// Snapshots are not in time order.
+    #[error("snapshot at t = {t} comes after t = {prev}: snapshots must be in time order")]
+    TimeOrder {
+        /// This snapshot's time.
+        t: f64,
+        /// The previous time.
+        prev: f64,
+    },
+    /// A particle id appears that was not in the first snapshot.
+    #[error("particle id {0} is not in the first snapshot; the cage test needs the same disks in every snapshot")]
+    UnknownId(i64),
+    /// A setting is invalid.
+    #[error("{0}")]
+    Setting(String),
+}
+
+impl CageTracker {
+    /// A tracker with window `tau` (`sqrt(D/g)`), threshold `delta` (`D`), bed width `L`
+    /// (`D`), and periodic sides or not.
+    pub fn new(tau: f64, delta: f64, bed_width: f64, periodic: bool) -> Result<Self, FrozenError> {
+        for (name, v) in [
+            ("window", tau),
+            ("threshold", delta),
+            ("bed width", bed_width),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(FrozenError::Setting(format!(
+                    "{name} must be finite and > 0, got {v}"
+                )));
+            }
+        }
+        Ok(CageTracker {
+            window: tau,
+            threshold2: delta * delta,
+            period: periodic.then_some(bed_width),
+            bed_width,
+            index: HashMap::new(),
+            ids: Vec::new(),
+            start_t: None,
+            last_t: f64::NEG_INFINITY,
+            snaps_in_window: 0,
+            ref_x: Vec::new(),
+            ref_z: Vec::new(),
+            escaped: Vec::new(),
+            seen: Vec::new(),
+            zetas: Vec::new(),
+            fronts: Vec::new(),
+            last_frozen: Vec::new(),
+        })
+    }
+
+    fn close_window(&mut self) {
+        // Only particles present at the start and never escaped are frozen.
+        let mut n = 0usize;
+        let mut front = f64::NEG_INFINITY;
+        self.last_frozen.clear();
+        for i in 0..self.ids.len() {
+            let f = self.seen[i] && !self.escaped[i];
+            if f {
+                n += 1;
+                front = front.max(self.ref_z[i]);
+            }
+            self.last_frozen.push((self.ids[i], f));
+        }
+        self.zetas.push(n as f64 / self.bed_width);
+        if n > 0 {
+            self.fronts.push(front);
+        }
+    }
+
+    /// Feed one snapshot: time `t` and the particles' ids and positions (`D`).
+    pub fn push(&mut self, t: f64, id: &[i64], x: &[f64], z: &[f64]) -> Result<(), FrozenError> {
+        if t < self.last_t {
+            return Err(FrozenError::TimeOrder {
+                t,
+                prev: self.last_t,
+            });
+        }
+        self.last_t = t;
+        if self.ids.is_empty() {
+            for (i, &k) in id.iter().enumerate() {
+                self.index.insert(k, i);
+            }
+            self.ids = id.to_vec();
+            let n = id.len();
+            self.ref_x = vec![0.0; n];
+            self.ref_z = vec![0.0; n];
+            self.escaped = vec![false; n];
+            self.seen = vec![false; n];
+        }
+        // Check this snapshot against the current window's references (a snapshot at
+        // the end of a window belongs to it), close the window if it is complete, and
+        // start the next one from this snapshot.
+        let closing = match self.start_t {
+            Some(s) => t - s >= self.window,
+            None => false,
+        };
+        if self.start_t.is_some() {
+            for ((&k, &xi), &zi) in id.iter().zip(x).zip(z) {
+                let i = *self.index.get(&k).ok_or(FrozenError::UnknownId(k))?;
+                if !self.seen[i] {
+                    continue;
+                }
+                let mut dx = xi - self.ref_x[i];
+                if let Some(l) = self.period {
+                    dx -= l * (dx / l).round();
+                }
+                let dz = zi - self.ref_z[i];
+                if dx * dx + dz * dz >= self.threshold2 {
+                    self.escaped[i] = true;
+                }
+            }
+            self.snaps_in_window += 1;
+        }
+        if closing {
+            self.close_window();
+        }
+        if closing || self.start_t.is_none() {
+            self.start_t = Some(t);
+            self.snaps_in_window = 1;
+            self.seen.iter_mut().for_each(|s| *s = false);
+            self.escaped.iter_mut().for_each(|e| *e = false);
+            for ((&k, &xi), &zi) in id.iter().zip(x).zip(z) {
+                let i = *self.index.get(&k).ok_or(FrozenError::UnknownId(k))?;
+                self.ref_x[i] = xi;
+                self.ref_z[i] = zi;
+                self.seen[i] = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// The result over the complete windows seen so far (a window is complete when a
+    /// snapshot at or after its end has arrived; that snapshot starts the next window).
+    pub fn finish(&self) -> Mobility {
+        let w = self.zetas.len();
+        let mean = if w > 0 {
+            self.zetas.iter().sum::<f64>() / w as f64
+        } else {
+            f64::NAN
+        };
+        let err = (w >= 2).then(|| {
+            let v = self.zetas.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / (w - 1) as f64;
+            (v / w as f64).sqrt()
+        });
+        let front = (!self.fronts.is_empty())
+            .then(|| self.fronts.iter().sum::<f64>() / self.fronts.len() as f64);
+        Mobility {
+            zeta: mean,
+            zeta_err: err,
+            windows: w,
+            last_frozen: self.last_frozen.clone(),
+            front,
+        }
+    }
+}
+
+/// Result of the density measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DensityLayers {
+    /// Frozen layers (layers of `L/D` disks): `(4/pi) ∫_0^{z_th} nu dz`.
+    pub zeta: f64,
+    /// The height `z_th` (`D`) where the smoothed profile crosses `nu_th`; `None` if it
+    /// never exceeds it (then `zeta = 0`).
+    pub z_th: Option<f64>,
+}
+
+/// Frozen layers from a profile: bins `[z_lo_i, z_hi_i)` (contiguous, increasing, `D`)
+/// with mean area fractions `nu_i`; threshold `nu_th`; running-mean width `smooth`
+/// (`D`; `0` disables smoothing).
+pub fn density_layers(
+    z_lo: &[f64],
+    z_hi: &[f64],
+    nu: &[f64],
+    nu_th: f64,
+    smooth: f64,
+) -> DensityLayers {
+    let n = nu.len();
+    let mid: Vec<f64> = (0..n).map(|i| 0.5 * (z_lo[i] + z_hi[i])).collect();
+    // Running mean over |z - z_i| <= smooth/2, weighted by bin width.
+    let sm: Vec<f64> = (0..n)
+        .map(|i| {
+            let (mut s, mut w) = (0.0, 0.0);
+            for j in 0..n {
+                if (mid[j] - mid[i]).abs() <= 0.5 * smooth + 1e-12 {
+                    let wj = z_hi[j] - z_lo[j];
+                    s += nu[j] * wj;
+                    w += wj;
+                }
+            }
+            if w > 0.0 {
+                s / w
+            } else {
+                nu[i]
+            }
+        })
+        .collect();
+    // Highest bin whose smoothed density exceeds the threshold.
+    let Some(k) = (0..n).rev().find(|&i| sm[i] > nu_th) else {
+        return DensityLayers {
+            zeta: 0.0,
+            z_th: None,
+        };
+    };
+    let z_th = if k + 1 < n {
+        // Linear interpolation between bin centres k and k+1.
+        let f = (sm[k] - nu_th) / (sm[k] - sm[k + 1]);
+        mid[k] + f * (mid[k + 1] - mid[k])
+    } else {
+        z_hi[k]
+    };
+    let mut mass = 0.0;
+    for i in 0..n {
+        let a = z_lo[i];
+        let b = z_hi[i].min(z_th);
+        if b > a {
+            mass += nu[i] * (b - a);
+        }
+    }
+    DensityLayers {
+        zeta: 4.0 * FRAC_1_PI * mass,
+        z_th: Some(z_th),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cage_counts_still_disks_as_frozen() {
+        // Disks 0..4 rattle by 0.1 D; disks 5..9 move 0.2 D per unit time.
+        let l = 5.0;
+        let mut c = CageTracker::new(10.0, 0.5, l, true).unwrap();
+        let ids: Vec<i64> = (0..10).collect();
+        for k in 0..=40 {
+            let t = k as f64;
+            let x: Vec<f64> = (0..10)
+                .map(|i| {
+                    if i < 5 {
+                        i as f64 + 0.1 * (t * 1.3).sin()
+                    } else {
+                        (i as f64 * 0.5 + 0.2 * t).rem_euclid(l)
+                    }
+                })
+                .collect();
+            let z: Vec<f64> = (0..10).map(|i| 0.5 + (i / 5) as f64).collect();
+            c.push(t, &ids, &x, &z).unwrap();
+        }
+        let m = c.finish();
+        assert_eq!(m.windows, 4);
+        assert!((m.zeta - 1.0).abs() < 1e-12, "{}", m.zeta);
+        assert!(m.zeta_err.unwrap() < 1e-12);
+        assert!((m.front.unwrap() - 0.5).abs() < 1e-12);
+        assert!(m.last_frozen.iter().filter(|f| f.1).count() == 5);
+    }
+
+    #[test]
+    fn periodic_wrap_is_not_an_escape() {
+        let mut c = CageTracker::new(2.0, 0.5, 4.0, true).unwrap();
+        c.push(0.0, &[7], &[3.95], &[0.5]).unwrap();
+        c.push(1.0, &[7], &[0.05], &[0.5]).unwrap(); // moved 0.1 D across the boundary
+        c.push(2.0, &[7], &[0.0], &[0.5]).unwrap();
+        let m = c.finish();
+        assert_eq!(m.windows, 1);
+        assert!((m.zeta - 0.25).abs() < 1e-15);
+        // With walls the same jump is an escape.
+        let mut c = CageTracker::new(2.0, 0.5, 4.0, false).unwrap();
+        c.push(0.0, &[7], &[3.95], &[0.5]).unwrap();
+        c.push(1.0, &[7], &[0.05], &[0.5]).unwrap();
+        c.push(2.0, &[7], &[0.0], &[0.5]).unwrap();
+        assert!(c.finish().zeta.abs() < 1e-15);
+    }
+
+    #[test]
+    fn cage_errors() {
+        let mut c = CageTracker::new(2.0, 0.5, 4.0, true).unwrap();
+        c.push(1.0, &[1], &[0.0], &[0.5]).unwrap();
+        assert!(matches!(
+            c.push(0.5, &[1], &[0.0], &[0.5]),
+            Err(FrozenError::TimeOrder { .. })
+        ));
+        assert_eq!(
+            c.push(1.5, &[2], &[0.0], &[0.5]),
+            Err(FrozenError::UnknownId(2))
+        );
+        assert!(CageTracker::new(0.0, 0.5, 4.0, true).is_err());
+    }
+
+    #[test]
+    fn density_layers_of_a_step() {
+        // nu = 0.9 up to z = 10, then 0.3 up to 20: threshold crossing between the bin
+        // centres around 10; with no smoothing z_th is interpolated between 9.75 and 10.25.
+        let w = 0.5;
+        let lo: Vec<f64> = (0..40).map(|i| i as f64 * w).collect();
+        let hi: Vec<f64> = lo.iter().map(|a| a + w).collect();
+        let nu: Vec<f64> = lo
+            .iter()
+            .map(|&a| if a < 10.0 { 0.9 } else { 0.3 })
+            .collect();
+        let d = density_layers(&lo, &hi, &nu, 0.6, 0.0);
+        let zt = d.z_th.unwrap();
+        assert!((zt - 10.0).abs() < 1e-12, "{zt}");
+        assert!((d.zeta - 4.0 / std::f64::consts::PI * 0.9 * 10.0).abs() < 1e-12);
+        // A profile below the threshold has no frozen layers.
+        let low = vec![0.3; 40];
+        assert_eq!(density_layers(&lo, &hi, &low, 0.6, 2.0).z_th, None);
+    }
+}

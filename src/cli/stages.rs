@@ -1,0 +1,374 @@
+//! `frostbed bin | fit | frozen | regress`: the analysis stages (see `docs/stages.md`).
+//! Each works on all complete runs, or on `--run ID`/`--set LABEL` (repeatable).
+
+use clap::Args;
+use frostbed::stages::{self, Selection};
+use serde_json::Value;
+
+use super::output::{emit, num, Format, Table};
+use super::store_args::StoreArgs;
+
+/// Which runs (shared by every stage).
+#[derive(Debug, Clone, Args)]
+pub struct SelectArgs {
+    /// Only this run (repeatable).
+    #[arg(long = "run", value_name = "ID")]
+    pub runs: Vec<String>,
+    /// Only the runs of this parameter set (repeatable).
+    #[arg(long = "set", value_name = "LABEL")]
+    pub sets: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    #[command(flatten)]
+    pub store: StoreArgs,
+}
+
+impl SelectArgs {
+    fn selection(&self) -> Selection {
+        Selection {
+            runs: self.runs.clone(),
+            sets: self.sets.clone(),
+        }
+    }
+}
+
+/// Bin snapshot heights into density profiles (table `profiles`).
+#[derive(Debug, Args)]
+pub struct BinArgs {
+    /// Bin width (D).
+    #[arg(long, default_value_t = 0.5, value_name = "D")]
+    pub bin_width: f64,
+    /// Lower edge of the lowest bin (D); the floor is at 0.
+    #[arg(long, default_value_t = 0.0, value_name = "D")]
+    pub z_origin: f64,
+    /// Equilibration cut: skip snapshots with t below this (sqrt(D/g)).
+    #[arg(long, value_name = "T")]
+    pub t_min: Option<f64>,
+    /// Blocks of the block-averaged standard errors.
+    #[arg(long, default_value_t = 16)]
+    pub blocks: usize,
+    /// Also compute the exact area fraction of the disk slices in each bin.
+    #[arg(long)]
+    pub area: bool,
+    #[command(flatten)]
+    pub select: SelectArgs,
+}
+
+impl BinArgs {
+    /// The stage settings.
+    pub fn settings(&self) -> stages::bin::BinSettings {
+        stages::bin::BinSettings {
+            width: self.bin_width,
+            z_origin: self.z_origin,
+            t_min: self.t_min,
+            blocks: self.blocks,
+            area: self.area,
+        }
+    }
+}
+
+/// Run `bin`.
+pub fn run_bin(a: BinArgs) -> anyhow::Result<()> {
+    let s = a.settings();
+    s.check()?;
+    let store = a.select.store.open()?;
+    let runs = a.select.selection().resolve(&store)?;
+    let mut t = Table::new(&[
+        "run",
+        "snapshots",
+        "bins",
+        "t_kin",
+        "t_kin_err",
+        "rows",
+        "seconds",
+        "key",
+    ]);
+    for e in &runs {
+        let t0 = std::time::Instant::now();
+        let b = stages::bin::bin_run(&store, e, &s)?;
+        t.push(vec![
+            Value::from(b.run.clone()),
+            Value::from(b.estimate.snapshots),
+            Value::from(b.estimate.bins.len()),
+            num(b.estimate.t_kin),
+            num(b.estimate.t_kin_err),
+            Value::from(b.rows),
+            num(t0.elapsed().as_secs_f64()),
+            Value::from(b.key),
+        ]);
+    }
+    emit(
+        a.select.format,
+        &[
+            ("table", Value::from(stages::bin::TABLE)),
+            ("settings", s.to_json()),
+        ],
+        Some(("runs", &t)),
+    );
+    Ok(())
+}
+
+/// Fit the temperature of each profile with each EOS model (table `fits`).
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// EOS models to fit (comma-separated): luding (global), enskog (P4 only), ideal, henderson.
+    #[arg(long, value_delimiter = ',', default_value = "luding,enskog,ideal")]
+    pub model: Vec<frostbed::eos::Model>,
+    /// Lower edge of the fit window (D) [default: automatic, see --floor-exclusion, --ordered-nu].
+    #[arg(long, value_name = "D")]
+    pub z_lo: Option<f64>,
+    /// Upper edge of the fit window (D) [default: automatic, see --min-count].
+    #[arg(long, value_name = "D")]
+    pub z_hi: Option<f64>,
+    /// Automatic window: exclude this height above the floor (wall layering) (D).
+    #[arg(long, default_value_t = 3.0, value_name = "D")]
+    pub floor_exclusion: f64,
+    /// Automatic window: start above the ordered region where the 2 D-averaged nu reaches this (>= 1 disables).
+    #[arg(long, default_value_t = 0.70)]
+    pub ordered_nu: f64,
+    /// Automatic window: also exclude this height above the ordered region (layering at the crystal surface) (D).
+    #[arg(long, default_value_t = 5.0, value_name = "D")]
+    pub interface_exclusion: f64,
+    /// Automatic window: stop below the first bin with fewer centres per block than this.
+    #[arg(long, default_value_t = 5.0)]
+    pub min_count: f64,
+    /// Also fit the base height z0.
+    #[arg(long)]
+    pub free_z0: bool,
+    /// Range of a free z0 around the window base (D).
+    #[arg(long, default_value_t = 1.0, value_name = "D")]
+    pub z0_range: f64,
+    /// Fit the exact slice-area fractions (profiles binned with `bin --area`) instead of centre counts.
+    #[arg(long)]
+    pub area: bool,
+    /// Maximum Nelder–Mead iterations.
+    #[arg(long, default_value_t = 1000)]
+    pub max_iters: u64,
+    /// Print an lmfit-style report of every fit.
+    #[arg(long)]
+    pub report: bool,
+    #[command(flatten)]
+    pub select: SelectArgs,
+}
+
+impl FitArgs {
+    /// The stage settings.
+    pub fn settings(&self) -> stages::fit::FitSettings {
+        let mut s = stages::fit::FitSettings {
+            models: self.model.clone(),
+            z_lo: self.z_lo,
+            z_hi: self.z_hi,
+            floor_exclusion: self.floor_exclusion,
+            ordered_nu: self.ordered_nu,
+            interface_exclusion: self.interface_exclusion,
+            min_count: self.min_count,
+            free_z0: self.free_z0,
+            z0_range: self.z0_range,
+            area: self.area,
+            ..Default::default()
+        };
+        s.options.max_iters = self.max_iters;
+        s
+    }
+}
+
+/// Run `fit`.
+pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
+    let s = a.settings();
+    s.check()?;
+    let store = a.select.store.open()?;
+    let runs = a.select.selection().resolve(&store)?;
+    let mut t = Table::new(&[
+        "run",
+        "model",
+        "t_fit",
+        "t_fit_err",
+        "t_kin",
+        "t_ratio",
+        "chi2",
+        "redchi",
+        "n_points",
+        "window_lo",
+        "window_hi",
+        "evals",
+        "converged",
+        "ms",
+    ]);
+    let mut failed = 0;
+    for e in &runs {
+        for f in stages::fit::fit_run(&store, e, &s)? {
+            let r = &f.result;
+            if a.report {
+                eprintln!(
+                    "== run {} · profile {} · fit {}",
+                    f.run, f.profile_key, f.key
+                );
+                eprintln!("{}", frostbed::analysis::report::report(r, 0.1));
+            }
+            if !r.converged {
+                failed += 1;
+                eprintln!(
+                    "warning: run {}: the {} fit did not converge: {}",
+                    f.run,
+                    r.eos_model.name(),
+                    r.status
+                );
+            }
+            t.push(vec![
+                Value::from(f.run.clone()),
+                Value::from(r.eos_model.name()),
+                num(r.temperature),
+                r.temperature_err.map_or(Value::Null, num),
+                num(f.t_kin.0),
+                num(r.temperature / f.t_kin.0),
+                num(r.chi_square),
+                num(r.reduced_chi_square),
+                Value::from(r.n_points),
+                num(f.z_window.0),
+                num(f.z_window.1),
+                Value::from(r.n_evals),
+                Value::from(r.converged),
+                num(1e3 * r.wall_time),
+            ]);
+        }
+    }
+    emit(
+        a.select.format,
+        &[
+            ("table", Value::from(stages::fit::TABLE)),
+            ("not_converged", Value::from(failed)),
+        ],
+        Some(("fits", &t)),
+    );
+    Ok(())
+}
+
+/// Count frozen layers by mobility and density, beside theory (table `frozen`).
+#[derive(Debug, Args)]
+pub struct FrozenArgs {
+    /// Observation window of the cage test (sqrt(D/g)).
+    #[arg(long, default_value_t = frostbed::analysis::frozen::DEFAULT_WINDOW)]
+    pub window: f64,
+    /// Cage threshold: frozen if the displacement stays below this over the window (D).
+    #[arg(long, default_value_t = frostbed::analysis::frozen::DEFAULT_THRESHOLD, value_name = "D")]
+    pub threshold: f64,
+    /// Density threshold nu_th (also that of T_c) [default: pi/4].
+    #[arg(long)]
+    pub nu_th: Option<f64>,
+    /// Running-mean width of the density method (D).
+    #[arg(long, default_value_t = frostbed::analysis::frozen::DEFAULT_SMOOTH, value_name = "D")]
+    pub smooth: f64,
+    /// The EOS model whose fit gives T_fit (and whose T_c is used).
+    #[arg(long, default_value = "luding")]
+    pub model: frostbed::eos::Model,
+    #[command(flatten)]
+    pub select: SelectArgs,
+}
+
+impl FrozenArgs {
+    /// The stage settings.
+    pub fn settings(&self) -> stages::frozen::FrozenSettings {
+        stages::frozen::FrozenSettings {
+            window: self.window,
+            threshold: self.threshold,
+            nu_th: self.nu_th.unwrap_or(frostbed::theory::NU_TH_DEFAULT),
+            smooth: self.smooth,
+            model: self.model,
+        }
+    }
+}
+
+/// Run `frozen`.
+pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
+    let s = a.settings();
+    s.check()?;
+    let store = a.select.store.open()?;
+    let runs = a.select.selection().resolve(&store)?;
+    let mut t = Table::new(&[
+        "run",
+        "t_fit",
+        "tc",
+        "zeta_mobility",
+        "zeta_mobility_err",
+        "zeta_density",
+        "zeta_theory_fit",
+        "zeta_theory_kin",
+    ]);
+    for e in &runs {
+        for r in stages::frozen::frozen_run(&store, e, &s)? {
+            t.push(vec![
+                Value::from(r.run.clone()),
+                num(r.t_fit),
+                num(r.tc),
+                num(r.zeta_mobility.0),
+                r.zeta_mobility.1.map_or(Value::Null, num),
+                num(r.zeta_density),
+                num(r.zeta_theory_fit.0),
+                num(r.zeta_theory_kin.0),
+            ]);
+        }
+    }
+    emit(
+        a.select.format,
+        &[
+            ("table", Value::from(stages::frozen::TABLE)),
+            ("settings", s.to_json()),
+        ],
+        Some(("frozen", &t)),
+    );
+    Ok(())
+}
+
+/// Regress frozen layers against temperature per parameter set (table `regressions`).
+#[derive(Debug, Args)]
+pub struct RegressArgs {
+    #[command(flatten)]
+    pub select: SelectArgs,
+}
+
+/// Run `regress`.
+pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
+    let store = a.select.store.open()?;
+    let rs = stages::regress::regress(&store, &a.select.selection())?;
+    let mut t = Table::new(&[
+        "set",
+        "measure",
+        "t_source",
+        "n",
+        "slope",
+        "slope_err",
+        "slope_theory",
+        "pct_diff",
+        "intercept",
+        "r2",
+        "tc_est",
+        "tc_est_err",
+        "tc",
+    ]);
+    for r in &rs {
+        let l = r.line.as_ref();
+        let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+        t.push(vec![
+            Value::from(r.set.clone()),
+            Value::from(r.measure.clone()),
+            Value::from(r.t_source.clone()),
+            Value::from(l.map_or(r.runs.len(), |l| l.n)),
+            opt(l.map(|l| l.slope)),
+            opt(l.and_then(|l| l.slope_err)),
+            num(r.slope_theory),
+            opt(r.pct_diff()),
+            opt(l.map(|l| l.intercept)),
+            opt(l.map(|l| l.r2)),
+            opt(l.map(|l| l.root)),
+            opt(l.and_then(|l| l.root_err)),
+            num(r.tc),
+        ]);
+    }
+    emit(
+        a.select.format,
+        &[("table", Value::from(stages::regress::TABLE))],
+        Some(("regressions", &t)),
+    );
+    Ok(())
+}

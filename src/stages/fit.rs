@@ -1,0 +1,416 @@
+//! # `fit`: the temperature of each profile, per EOS model (`fits` table)
+//!
+//! For each profile (one run × one binning) and each model (default: the global EOS
+//! `luding`, the P4-only `enskog` and the `ideal` gas), fit `T` by Nelder–Mead on
+//! `log T` ([`crate::analysis::fit`]) to the bins of the fit window, weighted by their
+//! block errors.
+//!
+//! ## The fit window and the model's mass
+//! Hydrostatics makes the profile above any height `z_b` depend only on the mass above
+//! `z_b` and on `T`. The model is therefore the EOS profile of the measured mass above
+//! the window's lower edge `z_b`, `mu_w = (4/pi) ∫_{z_b}^∞ nu dz` (layers), with its
+//! base at `z_b` (or at the floor's `D/2` when the window starts there): what lies below
+//! the window — wall layering, the crystal — enters only through its weight, never
+//! through its structure.
+//!
+//! Default window (see `docs/stages.md`):
+//! - lower edge: the higher of `floor_exclusion` (default 3 D: the contact density at a
+//!   hard wall is `Z` times the bulk one, and its layering decays over a few diameters)
+//!   and the top of the ordered region, i.e. the upper edge of the highest bin whose
+//!   density, averaged over 2 D, reaches `ordered_nu` (default 0.70: hard disks order
+//!   above the liquid–hexatic coexistence at `nu ≈ 0.700–0.716`, E. P. Bernard and
+//!   W. Krauth, Phys. Rev. Lett. 107, 155704 (2011); centre-count bins alias the
+//!   crystal rows there). `ordered_nu >= 1` disables the cut;
+//! - upper edge: below the first bin with fewer than `min_count` centres per block on
+//!   average (default 5), where block errors stop being Gaussian.
+//!
+//! `--z-lo`/`--z-hi` set the window by hand. `z0` is fixed at the base unless
+//! `free_z0` (then fitted within `± z0_range`).
+
+use std::f64::consts::FRAC_PI_4;
+
+use serde_json::json;
+
+use super::table::{write, TableBuilder};
+use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
+use crate::analysis::fit::{fit, BinnedProfile, FitOptions, FitResult, ModelSpec};
+use crate::eos::{Eos, Model};
+use crate::store::{RunEntry, Store};
+
+/// Name of the table written by this stage.
+pub const TABLE: &str = "fits";
+
+/// The models fitted by default (the seed's Fig. 1 comparison).
+pub const DEFAULT_MODELS: [Model; 3] = [Model::Luding, Model::Enskog, Model::Ideal];
+
+/// Settings of `fit`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSettings {
+    /// EOS models to fit.
+    pub models: Vec<Model>,
+    /// Lower edge of the window (`D`); `None`: automatic.
+    pub z_lo: Option<f64>,
+    /// Upper edge of the window (`D`); `None`: automatic.
+    pub z_hi: Option<f64>,
+    /// Automatic window: exclude this much above the floor (`D`).
+    pub floor_exclusion: f64,
+    /// Automatic window: start above the region where the 2 D-averaged `nu` reaches this.
+    pub ordered_nu: f64,
+    /// Automatic window: also exclude this much above the ordered region (`D`): the
+    /// fluid is layered at the crystal surface as at a wall.
+    pub interface_exclusion: f64,
+    /// Automatic window: end below the first bin with fewer centres per block than this.
+    pub min_count: f64,
+    /// Fit `z0` too, within `± z0_range` (`D`) of the base.
+    pub free_z0: bool,
+    /// Range of a free `z0` (`D`).
+    pub z0_range: f64,
+    /// Fit the exact slice-area fractions (`nu_area`, from `bin --area`) instead of
+    /// the centre-count densities (`nu`).
+    pub area: bool,
+    /// Optimiser settings.
+    pub options: FitOptions,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        FitSettings {
+            models: DEFAULT_MODELS.to_vec(),
+            z_lo: None,
+            z_hi: None,
+            floor_exclusion: 3.0,
+            ordered_nu: 0.70,
+            interface_exclusion: 5.0,
+            min_count: 5.0,
+            free_z0: false,
+            z0_range: 1.0,
+            area: false,
+            options: FitOptions::default(),
+        }
+    }
+}
+
+impl FitSettings {
+    /// Validate; errors name the setting.
+    pub fn check(&self) -> Result<()> {
+        if self.models.is_empty() {
+            return Err(StageError::setting("model", "give at least one model"));
+        }
+        if !(self.floor_exclusion.is_finite() && self.floor_exclusion >= 0.0) {
+            return Err(StageError::setting(
+                "floor-exclusion",
+                "must be finite and >= 0",
+            ));
+        }
+        positive("ordered-nu", self.ordered_nu)?;
+        if !(self.interface_exclusion.is_finite() && self.interface_exclusion >= 0.0) {
+            return Err(StageError::setting(
+                "interface-exclusion",
+                "must be finite and >= 0",
+            ));
+        }
+        positive("min-count", self.min_count)?;
+        positive("z0-range", self.z0_range)?;
+        if let (Some(a), Some(b)) = (self.z_lo, self.z_hi) {
+            if !(a.is_finite() && b.is_finite() && b > a) {
+                return Err(StageError::setting(
+                    "z-hi",
+                    format!("must exceed --z-lo ({a}), got {b}"),
+                ));
+            }
+        }
+        if self.options.max_iters == 0 {
+            return Err(StageError::setting("max-iters", "must be >= 1"));
+        }
+        Ok(())
+    }
+
+    /// The settings as JSON (without the model list: each row has one model).
+    pub fn to_json(&self, model: Model) -> serde_json::Value {
+        let o = &self.options;
+        json!({"model": model.name(), "z_lo": self.z_lo, "z_hi": self.z_hi,
+               "floor_exclusion": self.floor_exclusion, "ordered_nu": self.ordered_nu,
+               "interface_exclusion": self.interface_exclusion,
+               "min_count": self.min_count, "free_z0": self.free_z0, "z0_range": self.z0_range,
+               "area": self.area,
+               "max_iters": o.max_iters, "sd_tolerance": o.sd_tolerance,
+               "chi2_tolerance": o.chi2_tolerance, "target_error": o.target_error})
+    }
+}
+
+/// A profile as read back from the `profiles` table.
+#[derive(Debug, Clone)]
+pub struct StoredProfile {
+    /// Its key.
+    pub key: String,
+    /// Its settings id.
+    pub settings_id: String,
+    /// Bin edges (`D`), `n + 1`.
+    pub edges: Vec<f64>,
+    /// `nu` per bin.
+    pub nu: Vec<f64>,
+    /// Errors per bin.
+    pub nu_err: Vec<f64>,
+    /// Mean centres per snapshot per bin.
+    pub count_mean: Vec<f64>,
+    /// Snapshots and blocks.
+    pub snapshots: f64,
+    /// Blocks of the errors.
+    pub blocks: f64,
+    /// Run kinetic temperature and error (`m g D`).
+    pub t_kin: (f64, f64),
+}
+
+/// The profiles of a run, one per binning key.
+pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredProfile>> {
+    let df = run_rows(store, super::bin::TABLE, run)?;
+    if df.height() == 0 {
+        return Err(StageError::run(
+            run,
+            "profiles",
+            "no profile yet; run `frostbed bin` first",
+        ));
+    }
+    let keys = str_col(&df, "key")?;
+    let sids = str_col(&df, "settings_id")?;
+    let bin = f64_col(&df, "bin")?;
+    let (lo, hi) = (f64_col(&df, "z_lo")?, f64_col(&df, "z_hi")?);
+    let (nu, err) = if area {
+        let a = f64_col(&df, "nu_area")?;
+        if a.iter().all(|v| v.is_nan()) {
+            return Err(StageError::run(
+                run,
+                "profiles",
+                "no slice-area fractions: bin with `frostbed bin --area` to fit them",
+            ));
+        }
+        (a, f64_col(&df, "nu_area_err")?)
+    } else {
+        (f64_col(&df, "nu")?, f64_col(&df, "nu_err")?)
+    };
+    let cm = f64_col(&df, "count_mean")?;
+    let (ns, nb) = (f64_col(&df, "n_snapshots")?, f64_col(&df, "blocks")?);
+    let (tk, tke) = (f64_col(&df, "t_kin")?, f64_col(&df, "t_kin_err")?);
+    let mut uniq: Vec<String> = keys.clone();
+    uniq.sort();
+    uniq.dedup();
+    let mut out = Vec::new();
+    for k in uniq {
+        let mut idx: Vec<usize> = (0..df.height()).filter(|&i| keys[i] == k).collect();
+        idx.sort_by(|&a, &b| bin[a].total_cmp(&bin[b]));
+        let i0 = idx[0];
+        let mut edges: Vec<f64> = idx.iter().map(|&i| lo[i]).collect();
+        edges.push(hi[*idx.last().expect("non-empty")]);
+        out.push(StoredProfile {
+            key: k,
+            settings_id: sids[i0].clone(),
+            edges,
+            nu: idx.iter().map(|&i| nu[i]).collect(),
+            nu_err: idx.iter().map(|&i| err[i]).collect(),
+            count_mean: idx.iter().map(|&i| cm[i]).collect(),
+            snapshots: ns[i0],
+            blocks: nb[i0],
+            t_kin: (tk[i0], tke[i0]),
+        });
+    }
+    Ok(out)
+}
+
+/// The fit window of a profile: bin index range `[a, b)`, the model's base `z_b` (`D`)
+/// and mass above it `mu_w` (layers).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    /// First bin.
+    pub first: usize,
+    /// One past the last bin.
+    pub end: usize,
+    /// Base of the model profile (`D`).
+    pub z_base: f64,
+    /// Mass above the base (layers).
+    pub mu: f64,
+}
+
+/// Choose the fit window of a profile (see the module docs).
+pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
+    let n = p.nu.len();
+    let lo = |i: usize| p.edges[i];
+    let hi = |i: usize| p.edges[i + 1];
+    let mut first = match s.z_lo {
+        Some(z) => (0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n),
+        None => {
+            let mut f = (0..n)
+                .find(|&i| lo(i) >= s.floor_exclusion - 1e-12)
+                .unwrap_or(n);
+            if s.ordered_nu < 1.0 {
+                let mid: Vec<f64> = (0..n).map(|i| 0.5 * (lo(i) + hi(i))).collect();
+                let smooth = |i: usize| {
+                    let (mut a, mut w) = (0.0, 0.0);
+                    for j in 0..n {
+                        if (mid[j] - mid[i]).abs() <= 1.0 + 1e-12 {
+                            a += p.nu[j] * (hi(j) - lo(j));
+                            w += hi(j) - lo(j);
+                        }
+                    }
+                    a / w
+                };
+                if let Some(k) = (0..n).rev().find(|&i| smooth(i) >= s.ordered_nu) {
+                    let z = hi(k) + s.interface_exclusion;
+                    f = f.max((0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n));
+                }
+            }
+            f
+        }
+    };
+    let min_mean = s.min_count * p.blocks / p.snapshots.max(1.0);
+    let mut end = first;
+    while end < n {
+        let past_hi = s.z_hi.is_some_and(|z| hi(end) > z + 1e-12);
+        let thin = s.z_hi.is_none() && p.count_mean[end] < min_mean;
+        let bad = !(p.nu_err[end].is_finite() && p.nu_err[end] > 0.0);
+        if past_hi || thin || bad {
+            break;
+        }
+        end += 1;
+    }
+    // Skip leading bins without a usable error (e.g. an empty bin at the floor).
+    while first < end && !(p.nu_err[first].is_finite() && p.nu_err[first] > 0.0) {
+        first += 1;
+    }
+    if end < first + 3 {
+        return Err(StageError::run(
+            run,
+            "fit window",
+            format!(
+                "only {} usable bin(s) between z = {} and the top of the data; lower --floor-exclusion/--ordered-nu or set --z-lo/--z-hi",
+                end.saturating_sub(first),
+                p.edges[first.min(n)]
+            ),
+        ));
+    }
+    let z_base = lo(first).max(0.5);
+    let mass: f64 = (first..n).map(|i| p.nu[i] * (hi(i) - lo(i))).sum();
+    Ok(Window {
+        first,
+        end,
+        z_base,
+        mu: mass / FRAC_PI_4,
+    })
+}
+
+/// One fit, as written.
+#[derive(Debug, Clone)]
+pub struct FitRow {
+    /// Run id.
+    pub run: String,
+    /// Fit key.
+    pub key: String,
+    /// Profile key.
+    pub profile_key: String,
+    /// The window.
+    pub window: Window,
+    /// Its lower and upper edge (`D`).
+    pub z_window: (f64, f64),
+    /// The fit.
+    pub result: FitResult,
+    /// Run kinetic temperature and its error (`m g D`).
+    pub t_kin: (f64, f64),
+}
+
+/// Fit every profile of a run with every model and write the rows.
+pub fn fit_run(store: &Store, entry: &RunEntry, s: &FitSettings) -> Result<Vec<FitRow>> {
+    s.check()?;
+    let run = entry.run.as_str();
+    let mut out = Vec::new();
+    for p in profiles_of(store, run, s.area)? {
+        if s.area && p.nu.iter().all(|v| v.is_nan()) {
+            continue; // a binning without --area
+        }
+        let w = window(&p, s, run)?;
+        let data = BinnedProfile {
+            edges: &p.edges[w.first..=w.end],
+            nu: &p.nu[w.first..w.end],
+            nu_err: &p.nu_err[w.first..w.end],
+        };
+        for &model in &s.models {
+            let eos = Eos::with_model(model);
+            let mut spec = ModelSpec::new(&eos, w.mu, w.z_base);
+            if s.free_z0 {
+                spec = spec.with_free_z0(s.z0_range);
+            }
+            let r = fit(&data, &spec, &s.options).map_err(|e| {
+                StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
+            })?;
+            let settings = s.to_json(model);
+            let settings_id = settings_key(
+                "fit",
+                &json!({"profile": p.settings_id, "settings": settings}),
+            );
+            let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
+            write_row(store, entry, &key, &settings_id, &p, &w, &r, s)?;
+            out.push(FitRow {
+                run: run.to_string(),
+                key,
+                profile_key: p.key.clone(),
+                window: w,
+                z_window: (p.edges[w.first], p.edges[w.end]),
+                result: r,
+                t_kin: p.t_kin,
+            });
+        }
+    }
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)] // one row: its identity, inputs and result
+fn write_row(
+    store: &Store,
+    entry: &RunEntry,
+    key: &str,
+    settings_id: &str,
+    p: &StoredProfile,
+    w: &Window,
+    r: &FitResult,
+    s: &FitSettings,
+) -> Result<()> {
+    let energy = entry.scales.energy_j();
+    let mut b = TableBuilder::new();
+    b.str("key", vec![key.into()])
+        .str("settings_id", vec![settings_id.into()])
+        .str("profile_key", vec![p.key.clone()])
+        .str("model", vec![r.eos_model.name().into()])
+        .str_opt("param_set", vec![entry.param_set.clone()])
+        .f64("mu", "1", vec![entry.mu])
+        .f64("t_fit", "m g D", vec![r.temperature])
+        .f64_opt("t_fit_err", "m g D", vec![r.temperature_err])
+        .f64_opt("t_fit_j", "J", vec![energy.map(|e| e * r.temperature)])
+        .f64("t_kin", "m g D", vec![p.t_kin.0])
+        .f64_opt("t_kin_err", "m g D", vec![Some(p.t_kin.1)])
+        .f64("t_ratio", "1", vec![r.temperature / p.t_kin.0])
+        .f64("z0", "D", vec![r.z0])
+        .f64_opt("z0_err", "D", vec![r.z0_err])
+        .bool("z0_free", vec![s.free_z0])
+        .f64_opt("correlation", "1", vec![r.correlation])
+        .f64("chi2", "1", vec![r.chi_square])
+        .f64("redchi", "1", vec![r.reduced_chi_square])
+        .i64("n_points", "1", vec![r.n_points as i64])
+        .i64("n_free", "1", vec![r.n_free as i64])
+        .i64("n_evals", "1", vec![r.n_evals as i64])
+        .i64("iterations", "1", vec![r.iterations as i64])
+        .bool("converged", vec![r.converged])
+        .str("status", vec![r.status.clone()])
+        .f64("wall_s", "s", vec![r.wall_time])
+        .f64("aic", "1", vec![r.aic])
+        .f64("bic", "1", vec![r.bic])
+        .f64("window_lo", "D", vec![p.edges[w.first]])
+        .f64("window_hi", "D", vec![p.edges[w.end]])
+        .f64("z_base", "D", vec![w.z_base])
+        .f64("mu_window", "1", vec![w.mu])
+        .f64("floor_exclusion", "D", vec![s.floor_exclusion])
+        .f64("ordered_nu", "1", vec![s.ordered_nu])
+        .f64("interface_exclusion", "D", vec![s.interface_exclusion])
+        .f64("min_count", "1", vec![s.min_count])
+        .i64("max_iters", "1", vec![s.options.max_iters as i64])
+        .f64("sd_tolerance", "1", vec![s.options.sd_tolerance]);
+    write(store, TABLE, &[("run", entry.run.as_str())], key, &b)?;
+    Ok(())
+}

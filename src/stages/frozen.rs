@@ -1,0 +1,329 @@
+//! # `frozen`: frozen layers per run (`frozen` table)
+//!
+//! For each run and each of its fits with the chosen model (default the global EOS),
+//! one row with `zeta_f` measured two ways and predicted by theory
+//! ([`crate::analysis::frozen`], [`crate::theory`]):
+//! - **mobility**: the cage test over observation windows, streaming the run's
+//!   snapshots in time order (`t, id, x, z`, read in slices; memory `O(N)`);
+//! - **density**: the particles where the smoothed profile exceeds `nu_th`;
+//! - **theory**: `mu (1 - T/T_c)` (0 above `T_c`) from `T_fit` and from `T_kin`, with
+//!   `T_c` of the same EOS model and threshold, and errors `mu σ_T / T_c`.
+//!
+//! The snapshots used start at the profile's equilibration cut (`t_min`), so all three
+//! measurements see the same data. Output: `frozen/run=<id>/<key>.parquet`.
+
+use std::path::PathBuf;
+
+use polars::prelude::*;
+use serde_json::json;
+
+use super::table::{write, TableBuilder};
+use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
+use crate::analysis::frozen::{
+    density_layers, CageTracker, Mobility, DEFAULT_SMOOTH, DEFAULT_THRESHOLD, DEFAULT_WINDOW,
+};
+use crate::eos::{Eos, Model};
+use crate::store::{RunEntry, Store};
+use crate::theory::{Critical, NU_TH_DEFAULT};
+
+/// Name of the table written by this stage.
+pub const TABLE: &str = "frozen";
+
+/// Rows per slice when streaming snapshots.
+const SLICE_ROWS: usize = 1 << 20;
+
+/// Settings of `frozen`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrozenSettings {
+    /// Observation window of the cage test (`sqrt(D/g)`).
+    pub window: f64,
+    /// Cage threshold (`D`).
+    pub threshold: f64,
+    /// Density threshold `nu_th` (1), also the threshold of `T_c`.
+    pub nu_th: f64,
+    /// Running-mean width of the density method (`D`).
+    pub smooth: f64,
+    /// The EOS model whose fits give `T_fit` (and whose `T_c` is used).
+    pub model: Model,
+}
+
+impl Default for FrozenSettings {
+    fn default() -> Self {
+        FrozenSettings {
+            window: DEFAULT_WINDOW,
+            threshold: DEFAULT_THRESHOLD,
+            nu_th: NU_TH_DEFAULT,
+            smooth: DEFAULT_SMOOTH,
+            model: Model::Luding,
+        }
+    }
+}
+
+impl FrozenSettings {
+    /// Validate; errors name the setting.
+    pub fn check(&self) -> Result<()> {
+        positive("window", self.window)?;
+        positive("threshold", self.threshold)?;
+        positive("nu-th", self.nu_th)?;
+        if !(self.smooth.is_finite() && self.smooth >= 0.0) {
+            return Err(StageError::setting("smooth", "must be finite and >= 0"));
+        }
+        Ok(())
+    }
+
+    /// As JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        json!({"window": self.window, "threshold": self.threshold, "nu_th": self.nu_th,
+               "smooth": self.smooth, "model": self.model.name()})
+    }
+}
+
+/// Stream a run's snapshots in time order, from `t_min` on.
+pub fn for_each_snapshot(
+    store: &Store,
+    run: &str,
+    t_min: Option<f64>,
+    mut f: impl FnMut(f64, &[i64], &[f64], &[f64]) -> Result<()>,
+) -> Result<()> {
+    let (mut cur_t, mut ids, mut xs, mut zs) = (f64::NAN, Vec::new(), Vec::new(), Vec::new());
+    for file in store.snapshot_files(run)? {
+        let lf = super::bin::scan_files(run, std::slice::from_ref(&file))?.select([
+            col("t"),
+            col("id"),
+            col("x"),
+            col("z"),
+        ]);
+        let mut offset: i64 = 0;
+        loop {
+            let df = lf
+                .clone()
+                .slice(offset, SLICE_ROWS as IdxSize)
+                .collect_with_engine(Engine::Streaming)?
+                .unwrap_single();
+            let t = df.column("t")?.f64()?;
+            let id = df.column("id")?.i64()?;
+            let x = df.column("x")?.f64()?;
+            let z = df.column("z")?.f64()?;
+            for (((t, id), x), z) in t.iter().zip(id.iter()).zip(x.iter()).zip(z.iter()) {
+                let (Some(t), Some(id), Some(x), Some(z)) = (t, id, x, z) else {
+                    continue;
+                };
+                if t_min.is_some_and(|t0| t < t0) {
+                    continue;
+                }
+                if t.to_bits() != cur_t.to_bits() {
+                    if !ids.is_empty() {
+                        f(cur_t, &ids, &xs, &zs)?;
+                    }
+                    ids.clear();
+                    xs.clear();
+                    zs.clear();
+                    cur_t = t;
+                }
+                ids.push(id);
+                xs.push(x);
+                zs.push(z);
+            }
+            offset += df.height() as i64;
+            if df.height() < SLICE_ROWS {
+                break;
+            }
+        }
+    }
+    if !ids.is_empty() {
+        f(cur_t, &ids, &xs, &zs)?;
+    }
+    Ok(())
+}
+
+/// The cage test over a run.
+pub fn mobility(
+    store: &Store,
+    entry: &RunEntry,
+    t_min: Option<f64>,
+    s: &FrozenSettings,
+) -> Result<Mobility> {
+    let run = entry.run.as_str();
+    let mut c = CageTracker::new(
+        s.window,
+        s.threshold,
+        entry.width_d,
+        entry.boundary == "periodic",
+    )
+    .map_err(|e| StageError::setting("window", e.to_string()))?;
+    for_each_snapshot(store, run, t_min, |t, id, x, z| {
+        c.push(t, id, x, z)
+            .map_err(|e| StageError::run(run, "snapshots", e.to_string()))
+    })?;
+    let m = c.finish();
+    if m.windows == 0 {
+        return Err(StageError::run(
+            run,
+            "snapshots",
+            format!(
+                "the run is shorter than one observation window of {} sqrt(D/g); lower --window",
+                s.window
+            ),
+        ));
+    }
+    Ok(m)
+}
+
+/// Summary of one `frozen` row.
+#[derive(Debug, Clone)]
+pub struct FrozenRow {
+    /// Run id.
+    pub run: String,
+    /// Fit key used.
+    pub fit_key: String,
+    /// Mobility layers and error.
+    pub zeta_mobility: (f64, Option<f64>),
+    /// Density layers.
+    pub zeta_density: f64,
+    /// Theory from T_fit, and error.
+    pub zeta_theory_fit: (f64, f64),
+    /// Theory from T_kin, and error.
+    pub zeta_theory_kin: (f64, f64),
+    /// T_c (m g D).
+    pub tc: f64,
+    /// T_fit (m g D).
+    pub t_fit: f64,
+}
+
+fn theory(c: &Critical, mu: f64, t: f64, t_err: f64) -> (f64, f64) {
+    if t < c.tc_reduced {
+        (c.zeta_f(t), mu * t_err / c.tc_reduced)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// Compute and write the `frozen` rows of one run.
+pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result<Vec<FrozenRow>> {
+    s.check()?;
+    let run = entry.run.as_str();
+    let fits = run_rows(store, super::fit::TABLE, run)?;
+    if fits.height() == 0 {
+        return Err(StageError::run(
+            run,
+            "fits",
+            "no fits yet; run `frostbed fit` first",
+        ));
+    }
+    let models = str_col(&fits, "model")?;
+    let fit_keys = str_col(&fits, "key")?;
+    let prof_keys = str_col(&fits, "profile_key")?;
+    let t_fit = f64_col(&fits, "t_fit")?;
+    let t_fit_err = f64_col(&fits, "t_fit_err")?;
+    let fit_ids = str_col(&fits, "settings_id")?;
+    let profiles = run_rows(store, super::bin::TABLE, run)?;
+    let p_keys = str_col(&profiles, "key")?;
+    let eos = Eos::with_model(s.model);
+    let crit = Critical::new(&eos, entry.mu, s.nu_th)
+        .map_err(|e| StageError::setting("nu-th", e.to_string()))?;
+    let energy = entry.scales.energy_j();
+    let mut out = Vec::new();
+    let mut mob_cache: Vec<(Option<f64>, Mobility)> = Vec::new();
+    for i in (0..fits.height()).filter(|&i| models[i] == s.model.name()) {
+        let rows: Vec<usize> = (0..profiles.height())
+            .filter(|&j| p_keys[j] == prof_keys[i])
+            .collect();
+        if rows.is_empty() {
+            return Err(StageError::run(
+                run,
+                "profiles",
+                format!(
+                    "fit {} refers to profile {} which is gone; re-run `frostbed fit`",
+                    fit_keys[i], prof_keys[i]
+                ),
+            ));
+        }
+        let pick = |name: &str| -> Result<Vec<f64>> {
+            let all = f64_col(&profiles, name)?;
+            Ok(rows.iter().map(|&j| all[j]).collect())
+        };
+        let (z_lo, z_hi, nu) = (pick("z_lo")?, pick("z_hi")?, pick("nu")?);
+        let t_min = pick("t_min")?[0];
+        let t_min = (!t_min.is_nan()).then_some(t_min);
+        let t_kin = pick("t_kin")?[0];
+        let t_kin_err = pick("t_kin_err")?[0];
+        let dens = density_layers(&z_lo, &z_hi, &nu, s.nu_th, s.smooth);
+        let mob = match mob_cache.iter().find(|(t, _)| *t == t_min) {
+            Some((_, m)) => m.clone(),
+            None => {
+                let m = mobility(store, entry, t_min, s)?;
+                mob_cache.push((t_min, m.clone()));
+                m
+            }
+        };
+        let th_fit = theory(&crit, entry.mu, t_fit[i], t_fit_err[i]);
+        let th_kin = theory(&crit, entry.mu, t_kin, t_kin_err);
+        let settings_id = settings_key(
+            "frozen",
+            &json!({"fit": fit_ids[i], "settings": s.to_json()}),
+        );
+        let key = settings_key(
+            "frozen",
+            &json!({"run": run, "fit_key": fit_keys[i], "settings": s.to_json()}),
+        );
+        let si = |v: f64| energy.map(|e| v * e);
+        let mut b = TableBuilder::new();
+        b.str("key", vec![key.clone()])
+            .str("settings_id", vec![settings_id])
+            .str("fit_key", vec![fit_keys[i].clone()])
+            .str("profile_key", vec![prof_keys[i].clone()])
+            .str("model", vec![s.model.name().to_string()])
+            .str_opt("param_set", vec![entry.param_set.clone()])
+            .f64("mu", "1", vec![entry.mu])
+            .f64("width_d", "D", vec![entry.width_d])
+            .i64("n_particles", "1", vec![entry.n_particles as i64])
+            .f64("tc", "m g D", vec![crit.tc_reduced])
+            .f64_opt("tc_j", "J", vec![si(crit.tc_reduced)])
+            .f64("t_fit", "m g D", vec![t_fit[i]])
+            .f64_opt("t_fit_err", "m g D", vec![Some(t_fit_err[i])])
+            .f64_opt("t_fit_j", "J", vec![si(t_fit[i])])
+            .f64("t_kin", "m g D", vec![t_kin])
+            .f64_opt("t_kin_err", "m g D", vec![Some(t_kin_err)])
+            .f64_opt("t_kin_j", "J", vec![si(t_kin)])
+            .f64("zeta_mobility", "layers", vec![mob.zeta])
+            .f64_opt("zeta_mobility_err", "layers", vec![mob.zeta_err])
+            .i64("windows", "1", vec![mob.windows as i64])
+            .f64_opt("frozen_front", "D", vec![mob.front])
+            .f64("zeta_density", "layers", vec![dens.zeta])
+            .f64_opt("z_threshold", "D", vec![dens.z_th])
+            .f64("zeta_theory_fit", "layers", vec![th_fit.0])
+            .f64("zeta_theory_fit_err", "layers", vec![th_fit.1])
+            .f64("zeta_theory_kin", "layers", vec![th_kin.0])
+            .f64("zeta_theory_kin_err", "layers", vec![th_kin.1])
+            .f64("window", "sqrt(D/g)", vec![s.window])
+            .f64("threshold", "D", vec![s.threshold])
+            .f64("nu_th", "1", vec![s.nu_th])
+            .f64("smooth", "D", vec![s.smooth]);
+        write_row(store, run, &key, &b)?;
+        out.push(FrozenRow {
+            run: run.to_string(),
+            fit_key: fit_keys[i].clone(),
+            zeta_mobility: (mob.zeta, mob.zeta_err),
+            zeta_density: dens.zeta,
+            zeta_theory_fit: th_fit,
+            zeta_theory_kin: th_kin,
+            tc: crit.tc_reduced,
+            t_fit: t_fit[i],
+        });
+    }
+    if out.is_empty() {
+        return Err(StageError::run(
+            run,
+            "fits",
+            format!(
+                "no fit with model `{}`; run `frostbed fit` with it",
+                s.model.name()
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+fn write_row(store: &Store, run: &str, key: &str, b: &TableBuilder) -> Result<PathBuf> {
+    write(store, TABLE, &[("run", run)], key, b)
+}

@@ -1,0 +1,216 @@
+//! # Analysis stages: snapshots → profiles → fits → frozen layers → regressions
+//!
+//! Each stage reads store tables and writes one store table (see `docs/stages.md`):
+//!
+//! | stage | reads | writes | partition |
+//! | --- | --- | --- | --- |
+//! | [`bin`] | `snapshots`, `runs` | `profiles` (one row per bin) | `run=<id>` |
+//! | [`fit`] | `profiles` | `fits` (one row per profile × model) | `run=<id>` |
+//! | [`frozen`] | `snapshots`, `profiles`, `fits` | `frozen` (one row per fit) | `run=<id>` |
+//! | [`regress`] | `frozen`, `runs` | `regressions` (one row per set × measure × T source) | `set=<label>` |
+//!
+//! Rules shared by every stage:
+//! - it works on all complete runs, or on those selected by run id or parameter set
+//!   ([`Selection`]);
+//! - its output file is named by a key hashed from its inputs, its settings and the
+//!   frostbed version ([`settings_key`]), and is replaced atomically, so re-running with
+//!   the same inputs and settings replaces the earlier output, and different settings
+//!   coexist;
+//! - its rows carry the settings they were computed with, and their key.
+//!
+//! The numerics live in [`crate::analysis`] (no storage); this module only moves data.
+
+pub mod bin;
+pub mod fit;
+pub mod frozen;
+pub mod regress;
+pub mod synthetic;
+pub mod table;
+
+use sha2::{Digest, Sha256};
+
+use crate::store::{RunEntry, RunStatus, Store, StoreError};
+
+/// Errors of the analysis stages.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Polars failed.
+    #[error("query: {0}")]
+    Polars(#[from] polars::error::PolarsError),
+    /// Arrow failed.
+    #[error("arrow: {0}")]
+    Arrow(#[from] arrow::error::ArrowError),
+    /// A setting is invalid: names the setting and the reason.
+    #[error("setting `{setting}`: {reason}")]
+    Setting {
+        /// The setting (CLI flag name without dashes).
+        setting: String,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// A run cannot be processed: names the run, the input and the reason.
+    #[error("run `{run}`: {what}: {reason}")]
+    Run {
+        /// The run id.
+        run: String,
+        /// Which input or quantity.
+        what: String,
+        /// Why.
+        reason: String,
+    },
+    /// The selection matched no run.
+    #[error("{0}")]
+    Selection(String),
+}
+
+impl StageError {
+    /// A setting error.
+    pub fn setting(setting: &str, reason: impl Into<String>) -> Self {
+        StageError::Setting {
+            setting: setting.into(),
+            reason: reason.into(),
+        }
+    }
+    /// A run error.
+    pub fn run(run: &str, what: &str, reason: impl Into<String>) -> Self {
+        StageError::Run {
+            run: run.into(),
+            what: what.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Result of a stage.
+pub type Result<T> = std::result::Result<T, StageError>;
+
+/// Which runs a stage works on: all complete runs when both lists are empty, otherwise
+/// the union of the named runs and of the runs of the named parameter sets.
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    /// Run ids.
+    pub runs: Vec<String>,
+    /// Parameter-set labels.
+    pub sets: Vec<String>,
+}
+
+impl Selection {
+    /// The selected catalog entries, sorted by run id. Unknown run ids, sets without
+    /// runs and runs that are not complete are errors.
+    pub fn resolve(&self, store: &Store) -> Result<Vec<RunEntry>> {
+        let all = store.runs()?;
+        let mut out: Vec<RunEntry> = Vec::new();
+        if self.runs.is_empty() && self.sets.is_empty() {
+            out = all
+                .into_iter()
+                .filter(|e| e.status == RunStatus::Complete)
+                .collect();
+            if out.is_empty() {
+                return Err(StageError::Selection(format!(
+                    "the store {} holds no complete run; add one with `frostbed simulate` or `frostbed append`",
+                    store.root().display()
+                )));
+            }
+        } else {
+            for r in &self.runs {
+                let e = all
+                    .iter()
+                    .find(|e| &e.run == r)
+                    .ok_or_else(|| StoreError::UnknownRun(r.clone()))?;
+                if e.status != RunStatus::Complete {
+                    return Err(StageError::run(
+                        r,
+                        "status",
+                        "the run is not complete (still running, or killed: resume it with `frostbed simulate --resume`)",
+                    ));
+                }
+                out.push(e.clone());
+            }
+            for s in &self.sets {
+                let n0 = out.len();
+                for e in all.iter().filter(|e| e.param_set.as_deref() == Some(s)) {
+                    if e.status == RunStatus::Complete && !out.iter().any(|o| o.run == e.run) {
+                        out.push(e.clone());
+                    }
+                }
+                if out.len() == n0 && !all.iter().any(|e| e.param_set.as_deref() == Some(s)) {
+                    return Err(StageError::Selection(format!(
+                        "--set {s}: no run in the catalog has parameter set `{s}`"
+                    )));
+                }
+            }
+        }
+        out.sort_by(|a, b| a.run.cmp(&b.run));
+        out.dedup_by(|a, b| a.run == b.run);
+        Ok(out)
+    }
+}
+
+/// A file key for stage output: `<prefix>-<16 hex>` of the SHA-256 of the frostbed
+/// version and `parts` (the inputs' identities and the settings, as canonical JSON).
+pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
+    let mut h = Sha256::new();
+    h.update(crate::store::schema::FROSTBED_VERSION.as_bytes());
+    h.update([0u8]);
+    h.update(parts.to_string().as_bytes());
+    let d = h.finalize();
+    let hex: String = d.iter().take(8).map(|b| format!("{b:02x}")).collect();
+    format!("{prefix}-{hex}")
+}
+
+/// Check that a setting is finite and positive.
+pub fn positive(setting: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(StageError::setting(
+            setting,
+            format!("must be a finite number > 0, got {v}"),
+        ))
+    }
+}
+
+/// The rows of a run-partitioned stage table for one run (empty if none).
+pub fn run_rows(store: &Store, table: &str, run: &str) -> Result<polars::prelude::DataFrame> {
+    use polars::prelude::*;
+    let dir = store.run_dir(table, run);
+    let files: Vec<_> = crate::store::read::table_files(&dir)?
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect();
+    if files.is_empty() {
+        return Ok(DataFrame::empty());
+    }
+    let mut paths = Vec::new();
+    for f in &files {
+        let s = f.to_str().ok_or_else(|| {
+            StageError::run(run, table, format!("{} is not valid UTF-8", f.display()))
+        })?;
+        paths.push(PlRefPath::new(s));
+    }
+    let mut hive = HiveOptions::new_enabled();
+    hive.enabled = Some(false);
+    let args = ScanArgsParquet {
+        hive_options: hive,
+        ..Default::default()
+    };
+    Ok(LazyFrame::scan_parquet_files(paths.into_iter().collect(), args)?.collect()?)
+}
+
+/// A float column as a vector (nulls as NaN).
+pub fn f64_col(df: &polars::prelude::DataFrame, name: &str) -> Result<Vec<f64>> {
+    let c = df.column(name)?.cast(&polars::prelude::DataType::Float64)?;
+    Ok(c.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+}
+
+/// A string column as a vector (nulls as empty strings).
+pub fn str_col(df: &polars::prelude::DataFrame, name: &str) -> Result<Vec<String>> {
+    let c = df.column(name)?;
+    Ok(c.str()?
+        .iter()
+        .map(|v| v.unwrap_or("").to_string())
+        .collect())
+}

@@ -1,0 +1,257 @@
+//! # `regress`: frozen layers against temperature, per parameter set (`regressions`)
+//!
+//! For each parameter set, each frozen-layer measure (`mobility`, `density`) and each
+//! temperature source (`fit`: `T_fit`; `kin`: `T_kin`), an OLS line
+//! `zeta_f = a + b T` over the set's runs below `T_c` ([`crate::analysis::ols`]), in
+//! reduced units (`T` in `m g D`) and, when the set's SI scales are known and shared, in
+//! SI (`T` in J). It records slope ± SE, intercept ± SE, `R^2`, `n`, the critical
+//! temperature estimated from the intercept on the `T` axis (`-a/b`, delta-method
+//! error), the theory slope `-mu/T_c` and the percent difference
+//! `100 (b - b_theory)/|b_theory|`.
+//!
+//! A set's regression uses every run of the set that has `frozen` rows with the same
+//! settings (`settings_id`, which chains the bin, fit and frozen settings); the
+//! selection only chooses which sets to recompute. Output:
+//! `regressions/set=<label>/<key>.parquet`, keyed by the settings, so re-running after
+//! new runs arrive replaces the set's earlier regression. Runs without a parameter set
+//! are grouped under `unlabelled`.
+
+use std::collections::BTreeMap;
+
+use serde_json::json;
+
+use super::table::{write, TableBuilder};
+use super::{f64_col, settings_key, str_col, Result, Selection, StageError};
+use crate::analysis::ols::{fit_line, Line};
+use crate::store::Store;
+
+/// Name of the table written by this stage.
+pub const TABLE: &str = "regressions";
+
+/// Label of runs without a parameter set.
+pub const UNLABELLED: &str = "unlabelled";
+
+/// One regression.
+#[derive(Debug, Clone)]
+pub struct Regression {
+    /// Parameter set.
+    pub set: String,
+    /// `mobility` or `density`.
+    pub measure: String,
+    /// `fit` or `kin`.
+    pub t_source: String,
+    /// The line in reduced units (`zeta` against `T*`); `None` with fewer than 2 runs below `T_c`.
+    pub line: Option<Line>,
+    /// Layers `mu`.
+    pub mu: f64,
+    /// Theory `T_c*` (`m g D`).
+    pub tc: f64,
+    /// Theory slope `-mu/T_c*` (1/(m g D)).
+    pub slope_theory: f64,
+    /// Energy unit `m g D` in J, when shared by the set.
+    pub energy_j: Option<f64>,
+    /// Runs used.
+    pub runs: Vec<String>,
+    /// Settings id of the inputs.
+    pub settings_id: String,
+}
+
+impl Regression {
+    /// Percent difference of the slope from theory.
+    pub fn pct_diff(&self) -> Option<f64> {
+        self.line
+            .as_ref()
+            .map(|l| 100.0 * (l.slope - self.slope_theory) / self.slope_theory.abs())
+    }
+}
+
+/// Regress the frozen layers of the selected sets and write the `regressions` rows.
+pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
+    let entries = store.runs()?;
+    let wanted: Vec<String> = {
+        let picked = sel.resolve(store)?;
+        let mut s: Vec<String> = picked
+            .iter()
+            .map(|e| e.param_set.clone().unwrap_or_else(|| UNLABELLED.into()))
+            .collect();
+        s.sort();
+        s.dedup();
+        s
+    };
+    let Some(lf) = store.scan(super::frozen::TABLE)? else {
+        return Err(StageError::Selection(
+            "no `frozen` table yet; run `frostbed frozen` first".into(),
+        ));
+    };
+    let df = lf.collect()?;
+    if df.height() == 0 {
+        return Err(StageError::Selection(
+            "the `frozen` table is empty; run `frostbed frozen` first".into(),
+        ));
+    }
+    let run = str_col(&df, "run")?;
+    let sid = str_col(&df, "settings_id")?;
+    let set: Vec<String> = df
+        .column("param_set")?
+        .str()?
+        .iter()
+        .map(|v| v.unwrap_or(UNLABELLED).to_string())
+        .collect();
+    let mu = f64_col(&df, "mu")?;
+    let tc = f64_col(&df, "tc")?;
+    let t_fit = f64_col(&df, "t_fit")?;
+    let t_kin = f64_col(&df, "t_kin")?;
+    let z_mob = f64_col(&df, "zeta_mobility")?;
+    let z_den = f64_col(&df, "zeta_density")?;
+    // Group row indices by (set, settings id).
+    let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+    for i in 0..df.height() {
+        if wanted.contains(&set[i]) {
+            groups
+                .entry((set[i].clone(), sid[i].clone()))
+                .or_default()
+                .push(i);
+        }
+    }
+    if groups.is_empty() {
+        return Err(StageError::Selection(format!(
+            "no `frozen` rows for the selected set(s) {}; run `frostbed frozen` first",
+            wanted.join(", ")
+        )));
+    }
+    let mut out = Vec::new();
+    for ((label, settings_id), idx) in groups {
+        let mu0 = mu[idx[0]];
+        if let Some(&j) = idx.iter().find(|&&j| (mu[j] - mu0).abs() > 1e-9 * mu0) {
+            return Err(StageError::run(
+                &run[j],
+                "mu",
+                format!(
+                    "parameter set `{label}` mixes mu = {mu0} and mu = {}; give runs with different mu different sets",
+                    mu[j]
+                ),
+            ));
+        }
+        let tc0 = tc[idx[0]];
+        // Shared SI energy unit, if every run has the same one.
+        let units: Vec<Option<f64>> = idx
+            .iter()
+            .map(|&j| {
+                entries
+                    .iter()
+                    .find(|e| e.run == run[j])
+                    .and_then(|e| e.scales.energy_j())
+            })
+            .collect();
+        let energy_j = match units.first().copied().flatten() {
+            Some(u)
+                if units
+                    .iter()
+                    .all(|v| v.is_some_and(|w| (w - u).abs() <= 1e-12 * u)) =>
+            {
+                Some(u)
+            }
+            _ => None,
+        };
+        let mut group_out = Vec::new();
+        for (measure, zs) in [("mobility", &z_mob), ("density", &z_den)] {
+            for (src, ts) in [("fit", &t_fit), ("kin", &t_kin)] {
+                let below: Vec<usize> = idx.iter().copied().filter(|&j| ts[j] < tc0).collect();
+                let x: Vec<f64> = below.iter().map(|&j| ts[j]).collect();
+                let y: Vec<f64> = below.iter().map(|&j| zs[j]).collect();
+                let line = if x.len() >= 2 {
+                    fit_line(&x, &y).ok()
+                } else {
+                    None
+                };
+                let mut runs: Vec<String> = below.iter().map(|&j| run[j].clone()).collect();
+                runs.sort();
+                group_out.push(Regression {
+                    set: label.clone(),
+                    measure: measure.into(),
+                    t_source: src.into(),
+                    line,
+                    mu: mu0,
+                    tc: tc0,
+                    slope_theory: -mu0 / tc0,
+                    energy_j,
+                    runs,
+                    settings_id: settings_id.clone(),
+                });
+            }
+        }
+        let key = settings_key("regress", &json!({"set": label, "inputs": settings_id}));
+        write_set(store, &label, &key, &group_out)?;
+        out.extend(group_out);
+    }
+    Ok(out)
+}
+
+fn write_set(store: &Store, label: &str, key: &str, rs: &[Regression]) -> Result<()> {
+    let n = rs.len();
+    let l = |f: &dyn Fn(&Line) -> Option<f64>| -> Vec<Option<f64>> {
+        rs.iter().map(|r| r.line.as_ref().and_then(f)).collect()
+    };
+    let si =
+        |f: &dyn Fn(&Regression) -> Option<f64>| -> Vec<Option<f64>> { rs.iter().map(f).collect() };
+    let mut b = TableBuilder::new();
+    b.str("key", vec![key.to_string(); n])
+        .str(
+            "settings_id",
+            rs.iter().map(|r| r.settings_id.clone()).collect(),
+        )
+        .str("measure", rs.iter().map(|r| r.measure.clone()).collect())
+        .str("t_source", rs.iter().map(|r| r.t_source.clone()).collect())
+        .i64(
+            "n",
+            "1",
+            rs.iter()
+                .map(|r| r.line.as_ref().map_or(r.runs.len(), |l| l.n) as i64)
+                .collect(),
+        )
+        .f64("mu", "1", rs.iter().map(|r| r.mu).collect())
+        .f64("tc", "m g D", rs.iter().map(|r| r.tc).collect())
+        .f64_opt("slope", "1/(m g D)", l(&|x| Some(x.slope)))
+        .f64_opt("slope_err", "1/(m g D)", l(&|x| x.slope_err))
+        .f64_opt("intercept", "layers", l(&|x| Some(x.intercept)))
+        .f64_opt("intercept_err", "layers", l(&|x| x.intercept_err))
+        .f64_opt("r2", "1", l(&|x| Some(x.r2)))
+        .f64_opt("tc_est", "m g D", l(&|x| Some(x.root)))
+        .f64_opt("tc_est_err", "m g D", l(&|x| x.root_err))
+        .f64(
+            "slope_theory",
+            "1/(m g D)",
+            rs.iter().map(|r| r.slope_theory).collect(),
+        )
+        .f64_opt("pct_diff", "%", rs.iter().map(|r| r.pct_diff()).collect())
+        .f64_opt("energy_unit_j", "J", si(&|r| r.energy_j))
+        .f64_opt(
+            "slope_si",
+            "1/J",
+            si(&|r| Some(r.line.as_ref()?.slope / r.energy_j?)),
+        )
+        .f64_opt(
+            "slope_si_err",
+            "1/J",
+            si(&|r| Some(r.line.as_ref()?.slope_err? / r.energy_j?)),
+        )
+        .f64_opt("tc_j", "J", si(&|r| Some(r.tc * r.energy_j?)))
+        .f64_opt(
+            "tc_est_j",
+            "J",
+            si(&|r| Some(r.line.as_ref()?.root * r.energy_j?)),
+        )
+        .f64_opt(
+            "tc_est_j_err",
+            "J",
+            si(&|r| Some(r.line.as_ref()?.root_err? * r.energy_j?)),
+        )
+        .f64_opt(
+            "slope_theory_si",
+            "1/J",
+            si(&|r| Some(r.slope_theory / r.energy_j?)),
+        )
+        .str("runs", rs.iter().map(|r| r.runs.join(",")).collect());
+    write(store, TABLE, &[("set", label)], key, &b)?;
+    Ok(())
+}

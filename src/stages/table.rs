@@ -1,0 +1,127 @@
+//! # Building stage-table record batches
+//!
+//! A column-wise builder: each column has a name, an Arrow type, nullability and a unit
+//! (written into the file's `frostbed.units` metadata by [`crate::store::Store::replace_rows`]).
+
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray};
+use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
+
+/// Column data.
+#[derive(Debug, Clone)]
+pub enum Col {
+    /// `Float64`, nullable.
+    F64(Vec<Option<f64>>),
+    /// `Int64`, nullable.
+    I64(Vec<Option<i64>>),
+    /// `Utf8`, nullable.
+    Str(Vec<Option<String>>),
+    /// `Boolean`, nullable.
+    Bool(Vec<Option<bool>>),
+}
+
+/// A finished table: schema, one batch, and `(column, unit)` pairs.
+pub type Built = (SchemaRef, RecordBatch, Vec<(String, String)>);
+
+/// A table being built, one column at a time.
+#[derive(Debug, Default)]
+pub struct TableBuilder {
+    cols: Vec<(String, Col, String, bool)>,
+}
+
+impl TableBuilder {
+    /// An empty builder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn push(&mut self, name: &str, c: Col, unit: &str, nullable: bool) -> &mut Self {
+        self.cols.push((name.into(), c, unit.into(), nullable));
+        self
+    }
+
+    /// A non-null float column.
+    pub fn f64(&mut self, name: &str, unit: &str, v: Vec<f64>) -> &mut Self {
+        self.push(
+            name,
+            Col::F64(v.into_iter().map(Some).collect()),
+            unit,
+            false,
+        )
+    }
+    /// A nullable float column (NaN is stored as null).
+    pub fn f64_opt(&mut self, name: &str, unit: &str, v: Vec<Option<f64>>) -> &mut Self {
+        let v = v.into_iter().map(|x| x.filter(|y| !y.is_nan())).collect();
+        self.push(name, Col::F64(v), unit, true)
+    }
+    /// A non-null integer column.
+    pub fn i64(&mut self, name: &str, unit: &str, v: Vec<i64>) -> &mut Self {
+        self.push(
+            name,
+            Col::I64(v.into_iter().map(Some).collect()),
+            unit,
+            false,
+        )
+    }
+    /// A nullable integer column.
+    pub fn i64_opt(&mut self, name: &str, unit: &str, v: Vec<Option<i64>>) -> &mut Self {
+        self.push(name, Col::I64(v), unit, true)
+    }
+    /// A non-null string column.
+    pub fn str(&mut self, name: &str, v: Vec<String>) -> &mut Self {
+        self.push(name, Col::Str(v.into_iter().map(Some).collect()), "", false)
+    }
+    /// A nullable string column.
+    pub fn str_opt(&mut self, name: &str, v: Vec<Option<String>>) -> &mut Self {
+        self.push(name, Col::Str(v), "", true)
+    }
+    /// A non-null boolean column.
+    pub fn bool(&mut self, name: &str, v: Vec<bool>) -> &mut Self {
+        self.push(
+            name,
+            Col::Bool(v.into_iter().map(Some).collect()),
+            "",
+            false,
+        )
+    }
+
+    /// The schema, the batch and the units (`column → unit`, for columns with one).
+    pub fn finish(&self) -> Result<Built, arrow::error::ArrowError> {
+        let mut fields = Vec::new();
+        let mut arrays: Vec<ArrayRef> = Vec::new();
+        let mut units = Vec::new();
+        for (name, c, unit, nullable) in &self.cols {
+            let (dt, a): (DataType, ArrayRef) = match c {
+                Col::F64(v) => (DataType::Float64, Arc::new(Float64Array::from(v.clone()))),
+                Col::I64(v) => (DataType::Int64, Arc::new(Int64Array::from(v.clone()))),
+                Col::Str(v) => (DataType::Utf8, Arc::new(StringArray::from(v.clone()))),
+                Col::Bool(v) => (DataType::Boolean, Arc::new(BooleanArray::from(v.clone()))),
+            };
+            fields.push(Field::new(name, dt, *nullable));
+            arrays.push(a);
+            if !unit.is_empty() {
+                units.push((name.clone(), unit.clone()));
+            }
+        }
+        let schema = Arc::new(Schema::new(fields));
+        let batch = RecordBatch::try_new(schema.clone(), arrays)?;
+        Ok((schema, batch, units))
+    }
+}
+
+/// Write a built table with [`crate::store::Store::replace_rows`].
+pub fn write(
+    store: &crate::store::Store,
+    table: &str,
+    partition: &[(&str, &str)],
+    key: &str,
+    b: &TableBuilder,
+) -> super::Result<std::path::PathBuf> {
+    let (schema, batch, units) = b.finish()?;
+    let u: Vec<(&str, &str)> = units
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    Ok(store.replace_rows(table, partition, key, schema, &[batch], &u)?)
+}

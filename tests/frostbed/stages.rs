@@ -1,0 +1,309 @@
+//! Analysis stages on synthetic data with a known truth: mass conservation of `bin`,
+//! the calibration of `fit`'s error bars over 60 seeded trials, `regress` on known
+//! lines, and the stage rules (re-runs replace, settings coexist, clear errors).
+
+use std::f64::consts::FRAC_PI_4;
+use std::path::PathBuf;
+
+use frostbed::eos::{Eos, Model};
+use frostbed::stages::bin::{bin_run, BinSettings};
+use frostbed::stages::fit::{fit_run, FitSettings};
+use frostbed::stages::synthetic::{write_run, SyntheticSpec};
+use frostbed::stages::table::{write, TableBuilder};
+use frostbed::stages::{regress, Selection};
+use frostbed::store::{RunEntry, RunStatus, Scales, SourceKind, Store};
+use frostbed::theory::{Critical, NU_TH_DEFAULT};
+
+use super::common::{frostbed, frostbed_json};
+
+fn temp_store(tag: &str) -> (PathBuf, Store) {
+    let dir = std::env::temp_dir().join(format!("frostbed-stages-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let s = Store::open(&dir).expect("store");
+    (dir, s)
+}
+
+fn tc40() -> f64 {
+    Critical::new(&Eos::with_model(Model::Luding), 40.0, NU_TH_DEFAULT)
+        .unwrap()
+        .tc_reduced
+}
+
+fn spec(t: f64, snapshots: usize, seed: u64) -> SyntheticSpec {
+    SyntheticSpec {
+        n: 1000,
+        mu: 40.0,
+        t,
+        snapshots,
+        dt: 1.0,
+        seed,
+        pool: None,
+        param_set: None,
+    }
+}
+
+#[test]
+fn bin_conserves_mass_and_area() {
+    let (dir, store) = temp_store("mass");
+    let eos = Eos::with_model(Model::Luding);
+    let e = write_run(&store, "syn-mass", &spec(tc40(), 32, 3), &eos).unwrap();
+    for &w in &[0.5, 0.37, 1.0] {
+        let s = BinSettings {
+            width: w,
+            area: true,
+            ..Default::default()
+        };
+        let b = bin_run(&store, &e, &s).unwrap();
+        let p = &b.estimate;
+        assert_eq!(p.snapshots, 32);
+        // Every centre is in exactly one bin: Σ count_mean = N, Σ nu w = (pi/4) N / L.
+        let n: f64 = p.bins.iter().map(|x| x.count_mean).sum();
+        assert!((n - 1000.0).abs() < 1e-9, "w={w}: {n}");
+        let mass: f64 = p.bins.iter().map(|x| x.nu * (x.z_hi - x.z_lo)).sum();
+        assert!((mass - FRAC_PI_4 * 40.0).abs() < 1e-9, "w={w}: {mass}");
+        // Slice areas add up to the same disks (all lie above the floor at 0).
+        let area: f64 = p
+            .bins
+            .iter()
+            .map(|x| x.nu_area.unwrap() * (x.z_hi - x.z_lo))
+            .sum();
+        assert!((area - FRAC_PI_4 * 40.0).abs() < 1e-9, "w={w}: {area}");
+        // The kinetic temperature of Gaussian velocities of variance T: within 5 SE.
+        assert!(
+            (p.t_kin - tc40()).abs() < 5.0 * p.t_kin_err,
+            "{} ± {}",
+            p.t_kin,
+            p.t_kin_err
+        );
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Over >= 50 seeded synthetic runs, fit recovers T within its own error bars as often
+/// as Gaussian statistics say: within 2σ in >= 90% and within 1σ in 55–80% of trials.
+#[test]
+fn fit_error_bars_are_calibrated() {
+    let (dir, store) = temp_store("calib");
+    let eos = Eos::with_model(Model::Luding);
+    let tc = tc40();
+    let temps = [0.6 * tc, tc, 1.7 * tc];
+    let trials = 60;
+    let (mut in1, mut in2) = (0, 0);
+    let settings = FitSettings {
+        models: vec![Model::Luding],
+        ..Default::default()
+    };
+    let mut pulls = Vec::new();
+    for k in 0..trials {
+        let t = temps[k % temps.len()];
+        let run = format!("syn-cal-{k}");
+        let e = write_run(&store, &run, &spec(t, 48, 1000 + k as u64), &eos).unwrap();
+        bin_run(&store, &e, &BinSettings::default()).unwrap();
+        let f = fit_run(&store, &e, &settings).unwrap();
+        assert_eq!(f.len(), 1);
+        let r = &f[0].result;
+        assert!(r.converged, "trial {k}: {}", r.status);
+        let sd = r.temperature_err.expect("an error bar");
+        let pull = (r.temperature - t) / sd;
+        pulls.push(pull);
+        in1 += usize::from(pull.abs() <= 1.0);
+        in2 += usize::from(pull.abs() <= 2.0);
+    }
+    let (f1, f2) = (in1 as f64 / trials as f64, in2 as f64 / trials as f64);
+    let mean = pulls.iter().sum::<f64>() / trials as f64;
+    let sd = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (trials - 1) as f64).sqrt();
+    eprintln!("calibration over {trials} trials: within 1σ {f1:.3}, within 2σ {f2:.3}; pulls mean {mean:+.3}, sd {sd:.3}");
+    assert!(f2 >= 0.90, "within 2σ: {f2}");
+    assert!((0.55..=0.80).contains(&f1), "within 1σ: {f1}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+fn fake_run(store: &Store, run: &str, set: &str, energy: Option<f64>) -> RunEntry {
+    let mut scales = Scales::default();
+    if let Some(e) = energy {
+        // m g D = e: D = 1e-4 m, g = 10 m/s², m = e / (g D).
+        scales.diameter_m = Some(1e-4);
+        scales.gravity_m_s2 = Some(10.0);
+        scales.mass_kg = Some(e / 1e-3);
+    }
+    let mut e = RunEntry::new(
+        run,
+        SourceKind::Imported,
+        "test",
+        "parquet",
+        1000,
+        25.0,
+        "periodic",
+        scales,
+    );
+    e.param_set = Some(set.into());
+    e.status = RunStatus::Complete;
+    store.put_run(&e).unwrap();
+    e
+}
+
+fn frozen_row(store: &Store, run: &str, set: &str, t: f64, zeta: f64, tc: f64) {
+    let mut b = TableBuilder::new();
+    b.str("key", vec![format!("k-{run}")])
+        .str("settings_id", vec!["s-test".into()])
+        .str_opt("param_set", vec![Some(set.into())])
+        .f64("mu", "1", vec![40.0])
+        .f64("tc", "m g D", vec![tc])
+        .f64("t_fit", "m g D", vec![t])
+        .f64("t_kin", "m g D", vec![t * 1.01])
+        .f64("zeta_mobility", "layers", vec![zeta])
+        .f64("zeta_density", "layers", vec![zeta + 0.5]);
+    write(store, "frozen", &[("run", run)], &format!("k-{run}"), &b).unwrap();
+}
+
+#[test]
+fn regress_recovers_a_known_line() {
+    let (dir, store) = temp_store("regress");
+    let tc = 2.5;
+    // zeta = 40 - 16 T exactly for T < T_c; runs above T_c are ignored.
+    let temps = [0.5, 0.9, 1.3, 1.7, 2.1, 2.9, 3.4];
+    for (i, &t) in temps.iter().enumerate() {
+        let run = format!("r{i}");
+        fake_run(&store, &run, "setA", Some(2e-9));
+        frozen_row(&store, &run, "setA", t, 40.0 - 16.0 * t, tc);
+    }
+    let rs = regress::regress(&store, &Selection::default()).unwrap();
+    let mob_fit = rs
+        .iter()
+        .find(|r| r.measure == "mobility" && r.t_source == "fit")
+        .unwrap();
+    let l = mob_fit.line.as_ref().unwrap();
+    assert_eq!(l.n, 5);
+    assert!((l.slope + 16.0).abs() < 1e-10 && (l.intercept - 40.0).abs() < 1e-10);
+    assert!((l.root - 2.5).abs() < 1e-10 && l.slope_err.unwrap() < 1e-9);
+    assert!((mob_fit.slope_theory + 16.0).abs() < 1e-12);
+    assert!(mob_fit.pct_diff().unwrap().abs() < 1e-8);
+    // Density rows are shifted by 0.5: same slope, intercept 40.5.
+    let den = rs
+        .iter()
+        .find(|r| r.measure == "density" && r.t_source == "fit")
+        .unwrap();
+    let l = den.line.as_ref().unwrap();
+    assert!((l.slope + 16.0).abs() < 1e-10 && (l.intercept - 40.5).abs() < 1e-10);
+    // The table holds the SI slope: per J = per (m g D) / (m g D in J).
+    let df = store
+        .query("SELECT slope, slope_si, tc_est_j FROM regressions WHERE measure = 'mobility' AND t_source = 'fit'")
+        .unwrap();
+    let slope_si = df
+        .column("slope_si")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .get(0)
+        .unwrap();
+    assert!((slope_si / (-16.0 / 2e-9) - 1.0).abs() < 1e-12);
+    let tc_j = df
+        .column("tc_est_j")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .get(0)
+        .unwrap();
+    assert!((tc_j / (2.5 * 2e-9) - 1.0).abs() < 1e-10);
+
+    // With noise of known size σ = 0.3: the slope's true standard error is
+    // σ/sqrt(S_xx). Over 30 noisy lines the slopes scatter with it (pulls of unit
+    // variance) and the reported standard errors estimate it (their mean is c4(6)·σ_b,
+    // c4(6) = 0.9594 for 6 degrees of freedom).
+    let mut rng = frostbed::sim::rng::Rng::new(5, 0);
+    let xs: Vec<f64> = (0..8).map(|i| 0.2 + 0.25 * i as f64).collect();
+    let xm = xs.iter().sum::<f64>() / 8.0;
+    let sb = 0.3 / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>().sqrt();
+    let (mut pull2, mut se_sum, trials) = (0.0, 0.0, 30);
+    for trial in 0..trials {
+        let (d2, s2) = temp_store(&format!("regress-noise-{trial}"));
+        for (i, &t) in xs.iter().enumerate() {
+            let run = format!("n{i}");
+            fake_run(&s2, &run, "setB", None);
+            frozen_row(
+                &s2,
+                &run,
+                "setB",
+                t,
+                40.0 - 16.0 * t + 0.3 * rng.normal_pair().0,
+                tc,
+            );
+        }
+        let rs = regress::regress(&s2, &Selection::default()).unwrap();
+        let l = rs[0].line.as_ref().unwrap();
+        assert_eq!(l.n, 8);
+        let p = (l.slope + 16.0) / sb;
+        assert!(p.abs() < 4.0, "trial {trial}: pull {p}");
+        pull2 += p * p;
+        se_sum += l.slope_err.unwrap();
+        assert!(rs[0].energy_j.is_none());
+        std::fs::remove_dir_all(d2).ok();
+    }
+    let var = pull2 / trials as f64;
+    let se_ratio = se_sum / trials as f64 / (0.9594 * sb);
+    eprintln!("regress over {trials} noisy lines: pull variance {var:.3}, mean SE / expected {se_ratio:.3}");
+    // 30 pulls: the variance has a standard error of sqrt(2/30) = 0.26; the mean SE
+    // of about 0.29/sqrt(30) = 0.05 relative.
+    assert!((var - 1.0).abs() < 0.6, "pull variance {var}");
+    assert!((se_ratio - 1.0).abs() < 0.2, "SE ratio {se_ratio}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
+    let (dir, store) = temp_store("rules");
+    let root = dir.to_str().unwrap().to_string();
+    let eos = Eos::with_model(Model::Luding);
+    write_run(&store, "syn-a", &spec(tc40(), 32, 9), &eos).unwrap();
+    let count = |table: &str| -> usize {
+        frostbed::store::read::table_files(&dir.join(table))
+            .unwrap()
+            .len()
+    };
+    let j = frostbed_json(&["bin", "--store", &root, "--format", "json"]);
+    assert_eq!(j["runs"].as_array().unwrap().len(), 1);
+    assert_eq!(count("profiles"), 1);
+    // Same settings again: replaced, not duplicated.
+    frostbed_json(&["bin", "--store", &root, "--format", "json"]);
+    assert_eq!(count("profiles"), 1);
+    // Other settings coexist.
+    frostbed_json(&[
+        "bin",
+        "--store",
+        &root,
+        "--bin-width",
+        "1",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(count("profiles"), 2);
+    let j = frostbed_json(&["fit", "--store", &root, "--format", "json"]);
+    assert_eq!(
+        j["fits"].as_array().unwrap().len(),
+        6,
+        "2 profiles × 3 models"
+    );
+    frostbed_json(&["fit", "--store", &root, "--format", "json"]);
+    assert_eq!(count("fits"), 6);
+    // Errors: unknown run, bad setting, missing upstream stage. Each names its cause,
+    // exits non-zero and writes nothing.
+    for (args, needle) in [
+        (vec!["bin", "--run", "nope"], "nope"),
+        (vec!["bin", "--bin-width=-1"], "bin-width"),
+        (vec!["bin", "--blocks", "1"], "blocks"),
+        (vec!["fit", "--z-lo", "5", "--z-hi", "4"], "z-hi"),
+        (vec!["frozen", "--window", "0"], "window"),
+        (vec!["regress", "--set", "nothing"], "nothing"),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--store", &root]);
+        let out = frostbed(&a);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert_eq!(count("profiles"), 2);
+    assert_eq!(count("fits"), 6);
+    assert_eq!(count("frozen"), 0);
+    std::fs::remove_dir_all(dir).ok();
+}
