@@ -9,9 +9,14 @@
 //!   the start of the window stays below `delta` (default [`DEFAULT_THRESHOLD`] `= D/2`)
 //!   at every snapshot of the window. To swap places with a neighbour a disk must move by
 //!   about one diameter, so `D/2` separates rattling in a cage (amplitude of the order of
-//!   the free gap, `≲ 0.1 D` in the crystal) from escape. `zeta_mob = N_frozen D / L`,
-//!   averaged over windows, with the window-to-window standard error. Horizontal
-//!   displacements use the minimum image for periodic sides.
+//!   the free gap, `≲ 0.1 D` in the crystal) from escape. The displacement is
+//!   **cage-relative**: the disk's displacement minus the mean displacement of its
+//!   neighbours (centres within [`CAGE_RADIUS`] at the start of the window), which
+//!   removes collective motions that keep every neighbour — a crystal row sliding
+//!   along a periodic bed, long-wavelength fluctuations of 2D crystals (B. Illing et al.,
+//!   PNAS 114, 1856 (2017); S. Vivek et al., PNAS 114, 1850 (2017)).
+//!   `zeta_mob = N_frozen D / L`, averaged over windows, with the window-to-window
+//!   standard error. Horizontal displacements use the minimum image for periodic sides.
 //! - **Density** ([`density_layers`]): the particles in the region where `nu > nu_th`
 //!   (default `pi/4`, the threshold of `T_c`). The measured profile is first averaged
 //!   over a running window of `smooth` (default 2 D) to remove the aliasing of crystal
@@ -31,6 +36,9 @@ use std::f64::consts::FRAC_1_PI;
 pub const DEFAULT_WINDOW: f64 = 50.0;
 /// Default cage threshold `delta` (`D`).
 pub const DEFAULT_THRESHOLD: f64 = 0.5;
+/// Neighbours of the cage-relative displacement: centres closer than this (`D`) at
+/// the start of a window (the first minimum of `g(r)` of dense hard disks is near 1.4 D).
+pub const CAGE_RADIUS: f64 = 1.5;
 /// Default smoothing width of the density method (`D`).
 pub const DEFAULT_SMOOTH: f64 = 2.0;
 
@@ -65,6 +73,11 @@ pub struct CageTracker {
     ref_z: Vec<f64>,
     escaped: Vec<bool>,
     seen: Vec<bool>,
+    /// Neighbour lists (CSR) of the current window: `nb[nb_start[i]..nb_start[i+1]]`.
+    nb_start: Vec<usize>,
+    nb: Vec<u32>,
+    dx: Vec<f64>,
+    dz: Vec<f64>,
     zetas: Vec<f64>,
     fronts: Vec<f64>,
     last_frozen: Vec<(i64, bool)>,
@@ -118,6 +131,10 @@ impl CageTracker {
             ref_z: Vec::new(),
             escaped: Vec::new(),
             seen: Vec::new(),
+            nb_start: Vec::new(),
+            nb: Vec::new(),
+            dx: Vec::new(),
+            dz: Vec::new(),
             zetas: Vec::new(),
             fronts: Vec::new(),
             last_frozen: Vec::new(),
@@ -162,6 +179,8 @@ impl CageTracker {
             self.ref_z = vec![0.0; n];
             self.escaped = vec![false; n];
             self.seen = vec![false; n];
+            self.dx = vec![0.0; n];
+            self.dz = vec![0.0; n];
         }
         // Check this snapshot against the current window's references (a snapshot at
         // the end of a window belongs to it), close the window if it is complete, and
@@ -171,6 +190,7 @@ impl CageTracker {
             None => false,
         };
         if self.start_t.is_some() {
+            self.dx.iter_mut().for_each(|d| *d = f64::NAN);
             for ((&k, &xi), &zi) in id.iter().zip(x).zip(z) {
                 let i = *self.index.get(&k).ok_or(FrozenError::UnknownId(k))?;
                 if !self.seen[i] {
@@ -180,8 +200,29 @@ impl CageTracker {
                 if let Some(l) = self.period {
                     dx -= l * (dx / l).round();
                 }
-                let dz = zi - self.ref_z[i];
-                if dx * dx + dz * dz >= self.threshold2 {
+                self.dx[i] = dx;
+                self.dz[i] = zi - self.ref_z[i];
+            }
+            for i in 0..self.ids.len() {
+                if self.dx[i].is_nan() {
+                    continue;
+                }
+                // Cage-relative displacement: minus the neighbours' mean displacement.
+                let (mut sx, mut sz, mut m) = (0.0, 0.0, 0usize);
+                for &j in &self.nb[self.nb_start[i]..self.nb_start[i + 1]] {
+                    let j = j as usize;
+                    if !self.dx[j].is_nan() {
+                        sx += self.dx[j];
+                        sz += self.dz[j];
+                        m += 1;
+                    }
+                }
+                let (mut rx, mut rz) = (self.dx[i], self.dz[i]);
+                if m > 0 {
+                    rx -= sx / m as f64;
+                    rz -= sz / m as f64;
+                }
+                if rx * rx + rz * rz >= self.threshold2 {
                     self.escaped[i] = true;
                 }
             }
@@ -201,8 +242,81 @@ impl CageTracker {
                 self.ref_z[i] = zi;
                 self.seen[i] = true;
             }
+            self.build_neighbours();
         }
         Ok(())
+    }
+
+    /// Neighbour lists of the window's reference positions, by a cell grid of
+    /// [`CAGE_RADIUS`] (periodic in `x` when the sides are).
+    fn build_neighbours(&mut self) {
+        let n = self.ids.len();
+        let rc = CAGE_RADIUS;
+        let zmin = self.ref_z.iter().copied().fold(f64::INFINITY, f64::min);
+        let zmax = self.ref_z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let ncx = ((self.bed_width / rc).floor() as usize).max(1);
+        let ncz = (((zmax - zmin) / rc).floor() as usize + 1).max(1);
+        let cw = self.bed_width / ncx as f64;
+        let cell_of = |x: f64, z: f64| -> (usize, usize) {
+            let cx = ((x.rem_euclid(self.bed_width) / cw) as usize).min(ncx - 1);
+            let cz = (((z - zmin) / rc) as usize).min(ncz - 1);
+            (cx, cz)
+        };
+        let mut heads: Vec<Vec<u32>> = vec![Vec::new(); ncx * ncz];
+        for i in 0..n {
+            if self.seen[i] {
+                let (cx, cz) = cell_of(self.ref_x[i], self.ref_z[i]);
+                heads[cz * ncx + cx].push(i as u32);
+            }
+        }
+        self.nb_start.clear();
+        self.nb.clear();
+        let rc2 = rc * rc;
+        for i in 0..n {
+            self.nb_start.push(self.nb.len());
+            if !self.seen[i] {
+                continue;
+            }
+            let (cx, cz) = cell_of(self.ref_x[i], self.ref_z[i]);
+            let xs: Vec<usize> = if ncx >= 3 {
+                let l = if self.period.is_some() || cx > 0 {
+                    Some((cx + ncx - 1) % ncx)
+                } else {
+                    None
+                };
+                let r = if self.period.is_some() || cx + 1 < ncx {
+                    Some((cx + 1) % ncx)
+                } else {
+                    None
+                };
+                [l, Some(cx), r].into_iter().flatten().collect()
+            } else {
+                (0..ncx).collect()
+            };
+            for dzc in [-1i64, 0, 1] {
+                let c = cz as i64 + dzc;
+                if c < 0 || c >= ncz as i64 {
+                    continue;
+                }
+                for &ccx in &xs {
+                    for &j in &heads[c as usize * ncx + ccx] {
+                        let j = j as usize;
+                        if j == i {
+                            continue;
+                        }
+                        let mut dx = self.ref_x[j] - self.ref_x[i];
+                        if let Some(l) = self.period {
+                            dx -= l * (dx / l).round();
+                        }
+                        let dz = self.ref_z[j] - self.ref_z[i];
+                        if dx * dx + dz * dz < rc2 {
+                            self.nb.push(j as u32);
+                        }
+                    }
+                }
+            }
+        }
+        self.nb_start.push(self.nb.len());
     }
 
     /// The result over the complete windows seen so far (a window is complete when a
@@ -319,7 +433,17 @@ mod tests {
                     }
                 })
                 .collect();
-            let z: Vec<f64> = (0..10).map(|i| 0.5 + (i / 5) as f64).collect();
+            // The moving disks are far from the still ones and from each other (no
+            // neighbours, so their displacement counts in full).
+            let z: Vec<f64> = (0..10)
+                .map(|i| {
+                    if i < 5 {
+                        0.5
+                    } else {
+                        5.5 + 3.0 * (i - 5) as f64
+                    }
+                })
+                .collect();
             c.push(t, &ids, &x, &z).unwrap();
         }
         let m = c.finish();
@@ -328,6 +452,28 @@ mod tests {
         assert!(m.zeta_err.unwrap() < 1e-12);
         assert!((m.front.unwrap() - 0.5).abs() < 1e-12);
         assert!(m.last_frozen.iter().filter(|f| f.1).count() == 5);
+    }
+
+    #[test]
+    fn a_sliding_crystal_row_stays_frozen() {
+        // A row of 10 touching disks in L = 12 slides by 3 D over the window as a whole;
+        // a lone disk above it moves the same way. Only the row is caged.
+        let l = 12.0;
+        let mut c = CageTracker::new(10.0, 0.5, l, true).unwrap();
+        let mut ids: Vec<i64> = (0..10).collect();
+        ids.push(99);
+        for k in 0..=10 {
+            let t = k as f64;
+            let shift = 0.3 * t;
+            let mut x: Vec<f64> = (0..10).map(|i| (i as f64 + shift).rem_euclid(l)).collect();
+            x.push((5.0 + shift).rem_euclid(l));
+            let mut z = vec![0.5; 10];
+            z.push(8.0);
+            c.push(t, &ids, &x, &z).unwrap();
+        }
+        let m = c.finish();
+        assert_eq!(m.windows, 1);
+        assert!((m.zeta - 10.0 / l).abs() < 1e-12, "{}", m.zeta);
     }
 
     #[test]

@@ -195,6 +195,11 @@ pub fn run_rows(store: &Store, table: &str, run: &str) -> Result<polars::prelude
     hive.enabled = Some(false);
     let args = ScanArgsParquet {
         hive_options: hive,
+        // Files written by other frostbed versions may lack newer columns.
+        schema: Some(std::sync::Arc::new(crate::store::read::union_schema(
+            &files,
+        )?)),
+        allow_missing_columns: true,
         ..Default::default()
     };
     Ok(LazyFrame::scan_parquet_files(paths.into_iter().collect(), args)?.collect()?)

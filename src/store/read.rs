@@ -119,20 +119,30 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
     }
     // Snapshots of smooth disks have no `omega`: read every file against the full
     // schema, so smooth and rough runs scan together (`omega` null for smooth ones).
-    let file_schema = (name == SNAPSHOTS).then(|| {
-        let mut s = Schema::default();
-        for (n, dt) in [
-            ("t", DataType::Float64),
-            ("id", DataType::Int64),
-            ("x", DataType::Float64),
-            ("z", DataType::Float64),
-            ("vx", DataType::Float64),
-            ("vz", DataType::Float64),
-            ("omega", DataType::Float64),
-        ] {
-            s.insert(n.into(), dt);
-        }
-        Arc::new(s)
+    let file_schema = if name == SNAPSHOTS {
+        None
+    } else {
+        // Stage tables gain columns as frostbed evolves: read every file against the
+        // union of their schemas (missing columns are null).
+        let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
+        Some(Arc::new(union_schema(&paths)?))
+    };
+    let file_schema = file_schema.or_else(|| {
+        (name == SNAPSHOTS).then(|| {
+            let mut s = Schema::default();
+            for (n, dt) in [
+                ("t", DataType::Float64),
+                ("id", DataType::Int64),
+                ("x", DataType::Float64),
+                ("z", DataType::Float64),
+                ("vx", DataType::Float64),
+                ("vz", DataType::Float64),
+                ("omega", DataType::Float64),
+            ] {
+                s.insert(n.into(), dt);
+            }
+            Arc::new(s)
+        })
     });
     let args = ScanArgsParquet {
         hive_options: hive,
@@ -142,6 +152,28 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
     };
     let lf = LazyFrame::scan_parquet(PlRefPath::new(pattern.as_str()), args)?;
     Ok(Some(lf))
+}
+
+/// The union of the schemas of Parquet files, in order of first appearance (metadata
+/// only; the data are not read).
+pub fn union_schema(files: &[PathBuf]) -> Result<Schema> {
+    let mut out = Schema::default();
+    for f in files {
+        let mut hive = HiveOptions::new_enabled();
+        hive.enabled = Some(false);
+        hive.try_parse_dates = false;
+        let args = ScanArgsParquet {
+            hive_options: hive,
+            ..Default::default()
+        };
+        let mut lf = LazyFrame::scan_parquet(PlRefPath::new(utf8(f)?), args)?;
+        for (name, dt) in lf.collect_schema()?.iter() {
+            if out.get(name).is_none() {
+                out.insert(name.clone(), dt.clone());
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Table names present under `root` (directories not starting with `.`), plus the
