@@ -4,12 +4,14 @@
 //! - Data: synthetic runs (`frostbed::stages::synthetic`) of `--particles` disks,
 //!   `mu = 40`, heights drawn from the global-EOS profile at `T = T_c`, a pool of 64
 //!   snapshots cycled, written through the store as `simulate` writes them.
-//! - `bin`: each size (1× and `--factor`×) is binned by a child process
-//!   (`bench stages --bin-only`), so that its peak RSS (`VmHWM`) belongs to that size;
-//!   the child times `frostbed::stages::bin::estimate` (both passes, from the files).
-//! - DuckDB: the same two queries (snapshot times; the `(block, bin)` histogram with
-//!   counts and `sum(vx^2 + vz^2)`) over the same files, timed inside Python after
-//!   import, with DuckDB's default threads. Skipped with a note when `python3 -c 'import duckdb'` fails.
+//! - `bin`: each size (1× and `--factor`×) is binned by child processes
+//!   (`bench stages --bin-only`), one per engine (`kernel`, the default, and
+//!   `polars`), so that each peak RSS (`VmHWM`) belongs to one size and engine; the
+//!   child times `frostbed::stages::bin::estimate` from the files (best of `--repeat`).
+//! - DuckDB: the same histogram (`block` from the row number, `bin` from `z`,
+//!   `count(*)`, `sum(vx^2 + vz^2)`, `GROUP BY ALL`) over the same files, timed inside
+//!   Python after import (best of `--repeat`), with DuckDB's default threads. Skipped
+//!   with a note when `python3 -c 'import duckdb'` fails.
 //! - `fit`: the global-EOS fit of a 200-bin profile (`mu = 40`, `T = T_c`, bins of
 //!   0.35 D from the floor, Gaussian noise of 1% + 1e-4), mean over repeated fits.
 
@@ -43,6 +45,12 @@ pub struct BenchStagesArgs {
     /// Fits to time.
     #[arg(long, default_value_t = 50)]
     pub fits: usize,
+    /// Write the 1× synthetic run into this store and stop (to bin it by hand).
+    #[arg(long, value_name = "DIR")]
+    pub make: Option<PathBuf>,
+    /// Internal: the engine of the bin child.
+    #[arg(long, hide = true, value_enum, default_value_t = super::stages::EngineArg::Kernel)]
+    pub engine: super::stages::EngineArg,
     /// Internal: bin the run of this store in this process and print one line.
     #[arg(long, hide = true, value_name = "DIR")]
     pub bin_only: Option<PathBuf>,
@@ -50,10 +58,13 @@ pub struct BenchStagesArgs {
 
 const RUN: &str = "bench";
 
-fn bin_child(root: &Path, repeat: usize) -> anyhow::Result<()> {
+fn bin_child(root: &Path, repeat: usize, engine: super::stages::EngineArg) -> anyhow::Result<()> {
     let store = Store::open(root)?;
     let entry = store.run(RUN)?;
-    let s = BinSettings::default();
+    let s = BinSettings {
+        engine: engine.engine(),
+        ..Default::default()
+    };
     let mut best = f64::INFINITY;
     let mut rows = 0;
     for _ in 0..repeat.max(1) {
@@ -69,24 +80,38 @@ fn bin_child(root: &Path, repeat: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn duckdb_seconds(root: &Path, repeat: usize, blocks: usize) -> Option<(f64, String)> {
+fn duckdb_seconds(
+    root: &Path,
+    repeat: usize,
+    blocks: usize,
+    per: usize,
+    snaps: usize,
+) -> Option<(f64, String)> {
     let glob = root
         .join("snapshots")
         .join(format!("run={RUN}"))
         .join("*.parquet");
+    // The same histogram as the kernel: block from the row number (N rows per
+    // snapshot, all snapshots used), bin from z, counts and sum of v^2.
     let script = format!(
         r#"
 import time, duckdb
 con = duckdb.connect()
+con.execute("SET enable_progress_bar = false")
 g = {glob:?}
+N = {per}; n = {snaps}; B = {blocks}
 best = 1e300
 for _ in range({repeat}):
     t0 = time.perf_counter()
-    ts = [r[0] for r in con.execute(f"SELECT t, count(*) FROM read_parquet('{{g}}') GROUP BY t ORDER BY t").fetchall()]
-    n = len(ts); B = {blocks}
-    bounds = [ts[-(-b*n//B)] for b in range(1, B)]
-    blk = " + ".join(f"CAST(t >= {{b!r}} AS INTEGER)" for b in bounds)
-    rows = con.execute(f"SELECT {{blk}} AS block, CAST(floor(z / 0.5) AS INTEGER) AS bin, count(*) AS n, sum(vx*vx + vz*vz) AS v2 FROM read_parquet('{{g}}') WHERE z >= 0 GROUP BY ALL").fetchall()
+    # Global row numbers: per-file offsets from the Parquet metadata (files in order).
+    files = con.execute(f"SELECT file_name, sum(num_rows) FROM parquet_file_metadata('{{g}}') GROUP BY 1 ORDER BY 1").fetchall()
+    off, cases = 0, []
+    for name, rows in files:
+        cases.append(f"WHEN '{{name}}' THEN {{off}}")
+        off += int(rows)
+    offset = "CASE filename " + " ".join(cases) + " END"
+    q = f"SELECT ((file_row_number + {{offset}}) // {{N}}) * {{B}} // {{n}} AS block, CAST(floor(z / 0.5) AS INTEGER) AS bin, count(*) AS n, sum(vx*vx + vz*vz) AS v2 FROM read_parquet('{{g}}', file_row_number=true, filename=true) WHERE z >= 0 GROUP BY ALL"
+    rows = con.execute(q).fetchall()
     best = min(best, time.perf_counter() - t0)
 print(best, duckdb.__version__, con.execute("SELECT current_setting('threads')").fetchone()[0])
 "#
@@ -152,7 +177,7 @@ fn fit_timing(fits: usize) -> anyhow::Result<(f64, f64, bool)> {
 /// Run `bench stages`.
 pub fn run(a: BenchStagesArgs) -> anyhow::Result<()> {
     if let Some(root) = &a.bin_only {
-        return bin_child(root, a.repeat);
+        return bin_child(root, a.repeat, a.engine);
     }
     let exe = std::env::current_exe()?;
     let eos = Eos::with_model(Model::Luding);
@@ -167,10 +192,13 @@ pub fn run(a: BenchStagesArgs) -> anyhow::Result<()> {
     for factor in [1, a.factor] {
         let rows = a.rows * factor;
         let snaps = rows.div_ceil(a.particles as u64) as usize;
-        let root = std::env::temp_dir().join(format!(
-            "frostbed-bench-stages-{}-{factor}",
-            std::process::id()
-        ));
+        let root = match &a.make {
+            Some(d) => d.clone(),
+            None => std::env::temp_dir().join(format!(
+                "frostbed-bench-stages-{}-{factor}",
+                std::process::id()
+            )),
+        };
         let _ = std::fs::remove_dir_all(&root);
         let store = Store::open(&root)?;
         let t0 = Instant::now();
@@ -186,35 +214,52 @@ pub fn run(a: BenchStagesArgs) -> anyhow::Result<()> {
         };
         write_run(&store, RUN, &spec, &eos)?;
         let write_s = t0.elapsed().as_secs_f64();
-        let out = std::process::Command::new(&exe)
-            .args([
-                "bench",
-                "stages",
-                "--repeat",
-                &a.repeat.to_string(),
-                "--bin-only",
-            ])
-            .arg(&root)
-            .output()
-            .context("running the bin child")?;
-        anyhow::ensure!(
-            out.status.success(),
-            "bin child failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let line = String::from_utf8_lossy(&out.stdout).to_string();
-        let field = |k: &str| -> f64 {
+        if a.make.is_some() {
+            println!(
+                "wrote {rows} rows into {} in {write_s:.1} s",
+                root.display()
+            );
+            return Ok(());
+        }
+        let child = |engine: &str| -> anyhow::Result<String> {
+            let out = std::process::Command::new(&exe)
+                .args(["bench", "stages", "--repeat", &a.repeat.to_string()])
+                .args(["--engine", engine, "--bin-only"])
+                .arg(&root)
+                .output()
+                .context("running the bin child")?;
+            anyhow::ensure!(
+                out.status.success(),
+                "bin child failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            Ok(String::from_utf8_lossy(&out.stdout).to_string())
+        };
+        let line = child("kernel")?;
+        let pline = child("polars")?;
+        let field_of = |line: &str, k: &str| -> f64 {
             line.split_whitespace()
                 .find_map(|w| w.strip_prefix(k))
                 .and_then(|v| v.parse().ok())
                 .unwrap_or(f64::NAN)
         };
-        let (secs, rss) = (field("seconds="), field("peak_rss_mib="));
+        let (secs, rss) = (
+            field_of(&line, "seconds="),
+            field_of(&line, "peak_rss_mib="),
+        );
+        let (psecs, prss) = (
+            field_of(&pline, "seconds="),
+            field_of(&pline, "peak_rss_mib="),
+        );
         let rate = rows as f64 / secs / 1e6;
         bin_rates.push((factor, rate, rss));
         println!("--- {factor}x: {rows} rows ({snaps} snapshots), written in {write_s:.1} s",);
-        println!("bin (frostbed, polars lazy, streaming): {secs:.3} s = {rate:.1} M rows/s (target >= 50), peak RSS {rss:.1} MiB");
-        match duckdb_seconds(&root, a.repeat, 16) {
+        println!("bin (frostbed, default kernel engine): {secs:.3} s = {rate:.1} M rows/s (target >= 50), peak RSS {rss:.1} MiB");
+        println!(
+            "bin (frostbed --engine polars, lazy group-by, streaming): {psecs:.3} s = {:.1} M rows/s, peak RSS {prss:.1} MiB",
+            rows as f64 / psecs / 1e6
+        );
+        match duckdb_seconds(&root, a.repeat, 16, a.particles, snaps) {
             Some((d, what)) => println!(
                 "bin (same queries in {what}): {d:.3} s = {:.1} M rows/s; frostbed/duckdb speed ratio {:.2} (target >= 1)",
                 rows as f64 / d / 1e6,

@@ -51,8 +51,30 @@ pub struct BinArgs {
     /// Also compute the exact area fraction of the disk slices in each bin.
     #[arg(long)]
     pub area: bool,
+    /// Engine of the histogram pass (same result): a Rust kernel over Parquet row groups, or one polars lazy group-by.
+    #[arg(long, value_enum, default_value_t = EngineArg::Kernel)]
+    pub engine: EngineArg,
     #[command(flatten)]
     pub select: SelectArgs,
+}
+
+/// `--engine` of `bin`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EngineArg {
+    /// Rust kernel over Parquet row groups, all cores.
+    Kernel,
+    /// One polars lazy group-by (streaming engine).
+    Polars,
+}
+
+impl EngineArg {
+    /// The library's engine.
+    pub fn engine(self) -> stages::bin::HistogramEngine {
+        match self {
+            EngineArg::Kernel => stages::bin::HistogramEngine::Kernel,
+            EngineArg::Polars => stages::bin::HistogramEngine::Polars,
+        }
+    }
 }
 
 impl BinArgs {
@@ -64,6 +86,7 @@ impl BinArgs {
             t_min: self.t_min,
             blocks: self.blocks,
             area: self.area,
+            engine: self.engine.engine(),
         }
     }
 }

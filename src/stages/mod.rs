@@ -21,6 +21,7 @@
 //! The numerics live in [`crate::analysis`] (no storage); this module only moves data.
 
 pub mod bin;
+pub mod bin_kernel;
 pub mod fit;
 pub mod frozen;
 pub mod regress;

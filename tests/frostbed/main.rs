@@ -5,6 +5,7 @@ mod sim;
 mod sim_profile;
 mod sim_resume;
 mod stages;
+mod stages_sim;
 mod store;
 mod store_corpus;
 mod store_crash;

@@ -79,6 +79,49 @@ fn bin_conserves_mass_and_area() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+#[test]
+fn bin_engines_agree_and_the_cut_drops_whole_snapshots() {
+    use frostbed::stages::bin::{estimate, HistogramEngine};
+    let (dir, store) = temp_store("engines");
+    let eos = Eos::with_model(Model::Luding);
+    let e = write_run(&store, "syn-eng", &spec(tc40(), 40, 4), &eos).unwrap();
+    for t_min in [None, Some(7.5), Some(12.0)] {
+        let run = |engine| {
+            let s = BinSettings {
+                t_min,
+                blocks: 8,
+                engine,
+                ..Default::default()
+            };
+            estimate(&store, &e, &s).unwrap()
+        };
+        let (a, ra) = run(HistogramEngine::Kernel);
+        let (b, rb) = run(HistogramEngine::Polars);
+        // Snapshots at t = 0, 1, …, 39: the cut t_min = 7.5 keeps t = 8..39.
+        let kept = 40 - t_min.map_or(0, |t: f64| t.ceil() as u64);
+        assert_eq!(a.snapshots, kept);
+        assert_eq!((ra, rb), (kept * 1000, kept * 1000));
+        // Counts are integers, so densities agree exactly; sums of v^2 are added in a
+        // different order, so temperatures agree to rounding.
+        assert_eq!(a.bins.len(), b.bins.len());
+        for (x, y) in a.bins.iter().zip(&b.bins) {
+            assert_eq!(
+                (x.samples, x.count_mean.to_bits()),
+                (y.samples, y.count_mean.to_bits())
+            );
+            assert_eq!(
+                (x.nu.to_bits(), x.nu_err.to_bits()),
+                (y.nu.to_bits(), y.nu_err.to_bits())
+            );
+            if let (Some(p), Some(q)) = (x.t_kin, y.t_kin) {
+                assert!((p - q).abs() <= 1e-12 * p, "bin {}: {p} vs {q}", x.index);
+            }
+        }
+        assert!((a.t_kin - b.t_kin).abs() <= 1e-12 * a.t_kin);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// Over >= 50 seeded synthetic runs, fit recovers T within its own error bars as often
 /// as Gaussian statistics say: within 2σ in >= 90% and within 1σ in 55–80% of trials.
 #[test]
