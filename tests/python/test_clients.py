@@ -1,7 +1,8 @@
 """Real clients read the frostbed store: Python polars, pandas (pyarrow) and DuckDB.
 
-Builds a small store with the frostbed binary (CSV and LAMMPS appends, plus a streamed
-"simulated" run with snapshots and a summary), then checks that each client reads every
+Builds a small store with the frostbed binary (CSV and LAMMPS appends, a streamed
+"simulated" run with snapshots and a summary, and the tables of the analysis stages:
+profiles, fits, frozen, regressions), then checks that each client reads every
 table -- hive partitions included -- with the same row counts and values as
 `frostbed query ... --format json`.
 
@@ -60,6 +61,11 @@ def make_store(tmp):
     fb(store, "append", str(tmp / "a.csv"), "--width", "30", "--run", "csv-run", "--param-set", "demo")
     fb(store, "append", str(tmp / "b.dump"), "--run", "lmp-run", "--param-set", "demo")
     fb(store, "bench", "store", "--rows", "20000", "--particles", "100", "--no-read", "--run", "sim-run")
+    # The analysis stages' tables (run-partitioned, and set-partitioned regressions).
+    fb(store, "bin", "--blocks", "4")
+    fb(store, "fit", "--run", "sim-run")
+    fb(store, "frozen", "--run", "sim-run", "--window", "0.02")
+    fb(store, "regress", "--run", "sim-run")
     return store
 
 
@@ -76,7 +82,8 @@ def glob(store, table):
 
 
 def numeric_columns(rows):
-    return [k for k, v in rows[0].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
+    return [k for k in rows[0] if all(num(r[k]) for r in rows)]
 
 
 def check_table(store, table):
@@ -84,7 +91,7 @@ def check_table(store, table):
     assert ref, f"{table} is empty"
     nref = len(ref)
     hive = partitioned(store, table)
-    key = "run"
+    key = "set" if table == "regressions" else "run"
     # polars
     lf = pl.scan_parquet(glob(store, table), hive_partitioning=hive)
     dpl = lf.collect()
@@ -101,13 +108,13 @@ def check_table(store, table):
     assert key in dpl.columns and key in dpd.columns and key in ddb.columns, table
     cols = [c for c in numeric_columns(ref) if c in dpl.columns]
     agg = ", ".join(f"sum({c}) AS {c}" for c in cols)
-    fref = {r[key]: r for r in fq(store, f"SELECT {key}, count(*) AS n, {agg} FROM {table} GROUP BY {key}")}
-    gpl = dpl.group_by(key).agg([pl.len().alias("n")] + [pl.col(c).sum() for c in cols])
+    fref = {r[key]: r for r in fq(store, f"SELECT {key}, count(*) AS nrows_, {agg} FROM {table} GROUP BY {key}")}
+    gpl = dpl.group_by(key).agg([pl.len().alias("nrows_")] + [pl.col(c).sum() for c in cols])
     gpd = dpd.assign(**{key: dpd[key].astype(str)}).groupby(key)
     gdb = ddb.assign(**{key: ddb[key].astype(str)}).groupby(key)
     for row in gpl.iter_rows(named=True):
         r = fref[row[key]]
-        assert row["n"] == r["n"] == len(gpd.get_group(row[key])) == len(gdb.get_group(row[key])), (table, row[key])
+        assert row["nrows_"] == r["nrows_"] == len(gpd.get_group(row[key])) == len(gdb.get_group(row[key])), (table, row[key])
         for c in cols:
             vals = [row[c], float(gpd.get_group(row[key])[c].sum()), float(gdb.get_group(row[key])[c].sum())]
             for v in vals:
@@ -135,7 +142,7 @@ def test_clients_read_every_table():
     with tempfile.TemporaryDirectory() as tmp:
         store = make_store(pathlib.Path(tmp))
         names = tables(store)
-        assert {"runs", "snapshots", "summary"} <= set(names), names
+        assert {"runs", "snapshots", "summary", "profiles", "fits", "frozen", "regressions"} <= set(names), names
         counts = {t: check_table(store, t) for t in names}
         assert counts["runs"] == 3
         assert counts["snapshots"] == 2 * 180 + 20000
