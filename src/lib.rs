@@ -12,6 +12,7 @@
 //!   validated appends, polars queries;
 //! - [`analysis`]: the numerics of the analysis stages (binning, fits, frozen layers, regressions; no storage);
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
+//! - [`pipeline`]: pipeline files (scenes × stage settings) for `frostbed run`;
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
 //! The physics core (`eos`, `profile`, `theory`, `sim`) and `analysis` have no storage or CLI dependencies.
@@ -22,6 +23,7 @@
 
 pub mod analysis;
 pub mod eos;
+pub mod pipeline;
 pub mod profile;
 pub mod sim;
 pub mod stages;

@@ -14,6 +14,7 @@ pub mod eos;
 pub mod output;
 pub mod profile;
 pub mod query;
+pub mod run;
 pub mod runs;
 pub mod simulate;
 pub mod stages;
@@ -49,6 +50,8 @@ pub enum Command {
     Query(query::QueryArgs),
     /// List the run catalog, or show one run.
     Runs(runs::RunsArgs),
+    /// Run a pipeline: simulate, bin, fit, frozen, regress; only what is missing or stale.
+    Run(Box<run::RunArgs>),
     /// Stage: bin snapshot heights into density profiles (table `profiles`).
     Bin(Box<stages::BinArgs>),
     /// Stage: fit T of each profile by Nelder–Mead, per EOS model (table `fits`).
@@ -71,6 +74,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Append(a) => append::run(*a),
         Command::Query(a) => query::run(a),
         Command::Runs(a) => runs::run(a),
+        Command::Run(a) => run::run(*a),
         Command::Bin(a) => stages::run_bin(*a),
         Command::Fit(a) => stages::run_fit(*a),
         Command::Frozen(a) => stages::run_frozen(*a),

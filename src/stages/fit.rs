@@ -318,12 +318,72 @@ pub struct FitRow {
 
 /// Fit every profile of a run with every model and write the rows.
 pub fn fit_run(store: &Store, entry: &RunEntry, s: &FitSettings) -> Result<Vec<FitRow>> {
+    Ok(fit_run_incremental(store, entry, s, None, false)?.0)
+}
+
+/// The keys of the fits of profile `profile_key` with settings `s`: `(model, key)`.
+pub fn fit_keys(profile_key: &str, s: &FitSettings) -> Vec<(Model, String)> {
+    s.models
+        .iter()
+        .map(|&m| {
+            let settings = s.to_json(m);
+            (
+                m,
+                settings_key(
+                    "fit",
+                    &json!({"profile_key": profile_key, "settings": settings}),
+                ),
+            )
+        })
+        .collect()
+}
+
+/// The settings id of fits with settings `s` (model `m`) of profiles binned with
+/// settings id `profile_settings_id`.
+pub fn fit_settings_id(profile_settings_id: &str, s: &FitSettings, m: Model) -> String {
+    settings_key(
+        "fit",
+        &json!({"profile": profile_settings_id, "settings": s.to_json(m)}),
+    )
+}
+
+/// Like [`fit_run`], but only for the profile `only_profile` (if given), and skipping
+/// fits whose output file already exists when `skip_existing`. Returns the fits done and
+/// the number skipped.
+pub fn fit_run_incremental(
+    store: &Store,
+    entry: &RunEntry,
+    s: &FitSettings,
+    only_profile: Option<&str>,
+    skip_existing: bool,
+) -> Result<(Vec<FitRow>, usize)> {
     s.check()?;
     let run = entry.run.as_str();
     let mut out = Vec::new();
+    let mut skipped = 0;
     for p in profiles_of(store, run, s.area)? {
         if s.area && p.nu.iter().all(|v| v.is_nan()) {
             continue; // a binning without --area
+        }
+        if only_profile.is_some_and(|k| k != p.key) {
+            continue;
+        }
+        let todo: Vec<Model> = fit_keys(&p.key, s)
+            .into_iter()
+            .filter(|(_, k)| {
+                let exists = store
+                    .run_dir(TABLE, run)
+                    .join(format!("{k}.parquet"))
+                    .exists();
+                if skip_existing && exists {
+                    skipped += 1;
+                }
+                !(skip_existing && exists)
+            })
+            .map(|(m, _)| m)
+            .collect();
+        if todo.is_empty() {
+            continue;
         }
         let w = window(&p, s, run)?;
         let data = BinnedProfile {
@@ -331,7 +391,7 @@ pub fn fit_run(store: &Store, entry: &RunEntry, s: &FitSettings) -> Result<Vec<F
             nu: &p.nu[w.first..w.end],
             nu_err: &p.nu_err[w.first..w.end],
         };
-        for &model in &s.models {
+        for &model in &todo {
             let eos = Eos::with_model(model);
             let mut spec = ModelSpec::new(&eos, w.mu, w.z_base);
             if s.free_z0 {
@@ -358,7 +418,7 @@ pub fn fit_run(store: &Store, entry: &RunEntry, s: &FitSettings) -> Result<Vec<F
             });
         }
     }
-    Ok(out)
+    Ok((out, skipped))
 }
 
 #[allow(clippy::too_many_arguments)] // one row: its identity, inputs and result

@@ -200,7 +200,33 @@ fn theory(c: &Critical, mu: f64, t: f64, t_err: f64) -> (f64, f64) {
 
 /// Compute and write the `frozen` rows of one run.
 pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result<Vec<FrozenRow>> {
+    Ok(frozen_run_incremental(store, entry, s, None, false)?.0)
+}
+
+/// The key of the `frozen` row of fit `fit_key` with settings `s`.
+pub fn frozen_key(run: &str, fit_key: &str, s: &FrozenSettings) -> String {
+    settings_key(
+        "frozen",
+        &json!({"run": run, "fit_key": fit_key, "settings": s.to_json()}),
+    )
+}
+
+/// The settings id of `frozen` rows with settings `s` of fits with settings id `fit_id`.
+pub fn frozen_settings_id(fit_id: &str, s: &FrozenSettings) -> String {
+    settings_key("frozen", &json!({"fit": fit_id, "settings": s.to_json()}))
+}
+
+/// Like [`frozen_run`], but only for the fit `only_fit` (if given), skipping rows whose
+/// file exists when `skip_existing`. Returns the rows done and the number skipped.
+pub fn frozen_run_incremental(
+    store: &Store,
+    entry: &RunEntry,
+    s: &FrozenSettings,
+    only_fit: Option<&str>,
+    skip_existing: bool,
+) -> Result<(Vec<FrozenRow>, usize)> {
     s.check()?;
+    let mut skipped = 0;
     let run = entry.run.as_str();
     let fits = run_rows(store, super::fit::TABLE, run)?;
     if fits.height() == 0 {
@@ -225,6 +251,18 @@ pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result
     let mut out = Vec::new();
     let mut mob_cache: Vec<(Option<f64>, Mobility)> = Vec::new();
     for i in (0..fits.height()).filter(|&i| models[i] == s.model.name()) {
+        if only_fit.is_some_and(|k| k != fit_keys[i]) {
+            continue;
+        }
+        if skip_existing
+            && store
+                .run_dir(TABLE, run)
+                .join(format!("{}.parquet", frozen_key(run, &fit_keys[i], s)))
+                .exists()
+        {
+            skipped += 1;
+            continue;
+        }
         let rows: Vec<usize> = (0..profiles.height())
             .filter(|&j| p_keys[j] == prof_keys[i])
             .collect();
@@ -258,14 +296,8 @@ pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result
         };
         let th_fit = theory(&crit, entry.mu, t_fit[i], t_fit_err[i]);
         let th_kin = theory(&crit, entry.mu, t_kin, t_kin_err);
-        let settings_id = settings_key(
-            "frozen",
-            &json!({"fit": fit_ids[i], "settings": s.to_json()}),
-        );
-        let key = settings_key(
-            "frozen",
-            &json!({"run": run, "fit_key": fit_keys[i], "settings": s.to_json()}),
-        );
+        let settings_id = frozen_settings_id(&fit_ids[i], s);
+        let key = frozen_key(run, &fit_keys[i], s);
         let si = |v: f64| energy.map(|e| v * e);
         let mut b = TableBuilder::new();
         b.str("key", vec![key.clone()])
@@ -311,7 +343,7 @@ pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result
             t_fit: t_fit[i],
         });
     }
-    if out.is_empty() {
+    if out.is_empty() && skipped == 0 {
         return Err(StageError::run(
             run,
             "fits",
@@ -321,7 +353,7 @@ pub fn frozen_run(store: &Store, entry: &RunEntry, s: &FrozenSettings) -> Result
             ),
         ));
     }
-    Ok(out)
+    Ok((out, skipped))
 }
 
 fn write_row(store: &Store, run: &str, key: &str, b: &TableBuilder) -> Result<PathBuf> {

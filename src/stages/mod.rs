@@ -220,3 +220,18 @@ pub fn str_col(df: &polars::prelude::DataFrame, name: &str) -> Result<Vec<String
         .map(|v| v.unwrap_or("").to_string())
         .collect())
 }
+
+/// Read one Parquet file of a stage table (no hive columns).
+pub fn read_file(path: &std::path::Path) -> Result<polars::prelude::DataFrame> {
+    use polars::prelude::*;
+    let s = path
+        .to_str()
+        .ok_or_else(|| StageError::Selection(format!("{} is not valid UTF-8", path.display())))?;
+    let mut hive = HiveOptions::new_enabled();
+    hive.enabled = Some(false);
+    let args = ScanArgsParquet {
+        hive_options: hive,
+        ..Default::default()
+    };
+    Ok(LazyFrame::scan_parquet(PlRefPath::new(s), args)?.collect()?)
+}

@@ -54,6 +54,66 @@ pub struct Regression {
     pub runs: Vec<String>,
     /// Settings id of the inputs.
     pub settings_id: String,
+    /// Hash of the `frozen` row keys the set's regressions were computed from.
+    pub inputs: String,
+}
+
+/// Hash of a sorted list of `frozen` keys (the identity of a regression's inputs).
+pub fn inputs_hash(keys: &mut [String]) -> String {
+    keys.sort();
+    settings_key("inputs", &json!(keys))
+}
+
+/// The inputs hash of set `label`'s `frozen` rows with settings id `settings_id` as
+/// they are now, and the one recorded in its `regressions` rows (if any).
+pub fn staleness(
+    store: &Store,
+    label: &str,
+    settings_id: &str,
+) -> Result<(Option<String>, Option<String>)> {
+    let now = match store.scan(super::frozen::TABLE)? {
+        None => None,
+        Some(lf) => {
+            let df = lf.collect()?;
+            if df.height() == 0 {
+                None
+            } else {
+                let keys = str_col(&df, "key")?;
+                let sid = str_col(&df, "settings_id")?;
+                let set: Vec<String> = df
+                    .column("param_set")?
+                    .str()?
+                    .iter()
+                    .map(|v| v.unwrap_or(UNLABELLED).to_string())
+                    .collect();
+                let mut k: Vec<String> = (0..df.height())
+                    .filter(|&i| set[i] == label && sid[i] == settings_id)
+                    .map(|i| keys[i].clone())
+                    .collect();
+                (!k.is_empty()).then(|| inputs_hash(&mut k))
+            }
+        }
+    };
+    let dir = store.table_dir(TABLE).join(format!("set={label}"));
+    let stored = if dir.exists() {
+        let files: Vec<_> = crate::store::read::table_files(&dir)?
+            .into_iter()
+            .map(|f| f.0)
+            .collect();
+        let mut found = None;
+        for f in files {
+            let df = super::read_file(&f)?;
+            if let (Ok(sids), Ok(inp)) = (str_col(&df, "settings_id"), str_col(&df, "inputs")) {
+                if let Some(i) = (0..df.height()).find(|&i| sids[i] == settings_id) {
+                    found = Some(inp[i].clone());
+                }
+            }
+        }
+        found
+    } else {
+        None
+    };
+    Ok((now, stored))
 }
 
 impl Regression {
@@ -90,6 +150,7 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
         ));
     }
     let run = str_col(&df, "run")?;
+    let fkeys = str_col(&df, "key")?;
     let sid = str_col(&df, "settings_id")?;
     let set: Vec<String> = df
         .column("param_set")?
@@ -153,6 +214,8 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
             }
             _ => None,
         };
+        let mut keys: Vec<String> = idx.iter().map(|&j| fkeys[j].clone()).collect();
+        let inputs = inputs_hash(&mut keys);
         let mut group_out = Vec::new();
         for (measure, zs) in [("mobility", &z_mob), ("density", &z_den)] {
             for (src, ts) in [("fit", &t_fit), ("kin", &t_kin)] {
@@ -177,6 +240,7 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
                     energy_j,
                     runs,
                     settings_id: settings_id.clone(),
+                    inputs: inputs.clone(),
                 });
             }
         }
@@ -251,7 +315,8 @@ fn write_set(store: &Store, label: &str, key: &str, rs: &[Regression]) -> Result
             "1/J",
             si(&|r| Some(r.slope_theory / r.energy_j?)),
         )
-        .str("runs", rs.iter().map(|r| r.runs.join(",")).collect());
+        .str("runs", rs.iter().map(|r| r.runs.join(",")).collect())
+        .str("inputs", rs.iter().map(|r| r.inputs.clone()).collect());
     write(store, TABLE, &[("set", label)], key, &b)?;
     Ok(())
 }

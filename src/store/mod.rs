@@ -341,6 +341,40 @@ impl Store {
         file.commit_with(inner, true)
     }
 
+    /// Make a new run share the committed snapshot and summary files of the complete run
+    /// `src` (hard links, or copies where links are not possible), then write `entry`
+    /// (the new run's catalog entry: its id, parameter set and SI scales; counts and
+    /// content hash as `src`'s). Used when scenes are identical in reduced units. The
+    /// catalog entry is written last, so a crash leaves no visible half-linked run, and
+    /// linking again completes it.
+    pub fn link_run(&self, src: &str, entry: &RunEntry) -> Result<()> {
+        catalog::check_run_id(&entry.run)?;
+        for table in [schema::SNAPSHOTS, schema::SUMMARY] {
+            let from = self.run_dir(table, src);
+            if !from.exists() {
+                continue;
+            }
+            let to = self.run_dir(table, &entry.run);
+            atomic::create_dir_all_synced(&to)?;
+            for (f, depth) in read::table_files(&from)? {
+                if depth != 0 {
+                    continue;
+                }
+                let Some(name) = f.file_name() else { continue };
+                let dst = to.join(name);
+                if dst.exists() {
+                    continue;
+                }
+                if std::fs::hard_link(&f, &dst).is_err() {
+                    let bytes = std::fs::read(&f).map_err(|e| StoreError::io(&f, e))?;
+                    atomic::write_atomic(&dst, &bytes)?;
+                }
+            }
+            atomic::fsync_dir(&to)?;
+        }
+        self.put_run(entry)
+    }
+
     /// Names of the tables present (plus the built-in ones).
     pub fn tables(&self) -> Vec<String> {
         read::table_names(&self.root)

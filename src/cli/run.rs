@@ -1,0 +1,368 @@
+//! `frostbed run [PIPELINE]`: simulate → bin → fit → frozen → regress (→ report), computing
+//! only what is missing or stale (see `docs/pipelines.md`).
+//!
+//! - Simulations: a scene's run id is `<set>-<label>-<hash of its reduced parameters>`; a
+//!   complete run is kept, a killed one (`running`) is resumed from its checkpoint, and a
+//!   scene identical in reduced units to one already simulated (the seed's sets 1–4)
+//!   shares its files (`Store::link_run`) instead of being simulated again. Up to
+//!   `--jobs` simulations run at once, each as a `frostbed simulate` child process.
+//! - Stages: each output file is named by a hash of its inputs and settings; existing
+//!   files are skipped. A set's regression is redone only when the keys of its `frozen`
+//!   rows changed (new runs, appended runs).
+//! - Every finished step is durable, so after Ctrl-C or a crash the next `run` continues.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use frostbed::pipeline::{Pipeline, PlannedScene};
+use frostbed::stages::{self, Selection};
+use frostbed::store::{RunEntry, RunStatus, Scales, Store};
+use serde_json::{json, Value};
+
+use super::output::{emit, Format, Table};
+use super::store_args::StoreArgs;
+
+/// Run a pipeline.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Pipeline file.
+    #[arg(default_value = "pipelines/quickstart.toml")]
+    pub pipeline: PathBuf,
+    /// Print the plan and do nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Simulations at once [default: the number of cores].
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output format of the summary.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    #[command(flatten)]
+    pub store: StoreArgs,
+}
+
+/// What happens to one scene.
+#[derive(Debug, Clone, PartialEq)]
+enum SimAction {
+    Keep,
+    Simulate,
+    Resume,
+    Link(String),
+}
+
+fn scales_of(p: &Pipeline, set: &str) -> Scales {
+    let s = p.sets.iter().find(|s| s.label == set).expect("planned set");
+    Scales {
+        diameter_m: s.diameter,
+        mass_kg: s.mass,
+        gravity_m_s2: s.gravity,
+    }
+}
+
+fn plan(store: &Store, scenes: &[PlannedScene]) -> Result<Vec<(SimAction, String)>> {
+    let runs: BTreeMap<String, RunEntry> = store
+        .runs()?
+        .into_iter()
+        .map(|e| (e.run.clone(), e))
+        .collect();
+    let mut out = Vec::new();
+    // sim hash -> run id that provides it (complete, or to be simulated in this plan).
+    let mut provider: BTreeMap<String, String> = BTreeMap::new();
+    for s in scenes {
+        if let Some(e) = runs.get(&s.run_id()) {
+            if e.status == RunStatus::Complete {
+                provider
+                    .entry(s.sim_hash.clone())
+                    .or_insert_with(|| s.run_id());
+            }
+        }
+    }
+    for s in scenes {
+        let id = s.run_id();
+        let action = match runs.get(&id).map(|e| e.status) {
+            Some(RunStatus::Complete) => SimAction::Keep,
+            Some(RunStatus::Running) => {
+                provider
+                    .entry(s.sim_hash.clone())
+                    .or_insert_with(|| id.clone());
+                SimAction::Resume
+            }
+            None => match provider.get(&s.sim_hash) {
+                Some(src) if src != &id => SimAction::Link(src.clone()),
+                _ => {
+                    provider.insert(s.sim_hash.clone(), id.clone());
+                    SimAction::Simulate
+                }
+            },
+        };
+        out.push((action, id));
+    }
+    Ok(out)
+}
+
+fn spawn(
+    exe: &Path,
+    store: &Store,
+    scene_file: Option<&Path>,
+    run: &str,
+    set: &str,
+) -> Result<Child> {
+    let mut c = Command::new(exe);
+    c.arg("simulate");
+    match scene_file {
+        Some(f) => {
+            c.arg(f).args(["--run", run, "--param-set", set]);
+        }
+        None => {
+            c.args(["--resume", run]);
+        }
+    }
+    c.arg("--quiet").arg("--store").arg(store.root());
+    c.stdout(std::process::Stdio::null());
+    c.spawn().context("starting `frostbed simulate`")
+}
+
+/// Run `run`.
+pub fn run(a: RunArgs) -> Result<()> {
+    let p = Pipeline::parse(&a.pipeline)?;
+    let scenes = p.scenes()?;
+    let store = a.store.open()?;
+    let actions = plan(&store, &scenes)?;
+    let shared: Vec<String> = actions
+        .iter()
+        .zip(&scenes)
+        .filter_map(|((act, id), s)| match act {
+            SimAction::Link(src) => Some(format!(
+                "{id} shares the simulation of {src} (identical in reduced units, set {})",
+                s.set
+            )),
+            _ => None,
+        })
+        .collect();
+    let mut t = Table::new(&["set", "scene", "run", "simulation"]);
+    for ((act, id), s) in actions.iter().zip(&scenes) {
+        let what = match act {
+            SimAction::Keep => "done".to_string(),
+            SimAction::Simulate => "simulate".into(),
+            SimAction::Resume => "resume from checkpoint".into(),
+            SimAction::Link(src) => format!("share {src}"),
+        };
+        t.push(vec![
+            Value::from(s.set.clone()),
+            Value::from(s.label.clone()),
+            Value::from(id.clone()),
+            Value::from(what),
+        ]);
+    }
+    for line in &shared {
+        eprintln!("run: {line}");
+    }
+    if a.dry_run {
+        emit(
+            a.format,
+            &[
+                ("pipeline", Value::from(p.name.clone())),
+                ("dry_run", Value::from(true)),
+                ("store", Value::from(store.root().display().to_string())),
+            ],
+            Some(("scenes", &t)),
+        );
+        return Ok(());
+    }
+    let mut counts: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+    // 1. Simulations (child processes, up to --jobs at once), then links.
+    let exe = std::env::current_exe()?;
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let scene_dir = store.root().join(".pipelines").join(&p.name);
+    std::fs::create_dir_all(&scene_dir).with_context(|| format!("{}", scene_dir.display()))?;
+    let todo: Vec<(usize, bool)> = actions
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (act, _))| match act {
+            SimAction::Simulate => Some((i, true)),
+            SimAction::Resume => Some((i, false)),
+            _ => None,
+        })
+        .collect();
+    let n_sims = todo.len();
+    let mut running: Vec<(usize, Child)> = Vec::new();
+    let mut queue = todo.into_iter();
+    let mut finished = 0;
+    loop {
+        while running.len() < jobs {
+            let Some((i, fresh)) = queue.next() else {
+                break;
+            };
+            let s = &scenes[i];
+            let id = &actions[i].1;
+            let file = scene_dir.join(format!("{id}.toml"));
+            if fresh {
+                frostbed::store::atomic::write_atomic(&file, s.text.as_bytes())?;
+            }
+            eprintln!(
+                "run: [simulate {}/{n_sims}] {id}",
+                finished + running.len() + 1
+            );
+            running.push((
+                i,
+                spawn(&exe, &store, fresh.then_some(file.as_path()), id, &s.set)?,
+            ));
+        }
+        if running.is_empty() {
+            break;
+        }
+        // Wait for the first child to finish.
+        let (i, mut child) = running.remove(0);
+        let status = child.wait()?;
+        if !status.success() {
+            for (_, mut c) in running {
+                let _ = c.kill();
+            }
+            bail!(
+                "simulation of {} failed ({status}); its checkpoint is kept, run again to resume",
+                actions[i].1
+            );
+        }
+        finished += 1;
+    }
+    counts.insert("simulate", (n_sims, actions.len() - n_sims));
+    let mut linked = 0;
+    for ((act, id), s) in actions.iter().zip(&scenes) {
+        if let SimAction::Link(src) = act {
+            let mut e = store.run(src)?;
+            e.run = id.clone();
+            e.param_set = Some(s.set.clone());
+            e.scales = scales_of(&p, &s.base_set);
+            store.link_run(src, &e)?;
+            linked += 1;
+        }
+    }
+    if linked > 0 {
+        counts.insert("share", (linked, 0));
+    }
+    // SI scales of each set on its runs' catalog entries (idempotent).
+    for ((_, id), s) in actions.iter().zip(&scenes) {
+        let mut e = store.run(id)?;
+        let sc = scales_of(&p, &s.base_set);
+        if e.scales != sc || e.param_set.as_deref() != Some(&s.set) {
+            e.scales = sc;
+            e.param_set = Some(s.set.clone());
+            store.put_run(&e)?;
+        }
+    }
+    // 2. Stages over every complete run of the pipeline's sets (appended runs included).
+    let labels = p.labels();
+    let runs = Selection {
+        runs: vec![],
+        sets: labels.clone(),
+    }
+    .resolve(&store)?;
+    let (mut b_done, mut b_skip) = (0, 0);
+    let mut profile_keys = Vec::new();
+    for e in &runs {
+        let key = stages::bin::key_for(e, &p.bin);
+        let path = store
+            .run_dir(stages::bin::TABLE, &e.run)
+            .join(format!("{key}.parquet"));
+        if path.exists() {
+            b_skip += 1;
+        } else {
+            eprintln!("run: [bin] {}", e.run);
+            stages::bin::bin_run(&store, e, &p.bin)?;
+            b_done += 1;
+        }
+        profile_keys.push(key);
+    }
+    counts.insert("bin", (b_done, b_skip));
+    let (mut f_done, mut f_skip) = (0, 0);
+    let mut fit_keys = Vec::new();
+    for (e, pk) in runs.iter().zip(&profile_keys) {
+        let (rows, skipped) = stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true)?;
+        if !rows.is_empty() {
+            eprintln!("run: [fit] {} ({} model(s))", e.run, rows.len());
+        }
+        for r in &rows {
+            if !r.result.converged {
+                eprintln!(
+                    "warning: run {}: the {} fit did not converge: {}",
+                    r.run,
+                    r.result.eos_model.name(),
+                    r.result.status
+                );
+            }
+        }
+        f_done += rows.len();
+        f_skip += skipped;
+        let key = stages::fit::fit_keys(pk, &p.fit)
+            .into_iter()
+            .find(|(m, _)| *m == p.frozen.model)
+            .map(|(_, k)| k);
+        fit_keys.push(key);
+    }
+    counts.insert("fit", (f_done, f_skip));
+    let (mut z_done, mut z_skip) = (0, 0);
+    for (e, fk) in runs.iter().zip(&fit_keys) {
+        let Some(fk) = fk else { continue };
+        let (rows, skipped) =
+            stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true)?;
+        if !rows.is_empty() {
+            eprintln!("run: [frozen] {}", e.run);
+        }
+        z_done += rows.len();
+        z_skip += skipped;
+    }
+    counts.insert("frozen", (z_done, z_skip));
+    // Regressions: per set, when its frozen inputs changed.
+    let bin_id = p.bin.settings_id();
+    let fit_id = stages::fit::fit_settings_id(&bin_id, &p.fit, p.frozen.model);
+    let frozen_id = stages::frozen::frozen_settings_id(&fit_id, &p.frozen);
+    let (mut r_done, mut r_skip) = (0, 0);
+    let mut regressions = Vec::new();
+    for label in &labels {
+        let (now, stored) = stages::regress::staleness(&store, label, &frozen_id)?;
+        if now.is_none() {
+            continue;
+        }
+        if now == stored {
+            r_skip += 1;
+            continue;
+        }
+        eprintln!("run: [regress] {label}");
+        let rs = stages::regress::regress(
+            &store,
+            &Selection {
+                runs: vec![],
+                sets: vec![label.clone()],
+            },
+        )?;
+        regressions.extend(rs.into_iter().filter(|r| r.settings_id == frozen_id));
+        r_done += 1;
+    }
+    counts.insert("regress", (r_done, r_skip));
+    let work: usize = counts.values().map(|c| c.0).sum();
+    let mut ct = Table::new(&["stage", "computed", "up_to_date"]);
+    for (k, (d, s)) in &counts {
+        ct.push(vec![Value::from(*k), Value::from(*d), Value::from(*s)]);
+    }
+    if work == 0 {
+        eprintln!(
+            "run: nothing to do: every output of {} is up to date",
+            p.name
+        );
+    }
+    let summary = [
+        ("pipeline", Value::from(p.name.clone())),
+        ("store", Value::from(store.root().display().to_string())),
+        ("work_done", Value::from(work)),
+        ("shared_simulations", json!(shared)),
+        ("settings_id", Value::from(frozen_id)),
+    ];
+    emit(a.format, &summary, Some(("stages", &ct)));
+    Ok(())
+}
