@@ -282,8 +282,19 @@ pub fn run(a: RunArgs) -> Result<()> {
     counts.insert("bin", (b_done, b_skip));
     let (mut f_done, mut f_skip) = (0, 0);
     let mut fit_keys = Vec::new();
+    let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
     for (e, pk) in runs.iter().zip(&profile_keys) {
-        let (rows, skipped) = stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true)?;
+        let (rows, skipped) =
+            match stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true) {
+                Ok(x) => x,
+                Err(err) => {
+                    // One run's failure must not stop the study: report it and go on.
+                    eprintln!("warning: {err}");
+                    *failed.entry("fit").or_default() += 1;
+                    fit_keys.push(None);
+                    continue;
+                }
+            };
         if !rows.is_empty() {
             eprintln!("run: [fit] {} ({} model(s))", e.run, rows.len());
         }
@@ -346,9 +357,15 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     counts.insert("regress", (r_done, r_skip));
     let work: usize = counts.values().map(|c| c.0).sum();
-    let mut ct = Table::new(&["stage", "computed", "up_to_date"]);
+    let mut ct = Table::new(&["stage", "computed", "up_to_date", "failed"]);
     for (k, (d, s)) in &counts {
-        ct.push(vec![Value::from(*k), Value::from(*d), Value::from(*s)]);
+        let f = failed.get(k).copied().unwrap_or(0);
+        ct.push(vec![
+            Value::from(*k),
+            Value::from(*d),
+            Value::from(*s),
+            Value::from(f),
+        ]);
     }
     if work == 0 {
         eprintln!(
@@ -356,8 +373,15 @@ pub fn run(a: RunArgs) -> Result<()> {
             p.name
         );
     }
+    let n_failed: usize = failed.values().sum();
+    if n_failed > 0 {
+        eprintln!(
+            "run: {n_failed} step(s) failed (warnings above); their runs are left out downstream"
+        );
+    }
     let summary = [
         ("pipeline", Value::from(p.name.clone())),
+        ("failed", Value::from(n_failed)),
         ("store", Value::from(store.root().display().to_string())),
         ("work_done", Value::from(work)),
         ("shared_simulations", json!(shared)),

@@ -1,0 +1,268 @@
+//! `frostbed run`: a small pipeline end to end — shared simulations for scenes identical
+//! in reduced units, zero work on a second run, and after `append` of one run only that
+//! run's rows and its set's regression are recomputed. Pipeline-file errors name the
+//! line or the key.
+
+use std::path::Path;
+
+use super::common::{frostbed, frostbed_json};
+
+const BASE: &str = r#"
+name = "tiny"
+seed = 1
+
+[system]
+n = 200
+mu = 10
+
+[boundary]
+sides = "periodic"
+
+[initial]
+placement = "lattice"
+temperature = 1.0
+
+[thermostat]
+temperature = 1.0
+interval = 5.0
+
+[run]
+equilibration = 100.0
+production = 400.0
+sample_interval = 2.0
+checkpoint_interval = 100.0
+"#;
+
+const PIPELINE: &str = r#"
+name = "tiny"
+base = "base.toml"
+
+[[set]]
+label = "a"
+n = 200
+mu = 10
+mass = 1e-8
+gravity = 9.81
+diameter = 2e-4
+
+[[set]]
+label = "b"
+n = 200
+mu = 10
+mass = 4e-8
+gravity = 9.81
+diameter = 2e-4
+
+[sweep]
+t_over_tc = [0.6, 0.75, 0.9, 1.3]
+seeds = [3]
+
+[bin]
+blocks = 8
+
+[fit]
+interface_exclusion = 3.0
+
+[frozen]
+window = 20.0
+"#;
+
+fn counts(j: &serde_json::Value) -> std::collections::BTreeMap<String, (u64, u64)> {
+    j["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["stage"].as_str().unwrap().to_string(),
+                (
+                    r["computed"].as_u64().unwrap(),
+                    r["up_to_date"].as_u64().unwrap(),
+                ),
+            )
+        })
+        .collect()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn run_is_incremental_and_shares_reduced_scenes() {
+    let dir = std::env::temp_dir().join(format!("frostbed-pipeline-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    write(&dir, "base.toml", BASE);
+    let pipe = write(&dir, "tiny.toml", PIPELINE);
+    let store = dir.join("store");
+    let st = store.to_str().unwrap().to_string();
+
+    let dry = frostbed_json(&[
+        "run",
+        &pipe,
+        "--store",
+        &st,
+        "--dry-run",
+        "--format",
+        "json",
+    ]);
+    let plan = dry["scenes"].as_array().unwrap();
+    assert_eq!(plan.len(), 8);
+    assert_eq!(
+        plan.iter()
+            .filter(|r| r["simulation"] == "simulate")
+            .count(),
+        4
+    );
+    assert_eq!(
+        plan.iter()
+            .filter(|r| r["simulation"].as_str().unwrap().starts_with("share"))
+            .count(),
+        4
+    );
+    assert!(!store.join("runs").exists(), "a dry run writes nothing");
+
+    let first = frostbed_json(&[
+        "run", &pipe, "--store", &st, "--jobs", "2", "--format", "json",
+    ]);
+    assert_eq!(first["failed"].as_u64(), Some(0), "{first}");
+    assert_eq!(first["shared_simulations"].as_array().unwrap().len(), 4);
+    let c = counts(&first);
+    assert_eq!(c["simulate"], (4, 4));
+    assert_eq!(c["share"], (4, 0));
+    assert_eq!(c["bin"], (8, 0));
+    assert_eq!(c["fit"], (24, 0));
+    assert_eq!(c["frozen"], (8, 0));
+    assert_eq!(c["regress"], (2, 0));
+
+    // Sets a and b are one reduced system: identical reduced results, and T_c in SI in the
+    // ratio of m g D (4 exactly).
+    let reg = frostbed_json(&[
+        "query",
+        "SELECT set, measure, t_source, slope, tc_est, tc_est_j, energy_unit_j FROM regressions ORDER BY measure, t_source, set",
+        "--store",
+        &st,
+        "--format",
+        "json",
+    ]);
+    let rows = reg.as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    for pair in rows.chunks(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert_eq!(
+            (a["set"].as_str(), b["set"].as_str()),
+            (Some("a"), Some("b"))
+        );
+        assert_eq!(a["slope"], b["slope"], "{a} {b}");
+        let ratio = b["tc_est_j"].as_f64().unwrap() / a["tc_est_j"].as_f64().unwrap();
+        assert!((ratio - 4.0).abs() < 1e-12, "{ratio}");
+    }
+
+    // Nothing changed: no work, and it says so.
+    let out = frostbed(&["run", &pipe, "--store", &st, "--format", "json"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to do"));
+    let second: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(second["work_done"].as_u64(), Some(0));
+
+    // Append one more run to set a (another code's data: a shifted copy of one run).
+    let src = first_run(&st, "a");
+    let pq = dir.join("extra.parquet");
+    let q = format!("SELECT t + 1000.0 AS t, id, x, z, vx, vz FROM snapshots WHERE run = '{src}' ORDER BY t, id");
+    let o = frostbed(&[
+        "query",
+        &q,
+        "--store",
+        &st,
+        "--format",
+        "parquet",
+        "--out",
+        pq.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = frostbed(&[
+        "append",
+        pq.to_str().unwrap(),
+        "--store",
+        &st,
+        "--run",
+        "extra-a",
+        "--param-set",
+        "a",
+        "--mu",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let third = frostbed_json(&["run", &pipe, "--store", &st, "--format", "json"]);
+    let c = counts(&third);
+    assert_eq!(c["simulate"], (0, 8));
+    assert_eq!(c["bin"], (1, 8), "only the appended run is binned");
+    assert_eq!(c["fit"], (3, 24));
+    assert_eq!(c["frozen"], (1, 8));
+    assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn first_run(store: &str, set: &str) -> String {
+    let j = frostbed_json(&[
+        "query",
+        &format!("SELECT run FROM runs WHERE param_set = '{set}' ORDER BY run LIMIT 1"),
+        "--store",
+        store,
+        "--format",
+        "json",
+    ]);
+    j[0]["run"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn pipeline_errors_name_the_line_or_key() {
+    let dir = std::env::temp_dir().join(format!("frostbed-pipeline-err-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    write(&dir, "base.toml", BASE);
+    let st = dir.join("store");
+    let cases = [
+        (
+            PIPELINE.replace("seeds = [3]", "seeds = [3]\nbogus = 1"),
+            "bogus",
+        ),
+        (
+            PIPELINE.replace("mu = 10\nmass = 1e-8", "mu = -10\nmass = 1e-8"),
+            "set[0].mu",
+        ),
+        (
+            PIPELINE.replace(
+                "t_over_tc = [0.6, 0.75, 0.9, 1.3]",
+                "t_over_tc = [0.4, 0.0]",
+            ),
+            "sweep.t_over_tc[1]",
+        ),
+        (
+            PIPELINE.replace("label = \"b\"", "label = \"a\""),
+            "set[1].label",
+        ),
+        (PIPELINE.replace("blocks = 8", "blocks = 1"), "bin"),
+        (
+            PIPELINE.replace("base = \"base.toml\"", "base = \"missing.toml\""),
+            "missing.toml",
+        ),
+        (PIPELINE.replace("[sweep]", "[sweep\n"), "line"),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let p = write(&dir, &format!("bad{i}.toml"), text);
+        let out = frostbed(&["run", &p, "--store", st.to_str().unwrap(), "--dry-run"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {i}: {err}");
+        assert!(err.contains(needle), "case {i}: `{needle}` not in: {err}");
+        assert!(
+            err.contains(&format!("bad{i}.toml")) || *needle == "missing.toml",
+            "case {i}: {err}"
+        );
+    }
+    assert!(!st.join("runs").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
