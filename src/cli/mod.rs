@@ -19,6 +19,7 @@ pub mod runs;
 pub mod simulate;
 pub mod stages;
 pub mod store_args;
+pub mod study;
 pub mod summary;
 pub mod theory;
 
@@ -52,6 +53,8 @@ pub enum Command {
     Runs(runs::RunsArgs),
     /// Run a pipeline: simulate, bin, fit, frozen, regress; only what is missing or stale.
     Run(Box<run::RunArgs>),
+    /// Studies: `study convergence SCENE` (T_fit error against run time).
+    Study(study::StudyCmd),
     /// Stage: bin snapshot heights into density profiles (table `profiles`).
     Bin(Box<stages::BinArgs>),
     /// Stage: fit T of each profile by Nelder–Mead, per EOS model (table `fits`).
@@ -75,6 +78,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Query(a) => query::run(a),
         Command::Runs(a) => runs::run(a),
         Command::Run(a) => run::run(*a),
+        Command::Study(c) => study::run(c),
         Command::Bin(a) => stages::run_bin(*a),
         Command::Fit(a) => stages::run_fit(*a),
         Command::Frozen(a) => stages::run_frozen(*a),

@@ -45,6 +45,9 @@ pub struct BinArgs {
     /// Equilibration cut: skip snapshots with t below this (sqrt(D/g)).
     #[arg(long, value_name = "T")]
     pub t_min: Option<f64>,
+    /// Use only snapshots with t up to this (sqrt(D/g)).
+    #[arg(long, value_name = "T")]
+    pub t_max: Option<f64>,
     /// Blocks of the block-averaged standard errors.
     #[arg(long, default_value_t = 16)]
     pub blocks: usize,
@@ -84,6 +87,7 @@ impl BinArgs {
             width: self.bin_width,
             z_origin: self.z_origin,
             t_min: self.t_min,
+            t_max: self.t_max,
             blocks: self.blocks,
             area: self.area,
             engine: self.engine.engine(),

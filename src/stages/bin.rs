@@ -47,6 +47,9 @@ pub struct BinSettings {
     /// Equilibration cut: snapshots with `t < t_min` (`sqrt(D/g)`) are skipped. Default
     /// none (simulated runs record production only, unless their scene asks otherwise).
     pub t_min: Option<f64>,
+    /// End of the data used: snapshots with `t > t_max` (`sqrt(D/g)`) are skipped. Default
+    /// none (all); the convergence study bins prefixes of runs with it.
+    pub t_max: Option<f64>,
     /// Blocks for the error estimate, default 16.
     pub blocks: usize,
     /// Also compute the exact area fraction of disk slices, default false.
@@ -72,6 +75,7 @@ impl Default for BinSettings {
             width: 0.5,
             z_origin: 0.0,
             t_min: None,
+            t_max: None,
             blocks: 16,
             area: false,
             engine: HistogramEngine::Kernel,
@@ -91,6 +95,14 @@ impl BinSettings {
                 return Err(StageError::setting("t-min", "must be finite"));
             }
         }
+        if let Some(t) = self.t_max {
+            if !t.is_finite() || self.t_min.is_some_and(|a| t <= a) {
+                return Err(StageError::setting(
+                    "t-max",
+                    format!("must be finite and above --t-min, got {t}"),
+                ));
+            }
+        }
         if self.blocks < 2 {
             return Err(StageError::setting(
                 "blocks",
@@ -102,7 +114,7 @@ impl BinSettings {
 
     /// The settings as JSON (recorded in keys).
     pub fn to_json(&self) -> serde_json::Value {
-        json!({"width": self.width, "z_origin": self.z_origin, "t_min": self.t_min,
+        json!({"width": self.width, "z_origin": self.z_origin, "t_min": self.t_min, "t_max": self.t_max,
                "blocks": self.blocks, "area": self.area})
     }
 
@@ -228,8 +240,27 @@ pub fn estimate(
             format!("the cut t_min splits a snapshot ({before} rows before it)"),
         ));
     }
-    let total = entry.n_rows / n;
-    let first = before / n;
+    let after = match s.t_max {
+        None => 0,
+        Some(t1) => {
+            let df = collect(
+                lf.clone()
+                    .filter(col("t").gt(lit(t1)))
+                    .select([len().alias("n")]),
+            )?;
+            let c = df.column("n")?.cast(&DataType::UInt64)?;
+            c.u64()?.get(0).unwrap_or(0)
+        }
+    };
+    if !after.is_multiple_of(n) {
+        return Err(StageError::run(
+            run,
+            "t",
+            format!("the cut t_max splits a snapshot ({after} rows after it)"),
+        ));
+    }
+    let total = (entry.n_rows - after.min(entry.n_rows)) / n;
+    let first = (before / n).min(total);
     let n_snap = total - first;
     if n_snap < s.blocks as u64 {
         return Err(StageError::run(
@@ -287,7 +318,11 @@ fn polars_histogram(lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums
         .with_row_index("r", None)
         .select([col("r"), col("z"), col("vx"), col("vz")])
         .with_column(k.alias("k"))
-        .filter(col("k").gt_eq(lit(blk.first as f64)));
+        .filter(
+            col("k")
+                .gt_eq(lit(blk.first as f64))
+                .and(col("k").lt(lit((blk.first + blk.snapshots) as f64))),
+        );
     let block = ((col("k") - lit(blk.first as f64)) * lit(blk.blocks as f64)
         / lit(blk.snapshots as f64))
     .floor()
@@ -440,6 +475,7 @@ fn write_profile(
         .f64("bin_width", "D", rep_f(s.width))
         .f64("z_origin", "D", rep_f(s.z_origin))
         .f64_opt("t_min", "sqrt(D/g)", vec![s.t_min; n])
+        .f64_opt("t_max", "sqrt(D/g)", vec![s.t_max; n])
         .i64("blocks", "1", vec![s.blocks as i64; n])
         .bool("area", vec![s.area; n]);
     write(store, TABLE, &[("run", entry.run.as_str())], key, &b)

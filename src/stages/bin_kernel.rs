@@ -42,7 +42,8 @@ impl Blocks {
     #[inline]
     pub fn of_row(&self, r: u64) -> Option<usize> {
         let k = r / self.per_snapshot;
-        (k >= self.first).then(|| ((k - self.first) * self.blocks as u64 / self.snapshots) as usize)
+        (k >= self.first && k < self.first + self.snapshots)
+            .then(|| ((k - self.first) * self.blocks as u64 / self.snapshots) as usize)
     }
 
     /// Snapshots in each block.
@@ -196,8 +197,10 @@ pub fn histogram(
         for g in 0..b.metadata().num_row_groups() {
             let rows = b.metadata().row_group(g).num_rows() as u64;
             let last = (row + rows).saturating_sub(1);
-            // Skip row groups wholly before the cut.
-            if blk.of_row(last).is_some() {
+            // Skip row groups wholly outside the cuts.
+            let first_snap = row / blk.per_snapshot;
+            let last_snap = last / blk.per_snapshot;
+            if last_snap >= blk.first && first_snap < blk.first + blk.snapshots {
                 work[k % threads.max(1)].push((fi, vec![(g, row)]));
                 k += 1;
             }

@@ -297,6 +297,47 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
     })
 }
 
+/// Fit an in-memory profile estimate (nothing is read or written): the window and
+/// model as [`fit_run`], for one model.
+pub fn fit_estimate(
+    est: &crate::analysis::binning::ProfileEstimate,
+    blocks: usize,
+    s: &FitSettings,
+    model: Model,
+    run: &str,
+) -> Result<FitResult> {
+    let bins = &est.bins;
+    if bins.is_empty() {
+        return Err(StageError::run(run, "profile", "no bins"));
+    }
+    let mut edges: Vec<f64> = bins.iter().map(|b| b.z_lo).collect();
+    edges.push(bins[bins.len() - 1].z_hi);
+    let p = StoredProfile {
+        key: String::new(),
+        settings_id: String::new(),
+        edges,
+        nu: bins.iter().map(|b| b.nu).collect(),
+        nu_err: bins.iter().map(|b| b.nu_err).collect(),
+        count_mean: bins.iter().map(|b| b.count_mean).collect(),
+        snapshots: est.snapshots as f64,
+        blocks: blocks as f64,
+        t_kin: (est.t_kin, est.t_kin_err),
+    };
+    let w = window(&p, s, run)?;
+    let data = BinnedProfile {
+        edges: &p.edges[w.first..=w.end],
+        nu: &p.nu[w.first..w.end],
+        nu_err: &p.nu_err[w.first..w.end],
+    };
+    let eos = Eos::with_model(model);
+    let mut spec = ModelSpec::new(&eos, w.mu, w.z_base);
+    if s.free_z0 {
+        spec = spec.with_free_z0(s.z0_range);
+    }
+    fit(&data, &spec, &s.options)
+        .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))
+}
+
 /// One fit, as written.
 #[derive(Debug, Clone)]
 pub struct FitRow {

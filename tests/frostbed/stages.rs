@@ -85,10 +85,16 @@ fn bin_engines_agree_and_the_cut_drops_whole_snapshots() {
     let (dir, store) = temp_store("engines");
     let eos = Eos::with_model(Model::Luding);
     let e = write_run(&store, "syn-eng", &spec(tc40(), 40, 4), &eos).unwrap();
-    for t_min in [None, Some(7.5), Some(12.0)] {
+    for (t_min, t_max) in [
+        (None, None),
+        (Some(7.5), None),
+        (Some(12.0), None),
+        (Some(2.0), Some(30.5)),
+    ] {
         let run = |engine| {
             let s = BinSettings {
                 t_min,
+                t_max,
                 blocks: 8,
                 engine,
                 ..Default::default()
@@ -97,8 +103,11 @@ fn bin_engines_agree_and_the_cut_drops_whole_snapshots() {
         };
         let (a, ra) = run(HistogramEngine::Kernel);
         let (b, rb) = run(HistogramEngine::Polars);
-        // Snapshots at t = 0, 1, …, 39: the cut t_min = 7.5 keeps t = 8..39.
-        let kept = 40 - t_min.map_or(0, |t: f64| t.ceil() as u64);
+        // Snapshots at t = 0, 1, …, 39: the cut t_min = 7.5 keeps t = 8..39; t_max = 30.5
+        // drops t = 31..39.
+        let kept = 40
+            - t_min.map_or(0, |t: f64| t.ceil() as u64)
+            - t_max.map_or(0, |t: f64| 39 - t.floor() as u64);
         assert_eq!(a.snapshots, kept);
         assert_eq!((ra, rb), (kept * 1000, kept * 1000));
         // Counts are integers, so densities agree exactly; sums of v^2 are added in a
