@@ -399,10 +399,7 @@ impl Pipeline {
                 .tc_reduced;
             for &f in &self.sweep.t_over_tc {
                 for &seed in &self.sweep.seeds {
-                    let mut t = self.base.clone();
-                    set(&mut t, &["system", "n"], toml::Value::Integer(s.n as i64));
-                    set(&mut t, &["system", "mu"], toml::Value::Float(s.mu));
-                    set(&mut t, &["seed"], toml::Value::Integer(seed as i64));
+                    let mut t = self.base_for(s, seed);
                     set(
                         &mut t,
                         &["initial", "temperature"],
@@ -424,10 +421,7 @@ impl Pipeline {
             {
                 for &w in &d.kick_widths {
                     for &seed in &self.sweep.seeds {
-                        let mut t = self.base.clone();
-                        set(&mut t, &["system", "n"], toml::Value::Integer(s.n as i64));
-                        set(&mut t, &["system", "mu"], toml::Value::Float(s.mu));
-                        set(&mut t, &["seed"], toml::Value::Integer(seed as i64));
+                        let mut t = self.base_for(s, seed);
                         t.remove("thermostat");
                         set(
                             &mut t,
@@ -482,6 +476,18 @@ impl Pipeline {
             }
         }
         v
+    }
+
+    /// The base scene for set `s` and `seed`: its `N`, `mu` (the width follows) and seed.
+    fn base_for(&self, s: &SetSpec, seed: u64) -> toml::Table {
+        let mut t = self.base.clone();
+        if let Some(toml::Value::Table(sys)) = t.get_mut("system") {
+            sys.remove("width");
+        }
+        set(&mut t, &["system", "n"], toml::Value::Integer(s.n as i64));
+        set(&mut t, &["system", "mu"], toml::Value::Float(s.mu));
+        set(&mut t, &["seed"], toml::Value::Integer(seed as i64));
+        t
     }
 
     fn bad(&self, key: &str, reason: String) -> PipelineError {

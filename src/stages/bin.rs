@@ -153,26 +153,10 @@ fn scan_run(store: &Store, run: &str) -> Result<LazyFrame> {
 
 /// Lazily scan the given snapshot files of a run.
 pub fn scan_files(run: &str, files: &[PathBuf]) -> Result<LazyFrame> {
-    let mut paths = Vec::with_capacity(files.len());
-    for f in files {
-        let s = f.to_str().ok_or_else(|| {
-            StageError::run(
-                run,
-                "snapshots",
-                format!("{} is not valid UTF-8", f.display()),
-            )
-        })?;
-        paths.push(PlRefPath::new(s));
-    }
-    let mut hive = HiveOptions::new_enabled();
-    hive.enabled = Some(false);
-    let args = ScanArgsParquet {
-        hive_options: hive,
-        ..Default::default()
-    };
+    let paths = super::pl_paths(run, "snapshots", files)?;
     Ok(LazyFrame::scan_parquet_files(
         paths.into_iter().collect(),
-        args,
+        super::no_hive_args(),
     )?)
 }
 
@@ -221,17 +205,14 @@ pub fn estimate(
             ),
         ));
     }
+    let count = |cond: Expr| -> Result<u64> {
+        let df = collect(lf.clone().filter(cond).select([len().alias("n")]))?;
+        let c = df.column("n")?.cast(&DataType::UInt64)?;
+        Ok(c.u64()?.get(0).unwrap_or(0))
+    };
     let before = match s.t_min {
         None => 0,
-        Some(t0) => {
-            let df = collect(
-                lf.clone()
-                    .filter(col("t").lt(lit(t0)))
-                    .select([len().alias("n")]),
-            )?;
-            let c = df.column("n")?.cast(&DataType::UInt64)?;
-            c.u64()?.get(0).unwrap_or(0)
-        }
+        Some(t0) => count(col("t").lt(lit(t0)))?,
     };
     if !before.is_multiple_of(n) {
         return Err(StageError::run(
@@ -242,15 +223,7 @@ pub fn estimate(
     }
     let after = match s.t_max {
         None => 0,
-        Some(t1) => {
-            let df = collect(
-                lf.clone()
-                    .filter(col("t").gt(lit(t1)))
-                    .select([len().alias("n")]),
-            )?;
-            let c = df.column("n")?.cast(&DataType::UInt64)?;
-            c.u64()?.get(0).unwrap_or(0)
-        }
+        Some(t1) => count(col("t").gt(lit(t1)))?,
     };
     if !after.is_multiple_of(n) {
         return Err(StageError::run(

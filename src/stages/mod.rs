@@ -174,6 +174,34 @@ pub fn positive(setting: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// Parquet scan options without hive partitioning (files are read one run at a time).
+pub fn no_hive_args() -> polars::prelude::ScanArgsParquet {
+    let mut hive = polars::prelude::HiveOptions::new_enabled();
+    hive.enabled = Some(false);
+    polars::prelude::ScanArgsParquet {
+        hive_options: hive,
+        ..Default::default()
+    }
+}
+
+/// Paths of `files` for polars, each checked to be UTF-8 (errors name the run and table).
+pub fn pl_paths(
+    run: &str,
+    table: &str,
+    files: &[std::path::PathBuf],
+) -> Result<Vec<polars::prelude::PlRefPath>> {
+    files
+        .iter()
+        .map(|f| {
+            f.to_str()
+                .map(polars::prelude::PlRefPath::new)
+                .ok_or_else(|| {
+                    StageError::run(run, table, format!("{} is not valid UTF-8", f.display()))
+                })
+        })
+        .collect()
+}
+
 /// The rows of a run-partitioned stage table for one run (empty if none).
 pub fn run_rows(store: &Store, table: &str, run: &str) -> Result<polars::prelude::DataFrame> {
     use polars::prelude::*;
@@ -185,23 +213,14 @@ pub fn run_rows(store: &Store, table: &str, run: &str) -> Result<polars::prelude
     if files.is_empty() {
         return Ok(DataFrame::empty());
     }
-    let mut paths = Vec::new();
-    for f in &files {
-        let s = f.to_str().ok_or_else(|| {
-            StageError::run(run, table, format!("{} is not valid UTF-8", f.display()))
-        })?;
-        paths.push(PlRefPath::new(s));
-    }
-    let mut hive = HiveOptions::new_enabled();
-    hive.enabled = Some(false);
+    let paths = pl_paths(run, table, &files)?;
     let args = ScanArgsParquet {
-        hive_options: hive,
         // Files written by other frostbed versions may lack newer columns.
         schema: Some(std::sync::Arc::new(crate::store::read::union_schema(
             &files,
         )?)),
         allow_missing_columns: true,
-        ..Default::default()
+        ..no_hive_args()
     };
     Ok(LazyFrame::scan_parquet_files(paths.into_iter().collect(), args)?.collect()?)
 }
@@ -227,11 +246,5 @@ pub fn read_file(path: &std::path::Path) -> Result<polars::prelude::DataFrame> {
     let s = path
         .to_str()
         .ok_or_else(|| StageError::Selection(format!("{} is not valid UTF-8", path.display())))?;
-    let mut hive = HiveOptions::new_enabled();
-    hive.enabled = Some(false);
-    let args = ScanArgsParquet {
-        hive_options: hive,
-        ..Default::default()
-    };
-    Ok(LazyFrame::scan_parquet(PlRefPath::new(s), args)?.collect()?)
+    Ok(LazyFrame::scan_parquet(PlRefPath::new(s), no_hive_args())?.collect()?)
 }

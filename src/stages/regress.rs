@@ -58,6 +58,16 @@ pub struct Regression {
     pub inputs: String,
 }
 
+/// The `param_set` column of `frozen` rows, `unlabelled` for nulls.
+fn set_labels(df: &polars::prelude::DataFrame) -> Result<Vec<String>> {
+    Ok(df
+        .column("param_set")?
+        .str()?
+        .iter()
+        .map(|v| v.unwrap_or(UNLABELLED).to_string())
+        .collect())
+}
+
 /// Hash of a sorted list of `frozen` keys (the identity of a regression's inputs).
 pub fn inputs_hash(keys: &mut [String]) -> String {
     keys.sort();
@@ -80,12 +90,7 @@ pub fn staleness(
             } else {
                 let keys = str_col(&df, "key")?;
                 let sid = str_col(&df, "settings_id")?;
-                let set: Vec<String> = df
-                    .column("param_set")?
-                    .str()?
-                    .iter()
-                    .map(|v| v.unwrap_or(UNLABELLED).to_string())
-                    .collect();
+                let set = set_labels(&df)?;
                 let mut k: Vec<String> = (0..df.height())
                     .filter(|&i| set[i] == label && sid[i] == settings_id)
                     .map(|i| keys[i].clone())
@@ -152,12 +157,7 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
     let run = str_col(&df, "run")?;
     let fkeys = str_col(&df, "key")?;
     let sid = str_col(&df, "settings_id")?;
-    let set: Vec<String> = df
-        .column("param_set")?
-        .str()?
-        .iter()
-        .map(|v| v.unwrap_or(UNLABELLED).to_string())
-        .collect();
+    let set = set_labels(&df)?;
     let mu = f64_col(&df, "mu")?;
     let tc = f64_col(&df, "tc")?;
     let t_fit = f64_col(&df, "t_fit")?;
