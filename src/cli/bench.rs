@@ -34,6 +34,51 @@ pub enum BenchWhat {
     Sim(SimBench),
     /// Analysis stages: bin throughput against DuckDB, bin memory at 1x and 10x, time per fit.
     Stages(super::bench_stages::BenchStagesArgs),
+    /// A pipeline from nothing with --jobs 1 and --jobs N (fresh stores): wall times and speed-up.
+    Run(RunBench),
+}
+
+#[derive(Debug, Args)]
+pub struct RunBench {
+    /// Pipeline.
+    #[arg(default_value = "pipelines/quickstart.toml")]
+    pub pipeline: std::path::PathBuf,
+    /// Parallel jobs compared with one.
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+}
+
+fn run_bench(b: RunBench) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let mut times = Vec::new();
+    for jobs in [1, b.jobs] {
+        let dir =
+            std::env::temp_dir().join(format!("frostbed-bench-run-{}-{jobs}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let t0 = std::time::Instant::now();
+        let out = std::process::Command::new(&exe)
+            .arg("run")
+            .arg(&b.pipeline)
+            .args(["--jobs", &jobs.to_string(), "--format", "json", "--store"])
+            .arg(&dir)
+            .output()?;
+        let secs = t0.elapsed().as_secs_f64();
+        anyhow::ensure!(
+            out.status.success(),
+            "frostbed run --jobs {jobs} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        println!("{}: --jobs {jobs}: {secs:.2} s (simulate, bin, fit, frozen, regress from an empty store)", b.pipeline.display());
+        times.push(secs);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    println!(
+        "speed-up --jobs {} over --jobs 1: {:.2}x (target >= 1.7 on 2 cores); {} cores available",
+        b.jobs,
+        times[0] / times[1],
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    Ok(())
 }
 
 #[derive(Debug, Args)]
@@ -71,6 +116,7 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
         BenchWhat::Sim(b) => sim_bench(b),
         BenchWhat::Store(b) => super::bench_store::run(b),
         BenchWhat::Stages(b) => super::bench_stages::run(b),
+        BenchWhat::Run(b) => run_bench(b),
     }
 }
 
