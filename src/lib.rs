@@ -11,6 +11,7 @@
 //! - [`store`]: the Parquet dataset (runs catalog, snapshots, stage tables): streaming writes,
 //!   validated appends, polars queries;
 //! - [`analysis`]: the numerics of the analysis stages (binning, fits, frozen layers, regressions; no storage);
+//! - [`report`]: the HTML report of the stage tables with SVG figures (plotters);
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
@@ -23,6 +24,7 @@
 pub mod analysis;
 pub mod eos;
 pub mod profile;
+pub mod report;
 pub mod sim;
 pub mod stages;
 pub mod store;

@@ -14,6 +14,7 @@ pub mod eos;
 pub mod output;
 pub mod profile;
 pub mod query;
+pub mod report;
 pub mod runs;
 pub mod simulate;
 pub mod stages;
@@ -57,6 +58,8 @@ pub enum Command {
     Frozen(Box<stages::FrozenArgs>),
     /// Stage: frozen layers against T per parameter set, OLS (table `regressions`).
     Regress(Box<stages::RegressArgs>),
+    /// HTML report with SVG figures of the stage tables (profiles, fits, frozen layers, regressions).
+    Report(Box<report::ReportArgs>),
 }
 
 /// Run the parsed command.
@@ -75,5 +78,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(a) => stages::run_fit(*a),
         Command::Frozen(a) => stages::run_frozen(*a),
         Command::Regress(a) => stages::run_regress(*a),
+        Command::Report(a) => report::run(*a),
     }
 }

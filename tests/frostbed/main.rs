@@ -1,6 +1,7 @@
 //! The one integration-test binary (one link, shared helpers). Topic modules below.
 
 mod common;
+mod report;
 mod sim;
 mod sim_profile;
 mod sim_resume;

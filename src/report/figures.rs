@@ -1,0 +1,468 @@
+//! # The report's figures (SVG, drawn with plotters)
+//!
+//! Every figure is a function of typed rows ([`super::data`]) that returns the SVG text.
+//! Axes carry their units: lengths in `D`, temperatures in `m g D` (reduced) or J (SI),
+//! frozen layers in layers of `L/D` disks. Text is plain SVG `<text>` (no font files:
+//! the browser lays it out).
+//!
+//! - [`profile_fit`]: measured `nu(z)` of one run with block errors, and the fitted model
+//!   curves recomputed with [`Profile`]: the EOS profile of mass `mu_window` with its base
+//!   at `z0`, at `T_fit`, as bin means over the fit window (the seed's Figs. 1–6);
+//! - [`zeta_vs_t`]: frozen layers against `T_fit` for one parameter set, with the theory
+//!   `mu (1 - T/T_c)` and the OLS lines of `regressions` (the seed's Fig. 7);
+//! - [`tfit_vs_tkin`]: fitted against kinetic temperature, with the identity;
+//! - [`tc_vs_energy`]: `T_c` in J against `m g D` in J across parameter sets, with the
+//!   proportionality `T_c = T_c* m g D`.
+
+use std::str::FromStr;
+
+use plotters::prelude::*;
+
+use super::data::{FitRec, FrozenRec, ProfileRec, RegRec};
+use super::plot::{
+    chart, dot_key, legend, line_key, plain, pm, sig, span, svg, Axes, FigResult, DATA, ENSKOG,
+    GLOBAL, IDEAL, SECOND, THEORY, WINDOW,
+};
+use crate::eos::{Eos, Model};
+use crate::profile::Profile;
+
+/// Readable model names.
+pub fn model_label(model: &str) -> &str {
+    match model {
+        "luding" => "global EOS (Luding)",
+        "enskog" => "Enskog (P4 only)",
+        "ideal" => "ideal gas",
+        "henderson" => "Henderson",
+        other => other,
+    }
+}
+
+/// Drawing order of the models: the global EOS first, so the others show on top.
+fn model_rank(model: &str) -> u8 {
+    match model {
+        "luding" => 0,
+        "enskog" => 1,
+        "ideal" => 3,
+        _ => 2,
+    }
+}
+
+fn model_color(model: &str) -> RGBColor {
+    match model {
+        "luding" => GLOBAL,
+        "enskog" => ENSKOG,
+        "ideal" => IDEAL,
+        _ => SECOND,
+    }
+}
+
+/// Fitted model curve: bin means of the EOS profile of `mu_window` layers at `T_fit`
+/// with its base at `z0`, over the bins of `edges` inside the fit window.
+pub fn model_curve(fit: &FitRec, edges: &[f64]) -> Result<Vec<(f64, f64)>, String> {
+    let model = Model::from_str(&fit.model).map_err(|e| e.to_string())?;
+    let eos = Eos::with_model(model);
+    let p = Profile::new(&eos, fit.mu_window, fit.t_fit, fit.z0).map_err(|e| e.to_string())?;
+    let (lo, hi) = fit.window;
+    let sub: Vec<f64> = edges
+        .iter()
+        .copied()
+        .filter(|&e| e >= lo - 1e-9 && e <= hi + 1e-9)
+        .collect();
+    if sub.len() < 2 {
+        return Err(format!(
+            "the window {lo}–{hi} D holds no bin of the profile"
+        ));
+    }
+    let mut means = Vec::new();
+    p.bin_means(&sub, &mut means);
+    Ok(sub
+        .windows(2)
+        .zip(means)
+        .map(|(e, m)| (0.5 * (e[0] + e[1]), m))
+        .collect())
+}
+
+/// The seed's Figs. 1–6 for one run: `nu(z)` with error bars, the fitted model curves and
+/// the fit window. Returns the SVG and notes on curves that could not be computed.
+pub fn profile_fit(
+    run: &str,
+    p: &ProfileRec,
+    fits: &[&FitRec],
+) -> FigResult<(String, Vec<String>)> {
+    let mids: Vec<f64> = p.edges.windows(2).map(|e| 0.5 * (e[0] + e[1])).collect();
+    let top =
+        p.nu.iter()
+            .rposition(|&v| v > 0.0)
+            .map_or(*p.edges.last().unwrap_or(&1.0), |i| p.edges[i + 1]);
+    let mut notes = Vec::new();
+    let mut curves = Vec::new();
+    let mut fits: Vec<&FitRec> = fits.to_vec();
+    fits.sort_by_key(|f| model_rank(&f.model));
+    for f in fits.iter().copied() {
+        match model_curve(f, &p.edges) {
+            Ok(c) => curves.push((f, c)),
+            Err(e) => notes.push(format!("{} curve of run {run}: {e}", model_label(&f.model))),
+        }
+    }
+    let ymax =
+        p.nu.iter()
+            .zip(&p.nu_err)
+            .map(|(v, e)| v + if e.is_finite() { *e } else { 0.0 })
+            .chain(curves.iter().flat_map(|(_, c)| c.iter().map(|q| q.1)))
+            .fold(0.0f64, |a, b| if b.is_finite() { a.max(b) } else { a });
+    let global = fits.iter().find(|f| f.model == "luding").or(fits.first());
+    let title = match global {
+        Some(g) => format!(
+            "run {run}: T_kin = {}, T_fit = {} m g D ({})",
+            pm(g.t_kin, g.t_kin_err, 4),
+            pm(g.t_fit, g.t_fit_err, 4),
+            model_label(&g.model)
+        ),
+        None => format!("run {run}"),
+    };
+    let text = svg((760, 460), |root| {
+        let mut c = chart(
+            root,
+            &Axes {
+                title: &title,
+                x: (0.0, top.max(1.0)),
+                y: (0.0, 1.4 * ymax.max(1e-3)),
+                x_desc: "height z (D)",
+                y_desc: "area fraction ν (1)",
+                x_sci: false,
+                y_sci: false,
+            },
+        )?;
+        if let Some(g) = global {
+            let (lo, hi) = g.window;
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(lo, 0.0), (hi, 1.4 * ymax.max(1e-3))],
+                WINDOW.mix(0.25).filled(),
+            )))?
+            .label(format!("fit window {}–{} D", plain(&lo), plain(&hi)))
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 22, y + 5)], WINDOW.mix(0.5).filled())
+            });
+        }
+        c.draw_series(
+            mids.iter()
+                .zip(p.nu.iter().zip(&p.nu_err))
+                .filter(|(_, (v, e))| v.is_finite() && e.is_finite())
+                .map(|(&z, (&v, &e))| {
+                    ErrorBar::new_vertical(z, v - e, v, v + e, DATA.stroke_width(1), 3)
+                }),
+        )?;
+        c.draw_series(
+            mids.iter()
+                .zip(&p.nu)
+                .filter(|(_, v)| v.is_finite())
+                .map(|(&z, &v)| Circle::new((z, v), 2, DATA.filled())),
+        )?
+        .label("measured ν (block errors)")
+        .legend(dot_key(DATA));
+        for (f, pts) in &curves {
+            let col = model_color(&f.model);
+            let label = format!(
+                "{}: T_fit = {}, χ²/dof = {}",
+                model_label(&f.model),
+                pm(f.t_fit, f.t_fit_err, 4),
+                sig(f.redchi, 3)
+            );
+            if f.model == "enskog" {
+                c.draw_series(DashedLineSeries::new(
+                    pts.iter().copied(),
+                    6,
+                    4,
+                    col.stroke_width(2),
+                ))?
+                .label(label)
+                .legend(line_key(col));
+            } else {
+                c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
+                    .label(label)
+                    .legend(line_key(col));
+            }
+        }
+        legend(&mut c, SeriesLabelPosition::UpperRight)
+    })?;
+    Ok((text, notes))
+}
+
+/// The seed's Fig. 7 for one parameter set: `zeta_f` (mobility ± SE, density) against
+/// `T_fit`, the theory `mu (1 - T/T_c)` and the regressions' lines.
+pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<String> {
+    let mu = rows.first().map_or(f64::NAN, |r| r.mu);
+    let tc = rows.first().map_or(f64::NAN, |r| r.tc);
+    let xmax = rows
+        .iter()
+        .map(|r| r.t_fit.0 + r.t_fit.1.max(0.0))
+        .chain([tc])
+        .chain(regs.iter().map(|r| r.tc_est.0))
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        * 1.08;
+    let ymax = rows
+        .iter()
+        .flat_map(|r| {
+            [
+                r.zeta_mobility.0 + r.zeta_mobility.1.max(0.0),
+                r.zeta_density,
+            ]
+        })
+        .chain([mu])
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        * 1.06;
+    let title = format!(
+        "set {set}: frozen layers against T (μ = {}, T_c = {} m g D)",
+        sig(mu, 4),
+        sig(tc, 5)
+    );
+    svg((760, 480), |root| {
+        let mut c = chart(
+            root,
+            &Axes {
+                title: &title,
+                x: (0.0, xmax.max(1e-6)),
+                y: (0.0, ymax.max(1.0)),
+                x_desc: "temperature T_fit (m g D)",
+                y_desc: "frozen layers ζ_f (layers)",
+                x_sci: false,
+                y_sci: false,
+            },
+        )?;
+        if tc.is_finite() && mu.is_finite() {
+            let pts = vec![(0.0, mu), (tc, 0.0), (xmax, 0.0)];
+            c.draw_series(LineSeries::new(pts, THEORY.stroke_width(2)))?
+                .label(format!(
+                    "theory μ (1 − T/T_c), slope {} /(m g D)",
+                    sig(-mu / tc, 4)
+                ))
+                .legend(line_key(THEORY));
+        }
+        for (measure, col) in [("mobility", DATA), ("density", SECOND)] {
+            let Some(r) = regs
+                .iter()
+                .find(|r| r.measure == measure && r.t_source == "fit")
+            else {
+                continue;
+            };
+            let (b, a) = (r.slope.0, r.intercept);
+            if !(b.is_finite() && a.is_finite()) {
+                continue;
+            }
+            let x_end = if b < 0.0 {
+                (-a / b).clamp(0.0, xmax)
+            } else {
+                xmax
+            };
+            let pts = vec![(0.0, a), (x_end, a + b * x_end)];
+            c.draw_series(DashedLineSeries::new(pts, 8, 4, col.stroke_width(1)))?
+                .label(format!(
+                    "OLS {measure}: slope {} /(m g D), n = {}",
+                    pm(b, r.slope.1, 4),
+                    r.n
+                ))
+                .legend(line_key(col));
+        }
+        c.draw_series(
+            rows.iter()
+                .filter(|r| r.zeta_mobility.1.is_finite())
+                .map(|r| {
+                    let (z, e) = r.zeta_mobility;
+                    ErrorBar::new_vertical(r.t_fit.0, z - e, z, z + e, DATA.stroke_width(1), 5)
+                }),
+        )?;
+        c.draw_series(rows.iter().filter(|r| r.t_fit.1.is_finite()).map(|r| {
+            let (t, e) = r.t_fit;
+            ErrorBar::new_horizontal(r.zeta_mobility.0, t - e, t, t + e, DATA.stroke_width(1), 5)
+        }))?;
+        c.draw_series(
+            rows.iter()
+                .map(|r| Circle::new((r.t_fit.0, r.zeta_mobility.0), 4, DATA.filled())),
+        )?
+        .label("ζ_f by mobility (cage test), ± SE")
+        .legend(dot_key(DATA));
+        c.draw_series(
+            rows.iter()
+                .map(|r| TriangleMarker::new((r.t_fit.0, r.zeta_density), 5, SECOND.filled())),
+        )?
+        .label("ζ_f by density (ν > ν_th)")
+        .legend(|(x, y)| TriangleMarker::new((x + 11, y), 5, SECOND.filled()));
+        legend(&mut c, SeriesLabelPosition::UpperRight)
+    })
+}
+
+/// `T_fit` against `T_kin` for every run, per model (the ideal gas is left out: its
+/// temperatures are several times larger), with the identity line.
+pub fn tfit_vs_tkin(fits: &[&FitRec]) -> FigResult<String> {
+    let (lo, hi) = span(
+        fits.iter().flat_map(|f| {
+            [
+                f.t_kin - f.t_kin_err.max(0.0),
+                f.t_kin + f.t_kin_err.max(0.0),
+                f.t_fit,
+            ]
+        }),
+        false,
+    );
+    let lo = lo.max(0.0);
+    let mut models: Vec<&str> = fits.iter().map(|f| f.model.as_str()).collect();
+    models.sort_by_key(|m| (model_rank(m), m.to_string()));
+    models.dedup();
+    svg((640, 560), |root| {
+        let mut c = chart(
+            root,
+            &Axes {
+                title: "fitted against kinetic temperature, every run",
+                x: (lo, hi),
+                y: (lo, hi),
+                x_desc: "kinetic temperature T_kin (m g D)",
+                y_desc: "fitted temperature T_fit (m g D)",
+                x_sci: false,
+                y_sci: false,
+            },
+        )?;
+        c.draw_series(LineSeries::new(
+            vec![(lo, lo), (hi, hi)],
+            THEORY.stroke_width(1),
+        ))?
+        .label("identity T_fit = T_kin")
+        .legend(line_key(THEORY));
+        for m in models {
+            let col = model_color(m);
+            let rows: Vec<&&FitRec> = fits.iter().filter(|f| f.model == m).collect();
+            c.draw_series(rows.iter().filter(|f| f.t_fit_err.is_finite()).map(|f| {
+                let e = f.t_fit_err;
+                ErrorBar::new_vertical(
+                    f.t_kin,
+                    f.t_fit - e,
+                    f.t_fit,
+                    f.t_fit + e,
+                    col.stroke_width(1),
+                    4,
+                )
+            }))?;
+            c.draw_series(rows.iter().filter(|f| f.t_kin_err.is_finite()).map(|f| {
+                let e = f.t_kin_err;
+                ErrorBar::new_horizontal(
+                    f.t_fit,
+                    f.t_kin - e,
+                    f.t_kin,
+                    f.t_kin + e,
+                    col.stroke_width(1),
+                    4,
+                )
+            }))?;
+            let size = if m == "luding" { 5 } else { 3 };
+            c.draw_series(
+                rows.iter()
+                    .map(|f| Circle::new((f.t_kin, f.t_fit), size, col.filled())),
+            )?
+            .label(format!("{} ({} runs)", model_label(m), rows.len()))
+            .legend(dot_key(col));
+        }
+        legend(&mut c, SeriesLabelPosition::UpperLeft)
+    })
+}
+
+/// `T_c` in J against `m g D` in J, one point per parameter set with known SI scales:
+/// the theory `T_c* m g D` and the estimates `-a/b` of the regressions (mobility and
+/// density against `T_fit`), with the theory proportionality (one line per `mu`) and a
+/// least-squares line through the origin for each estimate.
+pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
+    let pick = |m: &str| -> Vec<&RegRec> {
+        regs.iter()
+            .copied()
+            .filter(|r| r.measure == m && r.t_source == "fit" && r.energy_unit_j.is_finite())
+            .collect()
+    };
+    let (mob, den) = (pick("mobility"), pick("density"));
+    let xmax = 1.12
+        * mob
+            .iter()
+            .chain(&den)
+            .map(|r| r.energy_unit_j)
+            .fold(0.0f64, f64::max);
+    let ymax = 1.1
+        * mob
+            .iter()
+            .chain(&den)
+            .flat_map(|r| [r.tc_j, r.tc_est_j.0 + r.tc_est_j.1.max(0.0)])
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max);
+    let mut mus: Vec<(f64, f64)> = mob.iter().chain(&den).map(|r| (r.mu, r.tc)).collect();
+    mus.sort_by(|a, b| a.0.total_cmp(&b.0));
+    mus.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-9 * b.0);
+    svg((680, 520), |root| {
+        let mut c = chart(
+            root,
+            &Axes {
+                title: "critical temperature against m g D, per parameter set",
+                x: (0.0, xmax.max(1e-30)),
+                y: (0.0, ymax.max(1e-30)),
+                x_desc: "energy unit m g D (J)",
+                y_desc: "critical temperature T_c (J)",
+                x_sci: true,
+                y_sci: true,
+            },
+        )?;
+        for (mu, tc) in &mus {
+            c.draw_series(LineSeries::new(
+                vec![(0.0, 0.0), (xmax, tc * xmax)],
+                THEORY.stroke_width(2),
+            ))?
+            .label(format!(
+                "theory T_c = (μ/h0) m g D = {} m g D (μ = {})",
+                sig(*tc, 5),
+                sig(*mu, 4)
+            ))
+            .legend(line_key(THEORY));
+        }
+        c.draw_series(
+            mob.iter()
+                .map(|r| Cross::new((r.energy_unit_j, r.tc_j), 5, THEORY.stroke_width(2))),
+        )?
+        .label("theory T_c of each set")
+        .legend(|(x, y)| Cross::new((x + 11, y), 5, THEORY.stroke_width(2)));
+        for (rows, col, what) in [(&mob, DATA, "mobility"), (&den, SECOND, "density")] {
+            if rows.is_empty() {
+                continue;
+            }
+            c.draw_series(rows.iter().filter(|r| r.tc_est_j.1.is_finite()).map(|r| {
+                let (t, e) = r.tc_est_j;
+                ErrorBar::new_vertical(r.energy_unit_j, t - e, t, t + e, col.stroke_width(1), 5)
+            }))?;
+            c.draw_series(
+                rows.iter()
+                    .map(|r| Circle::new((r.energy_unit_j, r.tc_est_j.0), 4, col.filled())),
+            )?
+            .label(format!("estimate −a/b ({what}, T_fit)"))
+            .legend(dot_key(col));
+            let (sxy, sxx) =
+                rows.iter()
+                    .filter(|r| r.tc_est_j.0.is_finite())
+                    .fold((0.0, 0.0), |(a, b), r| {
+                        (
+                            a + r.energy_unit_j * r.tc_est_j.0,
+                            b + r.energy_unit_j.powi(2),
+                        )
+                    });
+            if sxx > 0.0 {
+                let k = sxy / sxx;
+                c.draw_series(DashedLineSeries::new(
+                    vec![(0.0, 0.0), (xmax, k * xmax)],
+                    8,
+                    4,
+                    col.stroke_width(1),
+                ))?
+                .label(format!(
+                    "through the origin: T_c = {} m g D ({what})",
+                    sig(k, 4)
+                ))
+                .legend(line_key(col));
+            }
+        }
+        legend(&mut c, SeriesLabelPosition::UpperLeft)
+    })
+}

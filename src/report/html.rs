@@ -1,0 +1,235 @@
+//! # The report page: sections, tables and the image check
+//!
+//! One self-contained `index.html` (inline CSS, no external resources) that references
+//! the figures as `<img src="fig-….svg">`. An inline script writes, after the `load`
+//! event, how many of its images decoded (`naturalWidth > 0`) into
+//! `<p id="image-check" data-loaded="k" data-total="n">`, which a headless browser's
+//! `--dump-dom` shows (`.ci/report-check.sh`).
+
+use std::fmt::Write;
+
+use super::data::{RegRec, SettingsShown};
+use super::plot::sig;
+
+/// Escape text for HTML.
+pub fn esc(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&#39;"),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// One figure of a section.
+#[derive(Debug, Clone)]
+pub struct Fig {
+    /// File name beside `index.html`.
+    pub file: String,
+    /// Alternative text.
+    pub alt: String,
+    /// Caption (HTML).
+    pub caption: String,
+}
+
+/// One section of the page.
+#[derive(Debug, Clone, Default)]
+pub struct Section {
+    /// Anchor id.
+    pub id: String,
+    /// Heading.
+    pub title: String,
+    /// Introduction (HTML).
+    pub intro: String,
+    /// Figures.
+    pub figures: Vec<Fig>,
+    /// Notes: why something is not shown (plain text).
+    pub notes: Vec<String>,
+    /// More HTML after the figures (tables).
+    pub extra: String,
+}
+
+const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
+h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
+figure{display:inline-block;margin:.6em;vertical-align:top;max-width:100%}figure img{max-width:100%;height:auto;border:1px solid #ddd}\
+figcaption{font-size:.9em;color:#444;max-width:760px}.note{background:#fff6d6;border-left:4px solid #e0b000;padding:.4em .7em;margin:.5em 0}\
+table{border-collapse:collapse;font-size:.9em;margin:.6em 0}td,th{border:1px solid #ccc;padding:.25em .5em;text-align:right}\
+th{background:#f3f3f3}td.l,th.l{text-align:left}code{background:#f3f3f3;padding:0 .2em}";
+
+const IMAGE_CHECK: &str = r#"<p id="image-check" hidden></p>
+<script>
+window.addEventListener('load', function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
+  var p = document.getElementById('image-check');
+  p.setAttribute('data-loaded', String(ok));
+  p.setAttribute('data-total', String(imgs.length));
+  p.textContent = 'images loaded: ' + ok + ' of ' + imgs.length;
+});
+</script>"#;
+
+/// The whole page.
+pub fn page(
+    store: &str,
+    version: &str,
+    settings: &[SettingsShown],
+    sections: &[Section],
+) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frostbed report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>frostbed report</h1>\n"
+    );
+    let _ = writeln!(
+        h,
+        "<p>Store <code>{}</code>, written by frostbed {}. Reduced units: lengths in <i>D</i>, temperatures in <i>m g D</i>; SI values in J.</p>",
+        esc(store),
+        esc(version)
+    );
+    h.push_str(&settings_table(settings));
+    h.push_str("<p>Contents: ");
+    let links: Vec<String> = sections
+        .iter()
+        .map(|s| format!("<a href=\"#{}\">{}</a>", esc(&s.id), esc(&s.title)))
+        .collect();
+    h.push_str(&links.join(" · "));
+    h.push_str("</p>\n");
+    for s in sections {
+        let _ = write!(
+            h,
+            "<section id=\"{}\">\n<h2>{}</h2>\n",
+            esc(&s.id),
+            esc(&s.title)
+        );
+        if !s.intro.is_empty() {
+            let _ = writeln!(h, "<p>{}</p>", s.intro);
+        }
+        for n in &s.notes {
+            let _ = writeln!(h, "<p class=\"note\">{}</p>", esc(n));
+        }
+        for f in &s.figures {
+            let _ = writeln!(
+                h,
+                "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
+                esc(&f.file),
+                esc(&f.alt),
+                f.caption
+            );
+        }
+        h.push_str(&s.extra);
+        h.push_str("</section>\n");
+    }
+    h.push_str(IMAGE_CHECK);
+    h.push_str("\n</body>\n</html>\n");
+    h
+}
+
+fn settings_table(settings: &[SettingsShown]) -> String {
+    if settings.is_empty() {
+        return "<p class=\"note\">No stage table with settings ids in this store.</p>\n".into();
+    }
+    let mut h = String::from(
+        "<table><tr><th class=\"l\">table</th><th class=\"l\">for</th><th class=\"l\">settings id shown</th><th>rows</th><th>ids in the table</th></tr>\n",
+    );
+    for s in settings {
+        let _ = writeln!(
+            h,
+            "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\"><code>{}</code></td><td>{}</td><td>{}</td></tr>",
+            esc(&s.table),
+            esc(&s.scope),
+            esc(&s.id),
+            s.rows,
+            s.ids_present
+        );
+    }
+    h.push_str("</table>\n");
+    if settings.iter().any(|s| s.ids_present > 1) {
+        h.push_str("<p class=\"note\">Some tables hold results of several settings; the one with the most rows is shown. Choose others with <code>frostbed report --settings ID</code>.</p>\n");
+    }
+    h
+}
+
+fn pm(v: (f64, f64), n: usize) -> String {
+    super::plot::pm(v.0, v.1, n)
+}
+
+/// The regressions as a table: reduced and SI.
+pub fn regression_table(rows: &[&RegRec]) -> String {
+    let mut h = String::from(
+        "<table><tr><th class=\"l\">set</th><th class=\"l\">measure</th><th class=\"l\">T source</th><th>n</th>\
+<th>slope (1/(m g D))</th><th>theory slope −μ/T_c</th><th>% difference</th><th>T_c theory (m g D)</th><th>T_c estimate −a/b (m g D)</th>\
+<th>slope (1/J)</th><th>theory slope (1/J)</th><th>T_c theory (J)</th><th>T_c estimate (J)</th></tr>\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            h,
+            "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&r.set),
+            esc(&r.measure),
+            esc(&r.t_source),
+            r.n,
+            pm(r.slope, 4),
+            sig(r.slope_theory, 4),
+            sig(r.pct_diff, 3),
+            sig(r.tc, 5),
+            pm(r.tc_est, 4),
+            pm(r.slope_si, 4),
+            sig(r.slope_theory_si, 4),
+            sig(r.tc_j, 4),
+            pm(r.tc_est_j, 4),
+        );
+    }
+    h.push_str("</table>\n");
+    h
+}
+
+/// A simple table of text cells (already HTML) with a header row.
+pub fn simple_table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut h = String::from("<table><tr>");
+    for (i, c) in header.iter().enumerate() {
+        let cls = if i == 0 { " class=\"l\"" } else { "" };
+        let _ = write!(h, "<th{cls}>{c}</th>");
+    }
+    h.push_str("</tr>\n");
+    for r in rows {
+        h.push_str("<tr>");
+        for (i, c) in r.iter().enumerate() {
+            let cls = if i == 0 { " class=\"l\"" } else { "" };
+            let _ = write!(h, "<td{cls}>{c}</td>");
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn page_escapes_and_carries_the_image_check() {
+        let s = Section {
+            id: "a".into(),
+            title: "A <b>".into(),
+            notes: vec!["missing & empty".into()],
+            figures: vec![Fig {
+                file: "fig-a.svg".into(),
+                alt: "alt".into(),
+                caption: "cap".into(),
+            }],
+            ..Default::default()
+        };
+        let p = page("/tmp/<s>", "0.1.0", &[], &[s]);
+        assert!(p.contains("A &lt;b&gt;") && p.contains("missing &amp; empty"));
+        assert!(p.contains("<img src=\"fig-a.svg\""));
+        assert!(p.contains("id=\"image-check\"") && p.contains("naturalWidth"));
+        assert!(p.contains("/tmp/&lt;s&gt;"));
+    }
+}

@@ -1,0 +1,342 @@
+//! `frostbed report`: a store of synthetic runs (two parameter sets with SI scales, runs
+//! below and above T_c) through every stage, then the report through the library and
+//! the CLI. Checks that every image the page references exists and is an SVG with its
+//! axis labels, that the model curves are the fitted ones (their χ² equals the stored
+//! one), that the bed figure draws every disk, and that missing tables give notes, not
+//! failures.
+
+use std::path::{Path, PathBuf};
+
+use frostbed::eos::{Eos, Model};
+use frostbed::report::data::load;
+use frostbed::report::figures::model_curve;
+use frostbed::report::{write_report, ReportError, ReportOptions};
+use frostbed::stages::bin::{bin_run, BinSettings};
+use frostbed::stages::fit::{fit_run, FitSettings};
+use frostbed::stages::frozen::{frozen_run, FrozenSettings};
+use frostbed::stages::synthetic::{write_run, SyntheticSpec};
+use frostbed::stages::{f64_col, regress, str_col, Selection};
+use frostbed::store::{Scales, Store};
+use frostbed::theory::{Critical, NU_TH_DEFAULT};
+
+use super::common::{frostbed, frostbed_json};
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("frostbed-report-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn tc40() -> f64 {
+    Critical::new(&Eos::with_model(Model::Luding), 40.0, NU_TH_DEFAULT)
+        .unwrap()
+        .tc_reduced
+}
+
+/// Synthetic runs: (id, set, T/T_c, disk mass in kg or none), 40 snapshots 5 sqrt(D/g)
+/// apart (4 cage-test windows of 50).
+fn synthetic_store(root: &Path, runs: &[(&str, &str, f64, Option<f64>)], stages: usize) -> Store {
+    let store = Store::open(root).unwrap();
+    let eos = Eos::with_model(Model::Luding);
+    for (k, &(run, set, f, mass)) in runs.iter().enumerate() {
+        let spec = SyntheticSpec {
+            n: 1000,
+            mu: 40.0,
+            t: f * tc40(),
+            snapshots: 40,
+            dt: 5.0,
+            seed: 100 + k as u64,
+            pool: None,
+            param_set: Some(set.into()),
+        };
+        let mut e = write_run(&store, run, &spec, &eos).unwrap();
+        if let Some(m) = mass {
+            e.scales = Scales {
+                diameter_m: Some(2e-4),
+                mass_kg: Some(m),
+                gravity_m_s2: Some(9.81),
+            };
+            store.put_run(&e).unwrap();
+        }
+    }
+    for e in store.runs().unwrap() {
+        if stages >= 1 {
+            bin_run(&store, &e, &BinSettings::default()).unwrap();
+        }
+        if stages >= 2 {
+            fit_run(&store, &e, &FitSettings::default()).unwrap();
+        }
+        if stages >= 3 {
+            frozen_run(&store, &e, &FrozenSettings::default()).unwrap();
+        }
+    }
+    if stages >= 4 {
+        regress::regress(&store, &Selection::default()).unwrap();
+    }
+    store
+}
+
+/// The `src` of every `<img>` of a page.
+fn images(html: &str) -> Vec<String> {
+    html.split("<img src=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap().to_string())
+        .collect()
+}
+
+/// Read an SVG and check it minimally: one `<svg …>` root, closed, with these texts.
+fn check_svg(path: &Path, texts: &[&str]) -> String {
+    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(s.starts_with("<svg "), "{}: not an SVG", path.display());
+    assert!(s.contains("xmlns=\"http://www.w3.org/2000/svg\""));
+    assert!(
+        s.trim_end().ends_with("</svg>"),
+        "{}: not closed",
+        path.display()
+    );
+    assert_eq!(s.matches("<svg").count(), 1);
+    assert_eq!(s.matches("<text").count(), s.matches("</text>").count());
+    for t in texts {
+        assert!(s.contains(t), "{}: no text `{t}`", path.display());
+    }
+    s
+}
+
+const RUNS: [(&str, &str, f64, Option<f64>); 5] = [
+    ("a-050", "set-a", 0.5, Some(8.378e-9)),
+    ("a-075", "set-a", 0.75, Some(8.378e-9)),
+    ("a-130", "set-a", 1.3, Some(8.378e-9)),
+    ("b-050", "set-b", 0.5, Some(4.189e-9)),
+    ("b-075", "set-b", 0.75, Some(4.189e-9)),
+];
+
+#[test]
+fn report_of_a_full_store_references_only_well_formed_svgs() {
+    let dir = temp_dir("full");
+    let root = dir.join("store");
+    let store = synthetic_store(&root, &RUNS, 4);
+    let out = dir.join("report");
+    let s = write_report(&store, &out, &ReportOptions::default()).unwrap();
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert_eq!(s.index, out.join("index.html"));
+
+    // Every referenced image exists and is an SVG with its axis labels and units.
+    let imgs = images(&html);
+    assert_eq!(imgs.len(), s.figures.len());
+    let kinds = |k: &str| s.figures.iter().filter(|f| f.kind == k).count();
+    assert_eq!(kinds("profile-fit"), 5);
+    assert_eq!(kinds("zeta-vs-t"), 2);
+    assert_eq!(kinds("bed"), 1);
+    assert_eq!(kinds("tfit-vs-tkin"), 1);
+    assert_eq!(kinds("tc-vs-energy"), 1);
+    for (src, f) in imgs.iter().zip(&s.figures) {
+        assert_eq!(src, &f.file);
+        let labels: &[&str] = match f.kind.as_str() {
+            "profile-fit" => &[
+                "height z (D)",
+                "area fraction ν (1)",
+                "global EOS (Luding)",
+                "Enskog (P4 only)",
+                "ideal gas",
+                "fit window",
+            ],
+            "zeta-vs-t" => &[
+                "temperature T_fit (m g D)",
+                "frozen layers ζ_f (layers)",
+                "theory μ (1 − T/T_c)",
+                "OLS mobility",
+            ],
+            "bed" => &[
+                "horizontal position x (D)",
+                "height z (D)",
+                "frozen (",
+                "mobile (",
+            ],
+            "tfit-vs-tkin" => &[
+                "kinetic temperature T_kin (m g D)",
+                "fitted temperature T_fit (m g D)",
+                "identity",
+            ],
+            "tc-vs-energy" => &[
+                "energy unit m g D (J)",
+                "critical temperature T_c (J)",
+                "theory T_c",
+            ],
+            k => panic!("unknown kind {k}"),
+        };
+        let svg = check_svg(&out.join(src), labels);
+        if f.kind == "bed" {
+            // Every disk twice (fill and outline) plus two legend keys, all of one radius.
+            assert!(
+                f.subject.ends_with("-050"),
+                "the coldest run below T_c: {}",
+                f.subject
+            );
+            assert_eq!(svg.matches("<circle").count(), 2 * 1000 + 2);
+        }
+    }
+    // The page names the store and every settings id it shows, and the seed's figures.
+    assert!(html.contains(&std::fs::canonicalize(&root).unwrap().display().to_string()));
+    assert!(!s.settings.is_empty());
+    for st in &s.settings {
+        assert!(
+            html.contains(&st.id),
+            "settings id {} not in the page",
+            st.id
+        );
+    }
+    for t in [
+        "26.8097",
+        "-1.631e11",
+        "-1.668e11",
+        "2.45",
+        "30.95",
+        "work-precision.md",
+        "image-check",
+    ] {
+        assert!(html.contains(t), "page lacks {t}");
+    }
+    // The regressions table has every set, in reduced and SI units.
+    assert!(html.contains("set-a") && html.contains("set-b") && html.contains("(1/J)"));
+    // No temporary file is left behind.
+    for e in std::fs::read_dir(&out).unwrap().flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        assert!(!n.starts_with('.'), "temporary file {n} left");
+    }
+
+    // The model curves are the fitted models: their χ² over the window is the stored one.
+    let inp = load(&store, &[]);
+    let df = store.query("SELECT run, model, chi2 FROM fits").unwrap();
+    let runs = str_col(&df, "run").unwrap();
+    let models = str_col(&df, "model").unwrap();
+    let chi2 = f64_col(&df, "chi2").unwrap();
+    assert_eq!(inp.fits.rows().len(), 15);
+    for f in inp.fits.rows() {
+        let p = &inp.profiles[&f.profile_key];
+        let curve = model_curve(f, &p.edges).unwrap();
+        let first = p
+            .edges
+            .iter()
+            .position(|&e| (e - f.window.0).abs() < 1e-9)
+            .unwrap();
+        let c2: f64 = curve
+            .iter()
+            .enumerate()
+            .map(|(k, &(_, m))| ((p.nu[first + k] - m) / p.nu_err[first + k]).powi(2))
+            .sum();
+        let i = (0..runs.len())
+            .find(|&i| runs[i] == f.run && models[i] == f.model)
+            .unwrap();
+        assert!(
+            (c2 / chi2[i] - 1.0).abs() < 1e-6,
+            "run {} {}: χ² of the drawn curve {c2} vs fitted {}",
+            f.run,
+            f.model,
+            chi2[i]
+        );
+    }
+
+    // A cap spreads the profile figures over temperature and says so; the figures of
+    // the earlier report that are no longer referenced are removed.
+    let opts = ReportOptions {
+        max_profile_runs: 3,
+        ..Default::default()
+    };
+    let s2 = write_report(&store, &out, &opts).unwrap();
+    let prof: Vec<&str> = s2
+        .figures
+        .iter()
+        .filter(|f| f.kind == "profile-fit")
+        .map(|f| f.subject.as_str())
+        .collect();
+    // In T_kin order the runs are two at 0.5 T_c, two at 0.75 and one at 1.3: the
+    // spread keeps the first, the middle and the last.
+    assert_eq!(prof.len(), 3, "{prof:?}");
+    assert!(
+        prof[0].ends_with("-050") && prof[1].ends_with("-075") && prof[2] == "a-130",
+        "{prof:?}"
+    );
+    assert!(s2.notes.iter().any(|n| n.contains("Showing 3 of 5 runs")));
+    let svgs = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".svg"))
+        .count();
+    assert_eq!(svgs, s2.figures.len());
+
+    // The CLI: JSON summary, same figures.
+    let j = frostbed_json(&[
+        "report",
+        "--store",
+        root.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(j["figures"].as_array().unwrap().len(), s.figures.len());
+    assert_eq!(j["figures_written"], s.figures.len());
+    assert!(j["index"].as_str().unwrap().ends_with("index.html"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn missing_tables_give_notes_not_failures() {
+    let dir = temp_dir("missing");
+    // An empty store: a page of notes.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = dir.join("r-empty");
+    let s = write_report(
+        &Store::open(&empty).unwrap(),
+        &out,
+        &ReportOptions::default(),
+    )
+    .unwrap();
+    assert!(s.figures.is_empty());
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(images(&html).is_empty());
+    for t in ["fits", "frozen", "regressions"] {
+        assert!(
+            s.notes.iter().any(|n| n.contains(&format!("`{t}`"))),
+            "no note on {t}: {:?}",
+            s.notes
+        );
+    }
+    assert!(html.contains("class=\"note\"") && html.contains("frostbed fit"));
+
+    // Profiles and fits only: the profile and T_fit figures, notes for the rest.
+    let root = dir.join("store");
+    let store = synthetic_store(&root, &RUNS[..2], 2);
+    let out = dir.join("r-part");
+    let s = write_report(&store, &out, &ReportOptions::default()).unwrap();
+    let kinds: Vec<&str> = s.figures.iter().map(|f| f.kind.as_str()).collect();
+    assert_eq!(kinds, ["profile-fit", "profile-fit", "tfit-vs-tkin"]);
+    assert!(s.notes.iter().any(|n| n.contains("`frozen`")));
+    assert!(s.notes.iter().any(|n| n.contains("`regressions`")));
+    for src in images(&std::fs::read_to_string(out.join("index.html")).unwrap()) {
+        check_svg(&out.join(src), &["D)"]);
+    }
+
+    // A store directory that does not exist is an error naming it (CLI: exit 2).
+    let nowhere = dir.join("nowhere");
+    match write_report(
+        &Store::open(&nowhere).unwrap(),
+        &dir.join("r-x"),
+        &ReportOptions::default(),
+    ) {
+        Err(ReportError::NoStore(p)) => assert_eq!(p, nowhere),
+        other => panic!("expected NoStore, got {other:?}"),
+    }
+    let o = frostbed(&[
+        "report",
+        "--store",
+        nowhere.to_str().unwrap(),
+        "--out",
+        dir.join("r-y").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere"));
+    std::fs::remove_dir_all(dir).ok();
+}
