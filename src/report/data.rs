@@ -195,7 +195,7 @@ pub struct SettingsShown {
     pub scope: String,
     /// The id shown.
     pub id: String,
-    /// Rows with that id.
+    /// Rows with that id (profiles, for `profiles`).
     pub rows: usize,
     /// Distinct ids in the table (for the scope).
     pub ids_present: usize,
@@ -456,14 +456,38 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
     let mut shown = Vec::new();
     let fits = loaded(read_table(store, "fits", "fit").and_then(|df| {
         let rows = fits_of(&df).map_err(|e| format!("table `fits`: {e}"))?;
+        // The main model (the global EOS) first; the other models' fits are taken
+        // among those of the same profiles, so one figure shows one binning.
+        let main = if rows.iter().any(|r| r.model == "luding") {
+            "luding".to_string()
+        } else {
+            rows.first().map(|r| r.model.clone()).unwrap_or_default()
+        };
+        let (main_rows, others): (Vec<FitRec>, Vec<FitRec>) =
+            rows.into_iter().partition(|r| r.model == main);
+        let scope = |r: &FitRec| format!("model {}", r.model);
         let mut rows = choose(
-            rows,
+            main_rows,
             "fits",
-            |r: &FitRec| format!("model {}", r.model),
+            scope,
             |r| &r.settings_id,
             preferred,
             &mut shown,
         );
+        let keys: Vec<&str> = rows.iter().map(|r| r.profile_key.as_str()).collect();
+        let others: Vec<FitRec> = others
+            .into_iter()
+            .filter(|r| keys.is_empty() || keys.contains(&r.profile_key.as_str()))
+            .collect();
+        let others = choose(
+            others,
+            "fits",
+            scope,
+            |r| &r.settings_id,
+            preferred,
+            &mut shown,
+        );
+        rows.extend(others);
         // One fit per run and model (the same settings id means the same binning).
         rows.sort_by(|a, b| (&a.run, &a.model).cmp(&(&b.run, &b.model)));
         rows.dedup_by(|a, b| a.run == b.run && a.model == b.model);
@@ -492,10 +516,32 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
     let (profiles, profiles_missing) = if keys.is_empty() {
         (BTreeMap::new(), None)
     } else {
-        match read_table(store, "profiles", "bin")
-            .and_then(|df| profiles_of(&df, &keys).map_err(|e| format!("table `profiles`: {e}")))
-        {
-            Ok(p) => (p, None),
+        match read_table(store, "profiles", "bin").and_then(|df| {
+            profiles_of(&df, &keys)
+                .map_err(|e| format!("table `profiles`: {e}"))
+                .map(|p| (p, df))
+        }) {
+            Ok((p, df)) => {
+                // The binnings shown, for the settings table.
+                let all = str_col(&df, "settings_id").unwrap_or_default();
+                let mut present: Vec<&str> = all.iter().map(String::as_str).collect();
+                present.sort();
+                present.dedup();
+                let mut ids: BTreeMap<&str, usize> = BTreeMap::new();
+                for q in p.values() {
+                    *ids.entry(q.settings_id.as_str()).or_default() += 1;
+                }
+                for (id, n) in ids {
+                    shown.push(SettingsShown {
+                        table: "profiles".into(),
+                        scope: "binnings of the fits and frozen rows shown".into(),
+                        id: id.to_string(),
+                        rows: n,
+                        ids_present: present.len(),
+                    });
+                }
+                (p, None)
+            }
             Err(e) => (BTreeMap::new(), Some(e)),
         }
     };

@@ -340,3 +340,66 @@ fn missing_tables_give_notes_not_failures() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere"));
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn the_page_names_the_settings_it_shows_and_one_figure_shows_one_binning() {
+    let dir = temp_dir("settings");
+    let root = dir.join("store");
+    let store = synthetic_store(&root, &RUNS[..1], 0);
+    let e = store.runs().unwrap().remove(0);
+    // Two binnings side by side, each fitted with every model.
+    for w in [0.5, 1.0] {
+        let s = BinSettings {
+            width: w,
+            ..Default::default()
+        };
+        bin_run(&store, &e, &s).unwrap();
+    }
+    fit_run(&store, &e, &FitSettings::default()).unwrap();
+    let out = dir.join("report");
+    let s = write_report(&store, &out, &ReportOptions::default()).unwrap();
+    let luding = s
+        .settings
+        .iter()
+        .find(|x| x.table == "fits" && x.scope == "model luding")
+        .unwrap();
+    assert_eq!(luding.ids_present, 2);
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains(&luding.id) && html.contains("--settings ID"));
+    // The other luding id, asked for: shown, and the other models follow its binning.
+    let df = store.query("SELECT settings_id, model FROM fits").unwrap();
+    let (ids, models) = (
+        str_col(&df, "settings_id").unwrap(),
+        str_col(&df, "model").unwrap(),
+    );
+    let other = (0..ids.len())
+        .find(|&i| models[i] == "luding" && ids[i] != luding.id)
+        .map(|i| ids[i].clone())
+        .unwrap();
+    for pick in [luding.id.clone(), other.clone()] {
+        let inp = load(&store, std::slice::from_ref(&pick));
+        let rows = inp.fits.rows();
+        assert_eq!(rows.len(), 3, "one fit per model");
+        assert!(rows
+            .iter()
+            .any(|f| f.model == "luding" && f.settings_id == pick));
+        assert!(
+            rows.iter().all(|f| f.profile_key == rows[0].profile_key),
+            "one binning"
+        );
+        let p = &inp.profiles[&rows[0].profile_key];
+        let w = p.edges[1] - p.edges[0];
+        assert!((w - 0.5).abs() < 1e-12 || (w - 1.0).abs() < 1e-12);
+    }
+    let s2 = write_report(
+        &store,
+        &out,
+        &ReportOptions {
+            settings: vec![other.clone()],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(s2.settings.iter().any(|x| x.id == other));
+    std::fs::remove_dir_all(dir).ok();
+}
