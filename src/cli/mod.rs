@@ -15,6 +15,7 @@ pub mod output;
 pub mod profile;
 pub mod query;
 pub mod run;
+pub mod report;
 pub mod runs;
 pub mod simulate;
 pub mod stages;
@@ -63,6 +64,8 @@ pub enum Command {
     Frozen(Box<stages::FrozenArgs>),
     /// Stage: frozen layers against T per parameter set, OLS (table `regressions`).
     Regress(Box<stages::RegressArgs>),
+    /// HTML report with SVG figures of the stage tables (profiles, fits, frozen layers, regressions).
+    Report(Box<report::ReportArgs>),
 }
 
 /// Run the parsed command.
@@ -83,5 +86,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(a) => stages::run_fit(*a),
         Command::Frozen(a) => stages::run_frozen(*a),
         Command::Regress(a) => stages::run_regress(*a),
+        Command::Report(a) => report::run(*a),
     }
 }

@@ -2,6 +2,7 @@
 
 mod common;
 mod pipeline;
+mod report;
 mod sim;
 mod sim_profile;
 mod sim_resume;
