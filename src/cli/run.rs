@@ -37,11 +37,37 @@ pub struct RunArgs {
     /// Simulations at once [default: the number of cores].
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Directory of the report (index.html and figures).
+    #[arg(long, default_value = "report", value_name = "DIR")]
+    pub report_dir: PathBuf,
+    /// Skip the report.
+    #[arg(long)]
+    pub no_report: bool,
     /// Output format of the summary.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
     #[command(flatten)]
     pub store: StoreArgs,
+}
+
+/// Identity of the report's inputs: every stage-table file name and the settings shown.
+fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
+    let mut names = Vec::new();
+    for t in ["profiles", "fits", "frozen", "regressions"] {
+        for (f, _) in frostbed::store::read::table_files(&store.table_dir(t))? {
+            names.push(
+                f.strip_prefix(store.root())
+                    .unwrap_or(&f)
+                    .display()
+                    .to_string(),
+            );
+        }
+    }
+    names.sort();
+    Ok(stages::settings_key(
+        "report",
+        &json!({"files": names, "settings": settings}),
+    ))
 }
 
 /// What happens to one scene.
@@ -356,6 +382,30 @@ pub fn run(a: RunArgs) -> Result<()> {
         r_done += 1;
     }
     counts.insert("regress", (r_done, r_skip));
+    // 3. The report, when its inputs changed.
+    if !a.no_report {
+        let shown = vec![bin_id.clone(), fit_id.clone(), frozen_id.clone()];
+        let stamp = report_stamp(&store, &shown)?;
+        let stamp_file = a.report_dir.join(".frostbed-stamp");
+        let index = a.report_dir.join("index.html");
+        let fresh =
+            index.exists() && std::fs::read_to_string(&stamp_file).is_ok_and(|s| s.trim() == stamp);
+        if fresh {
+            counts.insert("report", (0, 1));
+        } else {
+            eprintln!("run: [report] {}", index.display());
+            let opts = frostbed::report::ReportOptions {
+                settings: shown,
+                ..Default::default()
+            };
+            let r = frostbed::report::write_report(&store, &a.report_dir, &opts)?;
+            for n in &r.notes {
+                eprintln!("report: {n}");
+            }
+            frostbed::store::atomic::write_atomic(&stamp_file, stamp.as_bytes())?;
+            counts.insert("report", (1, 0));
+        }
+    }
     let work: usize = counts.values().map(|c| c.0).sum();
     let mut ct = Table::new(&["stage", "computed", "up_to_date", "failed"]);
     for (k, (d, s)) in &counts {
@@ -381,6 +431,14 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     let summary = [
         ("pipeline", Value::from(p.name.clone())),
+        (
+            "report",
+            Value::from(if a.no_report {
+                String::new()
+            } else {
+                a.report_dir.join("index.html").display().to_string()
+            }),
+        ),
         ("failed", Value::from(n_failed)),
         ("store", Value::from(store.root().display().to_string())),
         ("work_done", Value::from(work)),
