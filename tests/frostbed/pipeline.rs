@@ -99,6 +99,8 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     let pipe = write(&dir, "tiny.toml", PIPELINE);
     let store = dir.join("store");
     let st = store.to_str().unwrap().to_string();
+    let rep = dir.join("report");
+    let rep = rep.to_str().unwrap().to_string();
 
     let dry = frostbed_json(&[
         "run",
@@ -126,7 +128,16 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert!(!store.join("runs").exists(), "a dry run writes nothing");
 
     let first = frostbed_json(&[
-        "run", &pipe, "--store", &st, "--jobs", "2", "--format", "json",
+        "run",
+        &pipe,
+        "--store",
+        &st,
+        "--jobs",
+        "2",
+        "--report-dir",
+        &rep,
+        "--format",
+        "json",
     ]);
     assert_eq!(first["failed"].as_u64(), Some(0), "{first}");
     assert_eq!(first["shared_simulations"].as_array().unwrap().len(), 4);
@@ -137,6 +148,8 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["fit"], (24, 0));
     assert_eq!(c["frozen"], (8, 0));
     assert_eq!(c["regress"], (2, 0));
+    assert_eq!(c["report"], (1, 0));
+    assert!(dir.join("report").join("index.html").exists());
 
     // Sets a and b are one reduced system: identical reduced results, and T_c in SI in the
     // ratio of m g D (4 exactly).
@@ -162,7 +175,16 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     }
 
     // Nothing changed: no work, and it says so.
-    let out = frostbed(&["run", &pipe, "--store", &st, "--format", "json"]);
+    let out = frostbed(&[
+        "run",
+        &pipe,
+        "--store",
+        &st,
+        "--report-dir",
+        &rep,
+        "--format",
+        "json",
+    ]);
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to do"));
     let second: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -196,13 +218,23 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         "10",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let third = frostbed_json(&["run", &pipe, "--store", &st, "--format", "json"]);
+    let third = frostbed_json(&[
+        "run",
+        &pipe,
+        "--store",
+        &st,
+        "--report-dir",
+        &rep,
+        "--format",
+        "json",
+    ]);
     let c = counts(&third);
     assert_eq!(c["simulate"], (0, 8));
     assert_eq!(c["bin"], (1, 8), "only the appended run is binned");
     assert_eq!(c["fit"], (3, 24));
     assert_eq!(c["frozen"], (1, 8));
     assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
+    assert_eq!(c["report"], (1, 0), "the report follows its inputs");
     std::fs::remove_dir_all(&dir).ok();
 }
 
