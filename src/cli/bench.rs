@@ -61,6 +61,8 @@ fn run_bench(b: RunBench) -> Result<()> {
             .arg(&b.pipeline)
             .args(["--jobs", &jobs.to_string(), "--format", "json", "--store"])
             .arg(&dir)
+            .arg("--report-dir")
+            .arg(dir.join("report"))
             .output()?;
         let secs = t0.elapsed().as_secs_f64();
         anyhow::ensure!(
@@ -68,7 +70,7 @@ fn run_bench(b: RunBench) -> Result<()> {
             "frostbed run --jobs {jobs} failed: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        println!("{}: --jobs {jobs}: {secs:.2} s (simulate, bin, fit, frozen, regress from an empty store)", b.pipeline.display());
+        println!("{}: --jobs {jobs}: {secs:.2} s (simulate, bin, fit, frozen, regress, report from an empty store)", b.pipeline.display());
         times.push(secs);
         let _ = std::fs::remove_dir_all(&dir);
     }
