@@ -18,6 +18,7 @@ pub mod report;
 pub mod run;
 pub mod runs;
 pub mod simulate;
+pub mod slurm;
 pub mod stages;
 pub mod store_args;
 pub mod study;

@@ -37,6 +37,14 @@ pub struct RunArgs {
     /// Simulations at once [default: the number of cores].
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Where simulations run: child processes here, or a Slurm job array.
+    #[arg(long, value_enum, default_value_t = Executor::Local)]
+    pub executor: Executor,
+    #[command(flatten)]
+    pub slurm: super::slurm::SlurmArgs,
+    /// Show each scene as done, running, pending, failed or not submitted, and stop.
+    #[arg(long)]
+    pub status: bool,
     /// Directory of the report (index.html and figures).
     #[arg(long, default_value = "report", value_name = "DIR")]
     pub report_dir: PathBuf,
@@ -68,6 +76,15 @@ fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
         "report",
         &json!({"files": names, "settings": settings}),
     ))
+}
+
+/// Where simulations run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Executor {
+    /// `frostbed simulate` child processes on this machine, `--jobs` at once.
+    Local,
+    /// One Slurm job array for the simulations, then an analysis job (`afterok`).
+    Slurm,
 }
 
 /// What happens to one scene.
@@ -185,6 +202,18 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     for line in &shared {
         eprintln!("run: {line}");
+    }
+    if a.status {
+        return super::slurm::status(&p, &store, &scenes, a.format);
+    }
+    if a.executor == Executor::Slurm && !a.dry_run {
+        let todo: Vec<(&PlannedScene, String)> = actions
+            .iter()
+            .zip(&scenes)
+            .filter(|((act, _), _)| matches!(act, SimAction::Simulate | SimAction::Resume))
+            .map(|((_, id), s)| (s, id.clone()))
+            .collect();
+        return super::slurm::submit(&a.slurm, &a.pipeline, &p, &store, &todo, a.format);
     }
     if a.dry_run {
         emit(
