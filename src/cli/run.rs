@@ -261,7 +261,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                 frostbed::store::atomic::write_atomic(&file, s.text.as_bytes())?;
             }
             eprintln!(
-                "run: [simulate {}/{n_sims}] {id}",
+                "run: [1/6 simulate {}/{n_sims}] {id}",
                 finished + running.len() + 1
             );
             running.push((
@@ -320,7 +320,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     .resolve(&store)?;
     let (mut b_done, mut b_skip) = (0, 0);
     let mut profile_keys = Vec::new();
-    for e in &runs {
+    let n_runs = runs.len();
+    for (i, e) in runs.iter().enumerate() {
         let key = stages::bin::key_for(e, &p.bin);
         let path = store
             .run_dir(stages::bin::TABLE, &e.run)
@@ -328,7 +329,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         if path.exists() {
             b_skip += 1;
         } else {
-            eprintln!("run: [bin] {}", e.run);
+            eprintln!("run: [2/6 bin {}/{n_runs}] {}", i + 1, e.run);
             stages::bin::bin_run(&store, e, &p.bin)?;
             b_done += 1;
         }
@@ -338,7 +339,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (mut f_done, mut f_skip) = (0, 0);
     let mut fit_keys = Vec::new();
     let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
-    for (e, pk) in runs.iter().zip(&profile_keys) {
+    for (i, (e, pk)) in runs.iter().zip(&profile_keys).enumerate() {
         let (rows, skipped) =
             match stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true) {
                 Ok(x) => x,
@@ -351,7 +352,12 @@ pub fn run(a: RunArgs) -> Result<()> {
                 }
             };
         if !rows.is_empty() {
-            eprintln!("run: [fit] {} ({} model(s))", e.run, rows.len());
+            eprintln!(
+                "run: [3/6 fit {}/{n_runs}] {} ({} model(s))",
+                i + 1,
+                e.run,
+                rows.len()
+            );
         }
         for r in &rows {
             if !r.result.converged {
@@ -373,12 +379,12 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     counts.insert("fit", (f_done, f_skip));
     let (mut z_done, mut z_skip) = (0, 0);
-    for (e, fk) in runs.iter().zip(&fit_keys) {
+    for (i, (e, fk)) in runs.iter().zip(&fit_keys).enumerate() {
         let Some(fk) = fk else { continue };
         let (rows, skipped) =
             stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true)?;
         if !rows.is_empty() {
-            eprintln!("run: [frozen] {}", e.run);
+            eprintln!("run: [4/6 frozen {}/{n_runs}] {}", i + 1, e.run);
         }
         z_done += rows.len();
         z_skip += skipped;
@@ -399,7 +405,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             r_skip += 1;
             continue;
         }
-        eprintln!("run: [regress] {label}");
+        eprintln!("run: [5/6 regress] {label}");
         let rs = stages::regress::regress(
             &store,
             &Selection {
@@ -422,7 +428,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         if fresh {
             counts.insert("report", (0, 1));
         } else {
-            eprintln!("run: [report] {}", index.display());
+            eprintln!("run: [6/6 report] {}", index.display());
             let opts = frostbed::report::ReportOptions {
                 settings: shown,
                 ..Default::default()

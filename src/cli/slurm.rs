@@ -251,6 +251,15 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
             }
         }
     }
+    // Scenes whose simulation is provided by another scene (identical in reduced units).
+    let provided: Vec<&str> = scenes
+        .iter()
+        .filter(|sc| {
+            let id = sc.run_id();
+            tasks.contains(&id) || runs.iter().any(|e| e.run == id)
+        })
+        .map(|sc| sc.sim_hash.as_str())
+        .collect();
     let mut t = Table::new(&["set", "scene", "run", "state", "slurm_job"]);
     for sc in scenes {
         let id = sc.run_id();
@@ -262,6 +271,9 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
             (_, Some((j, _))) => ("pending".into(), Value::from(j.clone())),
             (_, None) if task.is_some() => ("failed".into(), Value::Null),
             (Some(RunStatus::Running), None) => ("failed".into(), Value::Null),
+            (None, None) if provided.contains(&sc.sim_hash.as_str()) => {
+                ("shared (linked by the analysis job)".into(), Value::Null)
+            }
             (None, None) => ("not submitted".into(), Value::Null),
         };
         t.push(vec![
