@@ -14,55 +14,10 @@ B="$CARGO_TARGET_DIR/release/frostbed"
 W="$(mktemp -d /tmp/frostbed-slurm.XXXXXX)"   # a path every node sees (one node here)
 trap 'rm -rf "$W"' EXIT
 
-write_pipeline() { # $1 = dir, $2 = production time
+write_pipeline() { # $1 = dir, $2 = production time: the pipeline of tests/frostbed/pipeline.rs
     mkdir -p "$1"
-    cat > "$1/base.toml" <<TOML
-name = "tiny"
-seed = 1
-[system]
-n = 200
-mu = 10
-[boundary]
-sides = "periodic"
-[initial]
-placement = "lattice"
-temperature = 1.0
-[thermostat]
-temperature = 1.0
-interval = 5.0
-[run]
-equilibration = 100.0
-production = $2
-sample_interval = 2.0
-checkpoint_interval = 100.0
-TOML
-    cat > "$1/tiny.toml" <<TOML
-name = "tiny"
-base = "base.toml"
-[[set]]
-label = "a"
-n = 200
-mu = 10
-mass = 1e-8
-gravity = 9.81
-diameter = 2e-4
-[[set]]
-label = "b"
-n = 200
-mu = 10
-mass = 4e-8
-gravity = 9.81
-diameter = 2e-4
-[sweep]
-t_over_tc = [0.6, 0.75, 0.9, 1.3]
-seeds = [3]
-[bin]
-blocks = 8
-[fit]
-interface_exclusion = 3.0
-[frozen]
-window = 20.0
-TOML
+    sed "s/^production = .*/production = $2/" tests/data/tiny-pipeline/base.toml > "$1/base.toml"
+    cp tests/data/tiny-pipeline/tiny.toml "$1/tiny.toml"
 }
 
 wait_job() { # wait until Slurm job $1 has left the queue

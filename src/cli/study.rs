@@ -150,6 +150,15 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         models: vec![Model::Luding],
         ..Default::default()
     };
+    // T_kin of each whole run: the reference, computed once per run.
+    let mut t_full = Vec::with_capacity(runs.len());
+    for id in &runs {
+        let e = store.run(id)?;
+        t_full.push((
+            e.clone(),
+            estimate(&store, &e, &BinSettings::default())?.0.t_kin,
+        ));
+    }
     let mut table = Table::new(&[
         "tau",
         "snapshots",
@@ -166,15 +175,14 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let mut sig = Vec::new();
         let mut stage_s = 0.0;
         let mut snaps = 0;
-        for id in &runs {
-            let e = store.run(id)?;
-            let full = estimate(&store, &e, &BinSettings::default())?.0;
+        for (e, t_kin) in &t_full {
+            let id = &e.run;
             let s = BinSettings {
                 t_max: Some(t_eq + tau + 1e-9),
                 ..Default::default()
             };
             let t0 = Instant::now();
-            let (est, _) = match estimate(&store, &e, &s) {
+            let (est, _) = match estimate(&store, e, &s) {
                 Ok(x) => x,
                 Err(err) => {
                     eprintln!("study: {id} at tau = {tau}: {err}");
@@ -184,7 +192,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             snaps = est.snapshots;
             let r = frostbed::stages::fit::fit_estimate(&est, s.blocks, &fit, Model::Luding, id)?;
             stage_s += t0.elapsed().as_secs_f64();
-            errs.push(r.temperature / full.t_kin - 1.0);
+            errs.push(r.temperature / t_kin - 1.0);
             sig.push(r.temperature_err.unwrap_or(f64::NAN) / r.temperature);
         }
         if errs.len() < 2 {

@@ -244,6 +244,11 @@ pub fn frozen_run_incremental(
     let fit_ids = str_col(&fits, "settings_id")?;
     let profiles = run_rows(store, super::bin::TABLE, run)?;
     let p_keys = str_col(&profiles, "key")?;
+    // The profile columns used below, converted once.
+    let p_cols: Vec<(&str, Vec<f64>)> = ["z_lo", "z_hi", "nu", "t_min", "t_kin", "t_kin_err"]
+        .into_iter()
+        .map(|c| Ok((c, f64_col(&profiles, c)?)))
+        .collect::<Result<_>>()?;
     let eos = Eos::with_model(s.model);
     let crit = Critical::new(&eos, entry.mu, s.nu_th)
         .map_err(|e| StageError::setting("nu-th", e.to_string()))?;
@@ -277,7 +282,11 @@ pub fn frozen_run_incremental(
             ));
         }
         let pick = |name: &str| -> Result<Vec<f64>> {
-            let all = f64_col(&profiles, name)?;
+            let all = &p_cols
+                .iter()
+                .find(|c| c.0 == name)
+                .expect("a listed column")
+                .1;
             Ok(rows.iter().map(|&j| all[j]).collect())
         };
         let (z_lo, z_hi, nu) = (pick("z_lo")?, pick("z_hi")?, pick("nu")?);

@@ -7,65 +7,9 @@ use std::path::Path;
 
 use super::common::{frostbed, frostbed_json};
 
-const BASE: &str = r#"
-name = "tiny"
-seed = 1
+const BASE: &str = include_str!("../data/tiny-pipeline/base.toml");
 
-[system]
-n = 200
-mu = 10
-
-[boundary]
-sides = "periodic"
-
-[initial]
-placement = "lattice"
-temperature = 1.0
-
-[thermostat]
-temperature = 1.0
-interval = 5.0
-
-[run]
-equilibration = 100.0
-production = 400.0
-sample_interval = 2.0
-checkpoint_interval = 100.0
-"#;
-
-const PIPELINE: &str = r#"
-name = "tiny"
-base = "base.toml"
-
-[[set]]
-label = "a"
-n = 200
-mu = 10
-mass = 1e-8
-gravity = 9.81
-diameter = 2e-4
-
-[[set]]
-label = "b"
-n = 200
-mu = 10
-mass = 4e-8
-gravity = 9.81
-diameter = 2e-4
-
-[sweep]
-t_over_tc = [0.6, 0.75, 0.9, 1.3]
-seeds = [3]
-
-[bin]
-blocks = 8
-
-[fit]
-interface_exclusion = 3.0
-
-[frozen]
-window = 20.0
-"#;
+const PIPELINE: &str = include_str!("../data/tiny-pipeline/tiny.toml");
 
 fn counts(j: &serde_json::Value) -> std::collections::BTreeMap<String, (u64, u64)> {
     j["stages"]
