@@ -5,6 +5,9 @@
 //! - `... -- N T_OVER_TC` one case (mu = 40).
 use frostbed::sim::bench::{format_table, run_bench, BenchCase, BenchConfig};
 
+#[global_allocator]
+static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg = match args.as_slice() {

@@ -14,6 +14,7 @@
 //! - [`report`]: the HTML report of the stage tables with SVG figures (plotters);
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
 //! - [`pipeline`]: pipeline files (scenes × stage settings) for `frostbed run`;
+//! - [`hugepages`]: the binary's global allocator (2 MiB pages for the engine's large arrays);
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
 //!
 //! The physics core (`eos`, `profile`, `theory`, `sim`) and `analysis` have no storage or CLI dependencies.
@@ -24,6 +25,7 @@
 
 pub mod analysis;
 pub mod eos;
+pub mod hugepages;
 pub mod pipeline;
 pub mod profile;
 pub mod report;

@@ -4,6 +4,10 @@ use clap::Parser;
 
 mod cli;
 
+/// Large buffers on transparent huge pages (see `frostbed::hugepages`).
+#[global_allocator]
+static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
+
 fn main() {
     let parsed = cli::Cli::parse();
     if let Err(err) = cli::run(parsed) {

@@ -147,7 +147,14 @@ pub(crate) struct Setup {
     pub tc: f64,
     pub beta: Option<f64>,
     pub kick: Option<(f64, f64)>,
+    /// Prefetch the next event's data (large beds only, see [`PREFETCH_MIN_N`]).
+    pub prefetch: bool,
 }
+
+/// From this many disks on, the engine's arrays (~160 B per disk) outgrow a 2 MiB L2
+/// cache and each event prefetches the likely next event's disk, bookkeeping, tree path
+/// and cells. Below it the hint would only cost time.
+pub const PREFETCH_MIN_N: usize = 16_384;
 
 impl Setup {
     pub fn new(p: &SimParams) -> Self {
@@ -166,6 +173,7 @@ impl Setup {
             tc: p.tc,
             beta: p.beta,
             kick: p.driving,
+            prefetch: p.n >= PREFETCH_MIN_N,
         }
     }
 }
@@ -380,7 +388,7 @@ impl Core {
         m.partner = partner;
         m.pcount = pcount;
         m.kind = kind;
-        self.tree.update(i, te);
+        self.tree.update(i, te, self.grid.hint(col, row));
     }
 
     /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
@@ -550,6 +558,17 @@ impl Core {
     #[inline]
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
+        // The next event is almost surely the runner-up's: start loading its state now,
+        // so that the cache misses overlap with this event's work (large N).
+        if self.s.prefetch {
+            let (r, cell) = self.tree.second_guess(6);
+            prefetch(&self.disks[r]);
+            prefetch(&self.meta[r]);
+            self.grid.prefetch_block(cell, self.s.periodic);
+            for up in 0..7 {
+                prefetch(self.tree.path_node(r, up));
+            }
+        }
         self.t = t;
         let ev = self.meta[i];
         self.counters.events += 1;
@@ -703,4 +722,18 @@ impl Core {
         }
         worst
     }
+}
+
+/// Ask the CPU to start loading the cache line of `r` (a hint: no effect on results).
+#[inline(always)]
+pub(crate) fn prefetch<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and changes no memory; `r` is a live reference.
+    #[allow(unsafe_code)]
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>((r as *const T).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
 }

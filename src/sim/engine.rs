@@ -593,3 +593,36 @@ impl Engine {
             + 4 * (c.ids.capacity() + c.slot.capacity())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::observer::NullObserver;
+
+    /// The large-bed prefetch hints change no result: the same bed with and without them
+    /// ends in bitwise the same state after the same events.
+    #[test]
+    fn prefetching_changes_no_result() {
+        let text = "seed = 7\n[system]\nn = 20000\nmu = 40\n[boundary]\nsides = \"periodic\"\n\
+                    [initial]\nplacement = \"lattice\"\ntemperature = 2.7\n\
+                    [run]\nequilibration = 0.0\nproduction = 1.0\nsample_interval = 1.0\n\
+                    [record]\nsnapshots = false\n";
+        let scene = Scene::from_toml(text).expect("scene");
+        let mut with = Engine::new(&scene).expect("engine");
+        assert!(with.core.s.prefetch, "N = 20000 is a large bed");
+        let mut without = Engine::new(&scene).expect("engine");
+        without.core.s.prefetch = false;
+        with.run_until(0.5, &mut NullObserver).expect("runs");
+        without.run_until(0.5, &mut NullObserver).expect("runs");
+        assert!(with.counters().collisions > 100_000);
+        assert_eq!(with.counters().events, without.counters().events);
+        let bits = |e: &Engine| -> Vec<u64> {
+            e.state_now()
+                .iter()
+                .flat_map(|s| [s.0, s.1, s.2, s.3])
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert_eq!(bits(&with), bits(&without));
+    }
+}

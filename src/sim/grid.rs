@@ -163,6 +163,42 @@ impl Grid {
         k
     }
 
+    /// A disk's cell as one number (for the event tree's prefetch hint; see [`Self::prefetch_block`]).
+    #[inline(always)]
+    pub fn hint(&self, col: u32, row: u32) -> u32 {
+        col * (self.nrows + 1) + row
+    }
+
+    /// Start loading the cells of the 3 x 3 block around the cell named by `hint` (a
+    /// hint only: no effect on results).
+    #[inline(always)]
+    pub fn prefetch_block(&self, hint: u32, periodic: bool) {
+        let (col, row) = (hint / (self.nrows + 1), hint % (self.nrows + 1));
+        if col >= self.ncols || row >= self.nrows {
+            return;
+        }
+        let r0 = row.saturating_sub(1);
+        let r1 = (row + 1).min(self.nrows - 1);
+        let left = if col > 0 {
+            col - 1
+        } else if periodic {
+            self.ncols - 1
+        } else {
+            col
+        };
+        let right = if col + 1 < self.ncols {
+            col + 1
+        } else if periodic {
+            0
+        } else {
+            col
+        };
+        for c in [left, col, right] {
+            super::dynamics::prefetch(&self.cells[self.index(c, r0)]);
+            super::dynamics::prefetch(&self.cells[self.index(c, r1)]);
+        }
+    }
+
     /// The sky's disks if a disk in row `row` can touch them (top grid row or sky), else
     /// an empty slice.
     #[inline(always)]

@@ -13,6 +13,8 @@
 struct Node {
     t: f64,
     i: u32,
+    /// A hint the owner stores with its event (the engine: its cell), carried up with it.
+    hint: u32,
 }
 
 /// Tournament tree of particle event times.
@@ -30,7 +32,8 @@ impl EventTree {
         let nodes = vec![
             Node {
                 t: f64::INFINITY,
-                i: 0
+                i: 0,
+                hint: 0,
             };
             2 * leaves
         ];
@@ -52,6 +55,7 @@ impl EventTree {
         Node {
             t: if right { b.t } else { a.t },
             i: if right { b.i } else { a.i },
+            hint: if right { b.hint } else { a.hint },
         }
     }
 
@@ -62,11 +66,40 @@ impl EventTree {
         (n.t, n.i as usize)
     }
 
-    /// Set particle `i`'s event time to `t` and restore the tournament, `O(log N)`.
+    /// A cheap guess of the particle with the second-earliest event: the earliest of the
+    /// winner's siblings in the top `levels` levels of the tournament. The true runner-up
+    /// lies in the sibling subtree at depth `d` with probability `2^-d`, so the guess is
+    /// right with probability about `1 - 2^-levels` (in the engine, it names the next
+    /// event to prefetch; a wrong guess costs nothing but the hint).
     #[inline]
-    pub fn update(&mut self, i: usize, t: f64) {
+    pub fn second_guess(&self, levels: u32) -> (usize, u32) {
+        let depth = self.leaves.trailing_zeros();
+        let leaf = self.leaves + self.nodes[1].i as usize;
+        let mut best = Node {
+            t: f64::INFINITY,
+            ..self.nodes[1]
+        };
+        for d in 1..=levels.min(depth) {
+            // The winner's ancestor at depth d, and its sibling.
+            let k = leaf >> (depth - d);
+            best = Self::pick(best, self.nodes[k ^ 1]);
+        }
+        (best.i as usize, best.hint)
+    }
+
+    /// The node of particle `i`'s path at `up` levels above its leaf (to prefetch).
+    #[inline(always)]
+    pub fn path_node(&self, i: usize, up: u32) -> &impl Sized {
+        &self.nodes[(self.leaves + i) >> up]
+    }
+
+    /// Set particle `i`'s event time to `t` (with its `hint`) and restore the tournament,
+    /// `O(log N)`.
+    #[inline]
+    pub fn update(&mut self, i: usize, t: f64, hint: u32) {
         let mut k = self.leaves + i;
         self.nodes[k].t = t;
+        self.nodes[k].hint = hint;
         while k > 1 {
             let parent = k >> 1;
             let left = parent << 1;
@@ -98,14 +131,14 @@ mod tests {
         let mut tree = EventTree::new(n);
         let mut times: Vec<f64> = (0..n).map(|k| (k as f64 * 7.3) % 11.0).collect();
         for (k, &t) in times.iter().enumerate() {
-            tree.update(k, t);
+            tree.update(k, t, 0);
         }
         let mut rng = Rng::new(3, 0);
         for _ in 0..10_000 {
             let i = (rng.next_u64() % n as u64) as usize;
             let t = rng.uniform() * 100.0;
             times[i] = t;
-            tree.update(i, t);
+            tree.update(i, t, 0);
             let (tm, im) = tree.min();
             let best = times
                 .iter()
@@ -116,6 +149,12 @@ mod tests {
                 );
             assert_eq!(tm.to_bits(), best.0.to_bits());
             assert_eq!(im, best.1);
+            // The runner-up: the earliest of the others (ties to the lower index).
+            let second = times.iter().enumerate().filter(|&(k, _)| k != im).fold(
+                (f64::INFINITY, 0),
+                |acc, (k, &t)| if t < acc.0 { (t, k) } else { acc },
+            );
+            assert_eq!(times[tree.second_guess(64).0].to_bits(), second.0.to_bits());
         }
     }
 }
