@@ -13,6 +13,7 @@ pub mod bench_store;
 pub mod eos;
 pub mod output;
 pub mod profile;
+pub mod progress;
 pub mod query;
 pub mod report;
 pub mod run;

@@ -12,8 +12,11 @@
 //! - Every finished step is durable, so after Ctrl-C or a crash the next `run` continues.
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -23,6 +26,7 @@ use frostbed::store::{RunEntry, RunStatus, Scales, Store};
 use serde_json::{json, Value};
 
 use super::output::{emit, Format, Table};
+use super::progress::{self, Mode, Progress};
 use super::store_args::StoreArgs;
 
 /// Run a pipeline.
@@ -146,12 +150,23 @@ fn plan(store: &Store, scenes: &[PlannedScene]) -> Result<Vec<(SimAction, String
     Ok(out)
 }
 
+/// What a simulation child says on stderr: a progress report, or any other line.
+enum ChildMsg {
+    /// `(t, t_end)` in `sqrt(D/g)`.
+    At(f64, f64),
+    Line(String),
+}
+
+/// Start `frostbed simulate` for one scene (or `--resume`), its stderr read line by line
+/// into `tx` as `(slot, message)`.
 fn spawn(
     exe: &Path,
     store: &Store,
     scene_file: Option<&Path>,
     run: &str,
     set: &str,
+    slot: usize,
+    tx: &mpsc::Sender<(usize, ChildMsg)>,
 ) -> Result<Child> {
     let mut c = Command::new(exe);
     c.arg("simulate");
@@ -163,9 +178,24 @@ fn spawn(
             c.args(["--resume", run]);
         }
     }
-    c.arg("--quiet").arg("--store").arg(store.root());
-    c.stdout(std::process::Stdio::null());
-    c.spawn().context("starting `frostbed simulate`")
+    c.arg("--progress-lines").arg("--store").arg(store.root());
+    c.stdout(Stdio::null()).stderr(Stdio::piped());
+    let mut child = c.spawn().context("starting `frostbed simulate`")?;
+    if let Some(err) = child.stderr.take() {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                let msg = match progress::parse_report(&line) {
+                    Some((t, t_end)) => ChildMsg::At(t, t_end),
+                    None => ChildMsg::Line(line),
+                };
+                if tx.send((slot, msg)).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    Ok(child)
 }
 
 /// Run `run`.
@@ -246,12 +276,25 @@ pub fn run(a: RunArgs) -> Result<()> {
         })
         .collect();
     let n_sims = todo.len();
-    let mut running: Vec<(usize, Child)> = Vec::new();
-    let mut queue = todo.into_iter();
+    let mut prog = Progress::new(Mode::from_env());
+    prog.begin(1, "simulate", n_sims, "scenes");
+    // Each scene's share of the stage: N (t_eq + t_prod).
+    let weight: Vec<f64> = todo
+        .iter()
+        .map(|&(i, _)| {
+            let sc = &scenes[i].scene;
+            (sc.system.n as f64 * (sc.run.equilibration + sc.run.production)).max(1e-300)
+        })
+        .collect();
+    let w_total: f64 = weight.iter().sum();
+    let mut frac = vec![0.0f64; n_sims];
+    let (tx, rx) = mpsc::channel::<(usize, ChildMsg)>();
+    let mut running: Vec<(usize, usize, Child)> = Vec::new();
+    let mut queue = todo.into_iter().enumerate();
     let mut finished = 0;
     loop {
         while running.len() < jobs {
-            let Some((i, fresh)) = queue.next() else {
+            let Some((slot, (i, fresh))) = queue.next() else {
                 break;
             };
             let s = &scenes[i];
@@ -260,32 +303,67 @@ pub fn run(a: RunArgs) -> Result<()> {
             if fresh {
                 frostbed::store::atomic::write_atomic(&file, s.text.as_bytes())?;
             }
-            eprintln!(
-                "run: [1/6 simulate {}/{n_sims}] {id}",
-                finished + running.len() + 1
-            );
-            running.push((
-                i,
-                spawn(&exe, &store, fresh.then_some(file.as_path()), id, &s.set)?,
-            ));
+            prog.starting(slot + 1, id);
+            let child = spawn(
+                &exe,
+                &store,
+                fresh.then_some(file.as_path()),
+                id,
+                &s.set,
+                slot,
+                &tx,
+            )?;
+            running.push((slot, i, child));
         }
         if running.is_empty() {
             break;
         }
-        // Wait for the first child to finish.
-        let (i, mut child) = running.remove(0);
-        let status = child.wait()?;
-        if !status.success() {
-            for (_, mut c) in running {
+        // Progress reports and other lines from the children, then who has finished.
+        let mut failure = None;
+        if let Ok(first) = rx.recv_timeout(Duration::from_millis(100)) {
+            for (slot, msg) in std::iter::once(first).chain(rx.try_iter()) {
+                match msg {
+                    ChildMsg::At(t, t_end) => frac[slot] = (t / t_end).clamp(0.0, 1.0),
+                    ChildMsg::Line(l) => prog.note(&l),
+                }
+            }
+        }
+        let mut k = 0;
+        while k < running.len() {
+            match running[k].2.try_wait()? {
+                Some(status) => {
+                    let (slot, i, _) = running.remove(k);
+                    if !status.success() {
+                        failure = Some((i, status));
+                        break;
+                    }
+                    frac[slot] = 1.0;
+                    finished += 1;
+                }
+                None => k += 1,
+            }
+        }
+        if let Some((i, status)) = failure {
+            for (_, _, mut c) in running {
                 let _ = c.kill();
             }
+            // The failed child's last words (its error) before ours.
+            std::thread::sleep(Duration::from_millis(200));
+            for (_, msg) in rx.try_iter() {
+                if let ChildMsg::Line(l) = msg {
+                    prog.note(&l);
+                }
+            }
+            prog.finish();
             bail!(
                 "simulation of {} failed ({status}); its checkpoint is kept, run again to resume",
                 actions[i].1
             );
         }
-        finished += 1;
+        let done: f64 = frac.iter().zip(&weight).map(|(f, w)| f * w).sum();
+        prog.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
     }
+    prog.fraction(n_sims, 1.0);
     counts.insert("simulate", (n_sims, actions.len() - n_sims));
     let mut linked = 0;
     for ((act, id), s) in actions.iter().zip(&scenes) {
@@ -321,6 +399,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (mut b_done, mut b_skip) = (0, 0);
     let mut profile_keys = Vec::new();
     let n_runs = runs.len();
+    prog.begin(2, "bin", n_runs, "runs");
     for (i, e) in runs.iter().enumerate() {
         let key = stages::bin::key_for(e, &p.bin);
         let path = store
@@ -329,44 +408,41 @@ pub fn run(a: RunArgs) -> Result<()> {
         if path.exists() {
             b_skip += 1;
         } else {
-            eprintln!("run: [2/6 bin {}/{n_runs}] {}", i + 1, e.run);
+            prog.starting(i + 1, &e.run);
             stages::bin::bin_run(&store, e, &p.bin)?;
             b_done += 1;
         }
+        prog.item(i + 1, None);
         profile_keys.push(key);
     }
     counts.insert("bin", (b_done, b_skip));
     let (mut f_done, mut f_skip) = (0, 0);
     let mut fit_keys = Vec::new();
     let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
+    prog.begin(3, "fit", n_runs, "runs");
     for (i, (e, pk)) in runs.iter().zip(&profile_keys).enumerate() {
         let (rows, skipped) =
             match stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true) {
                 Ok(x) => x,
                 Err(err) => {
                     // One run's failure must not stop the study: report it and go on.
-                    eprintln!("warning: {err}");
+                    prog.note(&format!("warning: {err}"));
                     *failed.entry("fit").or_default() += 1;
                     fit_keys.push(None);
+                    prog.item(i + 1, None);
                     continue;
                 }
             };
-        if !rows.is_empty() {
-            eprintln!(
-                "run: [3/6 fit {}/{n_runs}] {} ({} model(s))",
-                i + 1,
-                e.run,
-                rows.len()
-            );
-        }
+        let what = format!("{} ({} model(s))", e.run, rows.len());
+        prog.item(i + 1, (!rows.is_empty()).then_some(what.as_str()));
         for r in &rows {
             if !r.result.converged {
-                eprintln!(
+                prog.note(&format!(
                     "warning: run {}: the {} fit did not converge: {}",
                     r.run,
                     r.result.eos_model.name(),
                     r.result.status
-                );
+                ));
             }
         }
         f_done += rows.len();
@@ -379,13 +455,15 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     counts.insert("fit", (f_done, f_skip));
     let (mut z_done, mut z_skip) = (0, 0);
+    prog.begin(4, "frozen", n_runs, "runs");
     for (i, (e, fk)) in runs.iter().zip(&fit_keys).enumerate() {
-        let Some(fk) = fk else { continue };
+        let Some(fk) = fk else {
+            prog.item(i + 1, None);
+            continue;
+        };
         let (rows, skipped) =
             stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true)?;
-        if !rows.is_empty() {
-            eprintln!("run: [4/6 frozen {}/{n_runs}] {}", i + 1, e.run);
-        }
+        prog.item(i + 1, (!rows.is_empty()).then_some(e.run.as_str()));
         z_done += rows.len();
         z_skip += skipped;
     }
@@ -396,16 +474,19 @@ pub fn run(a: RunArgs) -> Result<()> {
     let frozen_id = stages::frozen::frozen_settings_id(&fit_id, &p.frozen);
     let (mut r_done, mut r_skip) = (0, 0);
     let mut regressions = Vec::new();
-    for label in &labels {
+    prog.begin(5, "regress", labels.len(), "sets");
+    for (i, label) in labels.iter().enumerate() {
         let (now, stored) = stages::regress::staleness(&store, label, &frozen_id)?;
         if now.is_none() {
+            prog.item(i + 1, None);
             continue;
         }
         if now == stored {
             r_skip += 1;
+            prog.item(i + 1, None);
             continue;
         }
-        eprintln!("run: [5/6 regress] {label}");
+        prog.starting(i + 1, label);
         let rs = stages::regress::regress(
             &store,
             &Selection {
@@ -415,6 +496,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         )?;
         regressions.extend(rs.into_iter().filter(|r| r.settings_id == frozen_id));
         r_done += 1;
+        prog.item(i + 1, None);
     }
     counts.insert("regress", (r_done, r_skip));
     // 3. The report, when its inputs changed.
@@ -425,22 +507,28 @@ pub fn run(a: RunArgs) -> Result<()> {
         let index = a.report_dir.join("index.html");
         let fresh =
             index.exists() && std::fs::read_to_string(&stamp_file).is_ok_and(|s| s.trim() == stamp);
+        prog.begin(6, "report", 1, "pages");
         if fresh {
             counts.insert("report", (0, 1));
         } else {
-            eprintln!("run: [6/6 report] {}", index.display());
+            prog.starting(1, &index.display().to_string());
             let opts = frostbed::report::ReportOptions {
                 settings: shown,
                 ..Default::default()
             };
             let r = frostbed::report::write_report(&store, &a.report_dir, &opts)?;
             for n in &r.notes {
-                eprintln!("report: {n}");
+                prog.note(&format!("report: {n}"));
             }
             frostbed::store::atomic::write_atomic(&stamp_file, stamp.as_bytes())?;
             counts.insert("report", (1, 0));
         }
+        prog.item(1, None);
+    } else {
+        prog.begin(6, "report (off)", 0, "pages");
+        prog.item(0, None);
     }
+    prog.finish();
     let work: usize = counts.values().map(|c| c.0).sum();
     let mut ct = Table::new(&["stage", "computed", "up_to_date", "failed"]);
     for (k, (d, s)) in &counts {

@@ -43,6 +43,10 @@ pub struct SimulateCmd {
     /// No progress line on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Progress as machine-readable lines on stderr, `frostbed-progress T T_END` (times in
+    /// sqrt(D/g)), instead of the progress bar (`frostbed run` reads them).
+    #[arg(long, conflicts_with = "quiet")]
+    pub progress_lines: bool,
     #[command(flatten)]
     pub store: StoreArgs,
 }
@@ -179,7 +183,14 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             (run, engine)
         }
     };
-    simulate(&store, &run, engine, cmd.quiet)?;
+    let show = if cmd.quiet {
+        Show::Quiet
+    } else if cmd.progress_lines {
+        Show::Lines
+    } else {
+        Show::Bar
+    };
+    simulate(&store, &run, engine, show)?;
     let e = store.complete_run(&run)?;
     eprintln!(
         "run {run}: {} snapshots, {} rows, content hash {}",
@@ -247,7 +258,7 @@ struct Sink<'a> {
     snaps: Option<SnapshotWriter>,
     summary: TableWriter,
     ids: Vec<i64>,
-    quiet: bool,
+    show: Show,
     started: Instant,
     events0: u64,
     t0: f64,
@@ -299,8 +310,13 @@ impl Observer for Sink<'_> {
     }
 
     fn progress(&mut self, p: &Progress) -> Result<(), SinkError> {
-        if self.quiet {
-            return Ok(());
+        match self.show {
+            Show::Quiet => return Ok(()),
+            Show::Lines => {
+                eprintln!("{} {} {}", super::progress::REPORT_PREFIX, p.t, p.t_end);
+                return Ok(());
+            }
+            Show::Bar => {}
         }
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
         let rate = (p.events - self.events0) as f64 / wall;
@@ -325,7 +341,15 @@ impl Observer for Sink<'_> {
     }
 }
 
-fn simulate(store: &Store, run: &str, mut engine: Engine, quiet: bool) -> Result<()> {
+/// How `simulate` shows its progress on stderr.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Show {
+    Bar,
+    Lines,
+    Quiet,
+}
+
+fn simulate(store: &Store, run: &str, mut engine: Engine, show: Show) -> Result<()> {
     let p = engine.params().clone();
     // Only checkpoints commit, so a file never becomes visible between them.
     let opts = WriterOptions {
@@ -345,7 +369,7 @@ fn simulate(store: &Store, run: &str, mut engine: Engine, quiet: bool) -> Result
         snaps,
         summary,
         ids: Vec::new(),
-        quiet,
+        show,
         started: Instant::now(),
         events0: engine.counters().events,
         t0: engine.time(),
@@ -353,7 +377,7 @@ fn simulate(store: &Store, run: &str, mut engine: Engine, quiet: bool) -> Result
     engine
         .run(&mut sink)
         .map_err(|e| anyhow::anyhow!("simulation of run {run}: {e}"))?;
-    if !quiet {
+    if show == Show::Bar {
         eprintln!();
     }
     if let Some(w) = sink.snaps.take() {

@@ -242,3 +242,93 @@ fn pipeline_errors_name_the_line_or_key() {
     assert!(!st.join("runs").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// On a terminal (forced here with `FROSTBED_PROGRESS=bar`) one status line covers every
+/// stage and the whole pipeline, and the simulation stage moves with the children's
+/// simulated time (`frostbed simulate --progress-lines`), not only when a scene ends.
+#[test]
+fn progress_bar_covers_the_pipeline_and_each_stage() {
+    let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // One scene long enough for several progress reports (one per 2^20 events).
+    write(
+        &dir,
+        "base.toml",
+        &BASE.replace("production = 400.0", "production = 2000.0"),
+    );
+    let one_set = PIPELINE
+        .split("[[set]]")
+        .take(2)
+        .collect::<Vec<_>>()
+        .join("[[set]]")
+        + &PIPELINE[PIPELINE.find("[sweep]").unwrap()..];
+    let pipe = write(
+        &dir,
+        "one.toml",
+        &one_set.replace("t_over_tc = [0.6, 0.75, 0.9, 1.3]", "t_over_tc = [0.9]"),
+    );
+    let store = dir.join("store");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_frostbed"))
+        .args([
+            "run",
+            &pipe,
+            "--store",
+            store.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .arg("--report-dir")
+        .arg(dir.join("report"))
+        .env("FROSTBED_PROGRESS", "bar")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    let frames: Vec<&str> = err
+        .split(['\r', '\n'])
+        .map(|f| f.trim_start_matches("\x1b[2K"))
+        .filter(|f| !f.is_empty())
+        .collect();
+    let percent = |f: &str| -> f64 {
+        let after = &f[f.find(']').unwrap() + 1..];
+        let p = after.split('%').next().unwrap();
+        p.split_whitespace().last().unwrap().parse().unwrap()
+    };
+    // The simulation stage passes through intermediate fractions.
+    let sim: Vec<f64> = frames
+        .iter()
+        .filter(|f| f.starts_with("[1/6 simulate]"))
+        .map(|f| percent(f))
+        .collect();
+    assert!(
+        sim.iter().any(|&p| p > 0.0 && p < 100.0),
+        "no intermediate simulation progress in {sim:?}"
+    );
+    assert!(sim.windows(2).all(|w| w[1] >= w[0]), "{sim:?}");
+    for stage in [
+        "[2/6 bin]",
+        "[3/6 fit]",
+        "[4/6 frozen]",
+        "[5/6 regress]",
+        "[6/6 report]",
+    ] {
+        assert!(
+            frames.iter().any(|f| f.starts_with(stage)),
+            "{stage} missing"
+        );
+    }
+    let last = frames.iter().rev().find(|f| f.starts_with('[')).unwrap();
+    assert!(last.ends_with("| pipeline ########## 100%"), "{last}");
+    // The child's own report line is passed through on a line of its own.
+    assert!(
+        err.lines()
+            .any(|l| l.contains("snapshots, ") && l.contains("rows, content hash")),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
