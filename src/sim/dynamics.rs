@@ -299,8 +299,14 @@ impl Core {
             }
         }
         // Pairs in the 3 x 3 block of cells (and the sky near the top).
-        let k = grid.gather(col, row, s.periodic, &mut self.scratch.cand);
-        let cand = self.scratch.cand;
+        let Scratch {
+            cand,
+            hit_j,
+            hit_b,
+            hit_c,
+            hit_d,
+        } = &mut *self.scratch;
+        let k = grid.gather(col, row, s.periodic, cand);
         let disks = &self.disks;
         let (periodic, l, half_l) = (s.periodic, s.l, s.half_l);
         let scan = |j: u32, best: &mut f64, partner: &mut u32| {
@@ -329,13 +335,6 @@ impl Core {
         // approach and will touch (compacting those into a short list), then the square
         // root and division for those alone. Whether a pair hits is unpredictable, so this
         // avoids most branch mispredictions without paying a root for every candidate.
-        let Scratch {
-            cand: _,
-            hit_j,
-            hit_b,
-            hit_c,
-            hit_d,
-        } = &mut *self.scratch;
         let mut nh = 0usize;
         for &j in &cand[..k] {
             let dj = &disks[j as usize];
@@ -558,11 +557,22 @@ impl Core {
     #[inline]
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
+        let ev = self.meta[i];
+        if self.s.prefetch && ev.kind == EventKind::Pair {
+            // The partner's counter decides whether the event is stale: ask for it first.
+            prefetch(&self.meta[ev.partner as usize]);
+            prefetch(&self.disks[ev.partner as usize]);
+        }
         // The next event is almost surely the runner-up's: start loading its state now,
         // so that the cache misses overlap with this event's work (large N).
         if self.s.prefetch {
             let (r, cell) = self.tree.second_guess(6);
+            // Its own disk, and the neighbours in its own cell column: stored next to it
+            // (cell order, column-major, re-sorted at every synchronisation).
+            let n = self.disks.len();
+            prefetch(&self.disks[r.saturating_sub(2)]);
             prefetch(&self.disks[r]);
+            prefetch(&self.disks[(r + 2).min(n - 1)]);
             prefetch(&self.meta[r]);
             self.grid.prefetch_block(cell, self.s.periodic);
             for up in 0..7 {
@@ -570,7 +580,6 @@ impl Core {
             }
         }
         self.t = t;
-        let ev = self.meta[i];
         self.counters.events += 1;
         let mut info = EventInfo {
             t,
@@ -586,6 +595,12 @@ impl Core {
                     info.kind = EventKind::Stale;
                     self.predict(i);
                 } else {
+                    if self.s.prefetch {
+                        // The partner is predicted after this disk: ask for its cells now.
+                        let mj = &self.meta[j];
+                        let hint = self.grid.hint(mj.col, mj.row);
+                        self.grid.prefetch_block(hint, self.s.periodic);
+                    }
                     if self.pair_collision(i, j, t) {
                         self.counters.collisions += 1;
                     }

@@ -166,16 +166,36 @@ impl Grid {
     /// A disk's cell as one number (for the event tree's prefetch hint; see [`Self::prefetch_block`]).
     #[inline(always)]
     pub fn hint(&self, col: u32, row: u32) -> u32 {
-        col * (self.nrows + 1) + row
+        // Row in the low bits, so decoding is a shift and a mask (no division per event).
+        // A grid too large for 32 bits only gets useless hints, never wrong results.
+        col.wrapping_shl(self.row_bits()) | row
+    }
+
+    #[inline(always)]
+    fn row_bits(&self) -> u32 {
+        (self.nrows + 1).next_power_of_two().trailing_zeros()
     }
 
     /// Start loading the cells of the 3 x 3 block around the cell named by `hint` (a
     /// hint only: no effect on results).
     #[inline(always)]
     pub fn prefetch_block(&self, hint: u32, periodic: bool) {
-        let (col, row) = (hint / (self.nrows + 1), hint % (self.nrows + 1));
+        if let Some((cols, r0, r1)) = self.block(hint, periodic) {
+            for c in cols {
+                super::dynamics::prefetch(&self.cells[self.index(c, r0)]);
+                super::dynamics::prefetch(&self.cells[self.index(c, r1)]);
+            }
+        }
+    }
+
+    /// The columns and the row range of the 3 x 3 block around a hint's cell (columns may
+    /// repeat at a wall); `None` for the sky or an invalid hint.
+    #[inline(always)]
+    fn block(&self, hint: u32, periodic: bool) -> Option<([u32; 3], u32, u32)> {
+        let bits = self.row_bits();
+        let (col, row) = (hint >> bits, hint & ((1 << bits) - 1));
         if col >= self.ncols || row >= self.nrows {
-            return;
+            return None;
         }
         let r0 = row.saturating_sub(1);
         let r1 = (row + 1).min(self.nrows - 1);
@@ -193,10 +213,7 @@ impl Grid {
         } else {
             col
         };
-        for c in [left, col, right] {
-            super::dynamics::prefetch(&self.cells[self.index(c, r0)]);
-            super::dynamics::prefetch(&self.cells[self.index(c, r1)]);
-        }
+        Some(([left, col, right], r0, r1))
     }
 
     /// The sky's disks if a disk in row `row` can touch them (top grid row or sky), else
