@@ -88,7 +88,7 @@ pub const CHECKPOINT_FORMAT: u32 = 1;
 /// "Never collided" time for the TC model (finite so checkpoints stay valid JSON).
 const LONG_AGO: f64 = -1e300;
 
-const PROGRESS_MASK: u64 = (1 << 20) - 1;
+const PROGRESS_MASK: u64 = (1 << 18) - 1;
 
 /// The event-driven MD engine.
 #[derive(Debug, Clone)]

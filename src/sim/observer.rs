@@ -69,7 +69,7 @@ pub struct Summary {
     pub temperature: f64,
 }
 
-/// Progress report, delivered every 2^20 events.
+/// Progress report, delivered every 2^18 events (about 0.1 s of engine time).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
     /// Simulated time (`sqrt(D/g)`).
@@ -92,7 +92,7 @@ pub trait Observer {
     fn summary(&mut self, _s: &Summary) -> Result<(), SinkError> {
         Ok(())
     }
-    /// Progress, every 2^20 events.
+    /// Progress, every 2^18 events.
     fn progress(&mut self, _p: &Progress) -> Result<(), SinkError> {
         Ok(())
     }

@@ -251,7 +251,7 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
     let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    // One scene long enough for several progress reports (one per 2^20 events).
+    // One scene long enough for several progress reports (one per 2^18 events).
     write(
         &dir,
         "base.toml",
