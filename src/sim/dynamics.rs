@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use super::grid::{Grid, BLOCK};
 use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
+use super::prefetch::prefetch;
 use super::rng::Rng;
 use super::scene::{Sides, SimParams};
 use super::tree::EventTree;
@@ -563,21 +564,8 @@ impl Core {
             prefetch(&self.meta[ev.partner as usize]);
             prefetch(&self.disks[ev.partner as usize]);
         }
-        // The next event is almost surely the runner-up's: start loading its state now,
-        // so that the cache misses overlap with this event's work (large N).
         if self.s.prefetch {
-            let (r, cell) = self.tree.second_guess(6);
-            // Its own disk, and the neighbours in its own cell column: stored next to it
-            // (cell order, column-major, re-sorted at every synchronisation).
-            let n = self.disks.len();
-            prefetch(&self.disks[r.saturating_sub(2)]);
-            prefetch(&self.disks[r]);
-            prefetch(&self.disks[(r + 2).min(n - 1)]);
-            prefetch(&self.meta[r]);
-            self.grid.prefetch_block(cell, self.s.periodic);
-            for up in 0..7 {
-                prefetch(self.tree.path_node(r, up));
-            }
+            self.prefetch_runner_up();
         }
         self.t = t;
         self.counters.events += 1;
@@ -737,18 +725,4 @@ impl Core {
         }
         worst
     }
-}
-
-/// Ask the CPU to start loading the cache line of `r` (a hint: no effect on results).
-#[inline(always)]
-pub(crate) fn prefetch<T>(r: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults and changes no memory; `r` is a live reference.
-    #[allow(unsafe_code)]
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>((r as *const T).cast());
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = r;
 }

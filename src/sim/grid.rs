@@ -182,8 +182,8 @@ impl Grid {
     pub fn prefetch_block(&self, hint: u32, periodic: bool) {
         if let Some((cols, r0, r1)) = self.block(hint, periodic) {
             for c in cols {
-                super::dynamics::prefetch(&self.cells[self.index(c, r0)]);
-                super::dynamics::prefetch(&self.cells[self.index(c, r1)]);
+                super::prefetch::prefetch(&self.cells[self.index(c, r0)]);
+                super::prefetch::prefetch(&self.cells[self.index(c, r1)]);
             }
         }
     }

@@ -15,7 +15,8 @@
 //! - [`observer`]: the [`Observer`] trait through which all output leaves the engine;
 //! - [`mod@bench`]: the collisions-per-second benchmark;
 //! - internal: `kernels` (free flight, stable roots, collision rules), `dynamics`
-//!   (prediction and processing), `tree` (event queue), `grid` (cell lists), `init`, `rng`.
+//!   (prediction and processing), `tree` (event queue), `grid` (cell lists), `prefetch` (cache hints for large beds),
+//!   `init`, `rng`.
 //!
 //! The engine has no storage or CLI dependencies and never touches files.
 //!
@@ -33,6 +34,7 @@ mod grid;
 mod init;
 pub mod kernels;
 pub mod observer;
+mod prefetch;
 pub mod rng;
 pub mod scene;
 mod tree;
