@@ -38,6 +38,8 @@ pub struct Grid {
     pub h: f64,
     cells: Vec<Cell>,
     sky: Vec<u32>,
+    /// Bits of a prefetch hint that hold the row (rows `0..=nrows` fit).
+    row_bits: u32,
 }
 
 impl Grid {
@@ -51,6 +53,7 @@ impl Grid {
         Grid {
             ncols,
             nrows,
+            row_bits: (nrows + 1).next_power_of_two().trailing_zeros(),
             w,
             h,
             cells: vec![Cell::default(); ncols as usize * nrows as usize],
@@ -168,12 +171,7 @@ impl Grid {
     pub fn hint(&self, col: u32, row: u32) -> u32 {
         // Row in the low bits, so decoding is a shift and a mask (no division per event).
         // A grid too large for 32 bits only gets useless hints, never wrong results.
-        col.wrapping_shl(self.row_bits()) | row
-    }
-
-    #[inline(always)]
-    fn row_bits(&self) -> u32 {
-        (self.nrows + 1).next_power_of_two().trailing_zeros()
+        col.wrapping_shl(self.row_bits) | row
     }
 
     /// Start loading the cells of the 3 x 3 block around the cell named by `hint` (a
@@ -192,7 +190,7 @@ impl Grid {
     /// repeat at a wall); `None` for the sky or an invalid hint.
     #[inline(always)]
     fn block(&self, hint: u32, periodic: bool) -> Option<([u32; 3], u32, u32)> {
-        let bits = self.row_bits();
+        let bits = self.row_bits;
         let (col, row) = (hint >> bits, hint & ((1 << bits) - 1));
         if col >= self.ncols || row >= self.nrows {
             return None;
