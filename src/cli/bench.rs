@@ -88,6 +88,10 @@ pub struct SimBench {
     /// A short run (fewer collisions per case, no N = 1e5) for smoke tests.
     #[arg(long)]
     pub quick: bool,
+    /// Rounds of the alternating scaling comparison (N = 1e3 against the largest N, each
+    /// measured in turn; the median round ratio is the figure for the target); 0 skips it.
+    #[arg(long, default_value_t = 5)]
+    pub rounds: u32,
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
@@ -123,13 +127,20 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
 }
 
 fn sim_bench(b: SimBench) -> Result<()> {
-    use frostbed::sim::bench::{format_table, run_bench, BenchConfig};
+    use frostbed::sim::bench::{format_table, run_bench, run_interleaved, BenchConfig};
     let cfg = if b.quick {
         BenchConfig::quick()
     } else {
         BenchConfig::default()
     };
-    let rows = run_bench(&cfg)?;
+    let mut rows = run_bench(&cfg)?;
+    let small = cfg.cases.iter().map(|c| c.n).min().unwrap_or(1000);
+    let large = cfg.cases.iter().map(|c| c.n).max().unwrap_or(1000);
+    let alt = if b.rounds > 0 && large > small {
+        Some(run_interleaved(&cfg, small, large, b.rounds)?)
+    } else {
+        None
+    };
     match b.format {
         Format::Table => {
             let mut s = format_table(&rows);
@@ -145,9 +156,27 @@ fn sim_bench(b: SimBench) -> Result<()> {
                     big.ns_per_collision / b0.ns_per_collision
                 ));
             }
+            if let Some(a) = &alt {
+                let r = a.ratios();
+                let (lo, hi) = r
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+                s.push_str(&format!(
+                    "\nthe same comparison in {} alternating rounds (T = T_c):\n{}\
+                     median cost ratio N = {large} / N = {small}: {:.2}x (rounds {:.2}-{:.2}x; target <= 1.5x)\n",
+                    r.len(),
+                    a.format(),
+                    a.median_ratio(),
+                    lo,
+                    hi
+                ));
+            }
             out(&s);
         }
         f => {
+            if let Some(a) = &alt {
+                rows.extend(a.rounds.iter().flat_map(|(x, y)| [x.clone(), y.clone()]));
+            }
             let mut t = Table::new(&[
                 "label",
                 "n",

@@ -128,15 +128,21 @@ pub struct BenchRow {
     pub cpu_seconds: Option<f64>,
     /// Collisions per wall-clock second.
     pub collisions_per_second: f64,
-    /// Collisions per CPU second (wall-clock if CPU time is unavailable).
+    /// Collisions per CPU second (wall-clock if CPU time is unavailable or shorter than
+    /// [`MIN_CPU_SECONDS`]).
     pub collisions_per_cpu_second: f64,
-    /// CPU nanoseconds per collision (wall-clock if CPU time is unavailable).
+    /// CPU nanoseconds per collision (wall-clock if CPU time is unavailable or shorter
+    /// than [`MIN_CPU_SECONDS`]).
     pub ns_per_collision: f64,
     /// Engine heap bytes per disk (excluding output buffers).
     pub engine_bytes_per_disk: f64,
     /// Peak resident set of the process so far (bytes), if readable.
     pub peak_rss_bytes: Option<u64>,
 }
+
+/// Shortest CPU time (s) used for rates: the thread's CPU clock advances in scheduler
+/// ticks, so shorter measurements use wall time.
+pub const MIN_CPU_SECONDS: f64 = 0.1;
 
 /// CPU time of the calling thread (s), from `/proc/thread-self/schedstat`.
 pub fn thread_cpu_seconds() -> Option<f64> {
@@ -194,63 +200,177 @@ fn bench_scene(case: &BenchCase, t: f64, cfg: &BenchConfig) -> Scene {
     }
 }
 
+/// An equilibrated engine of a case, with what its measurement needs.
+struct Prepared {
+    engine: Engine,
+    tc: f64,
+    /// Collisions per unit time at the end of equilibration (`1/sqrt(D/g)`).
+    rate: f64,
+    /// The time the engine was last run to (`sqrt(D/g)`).
+    t_at: f64,
+}
+
+fn prepare(case: &BenchCase, cfg: &BenchConfig) -> Result<Prepared, SimError> {
+    let tc = cfg.tc_star.unwrap_or_else(|| critical_temperature(case.mu));
+    let mut e = Engine::new(&bench_scene(case, case.t_over_tc * tc, cfg))?;
+    // Equilibrate; the second half gives the collision rate to size the measurement.
+    let t_eq = cfg.equilibration;
+    e.run_until(0.5 * t_eq, &mut NullObserver)?;
+    let c_half = e.counters().collisions;
+    e.run_until(t_eq, &mut NullObserver)?;
+    let rate = (e.counters().collisions - c_half) as f64 / (0.5 * t_eq);
+    Ok(Prepared {
+        engine: e,
+        tc,
+        rate,
+        t_at: t_eq,
+    })
+}
+
+/// Measure at least `want` collisions from the engine's current time on.
+fn measure(p: &mut Prepared, case: &BenchCase, want: f64) -> Result<BenchRow, SimError> {
+    let e = &mut p.engine;
+    let t0 = p.t_at;
+    let step = want / p.rate.max(1e-9) / 10.0;
+    let (c0, ev0) = (e.counters().collisions, e.counters().events);
+    let mut t_sum = 0.0;
+    let cpu0 = thread_cpu_seconds();
+    let wall = Instant::now();
+    // Ten pieces of the estimated span, more if the rate was overestimated.
+    let mut pieces = 0u32;
+    while pieces < 10 || ((e.counters().collisions - c0) as f64) < want {
+        pieces += 1;
+        e.run_until(t0 + step * pieces as f64, &mut NullObserver)?;
+        t_sum += e.energies().0 / case.n as f64;
+        if pieces >= 1000 {
+            break;
+        }
+    }
+    let seconds = wall.elapsed().as_secs_f64();
+    let cpu_seconds = match (cpu0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
+    p.t_at = t0 + step * pieces as f64;
+    let collisions = e.counters().collisions - c0;
+    let events = e.counters().events - ev0;
+    // The thread's CPU clock advances in scheduler ticks (4 ms here): below
+    // `MIN_CPU_SECONDS` it is too coarse, and wall time is used.
+    let busy = cpu_seconds
+        .filter(|&c| c >= MIN_CPU_SECONDS)
+        .unwrap_or(seconds);
+    Ok(BenchRow {
+        label: case.label.clone(),
+        n: case.n,
+        mu: case.mu,
+        t_over_tc: case.t_over_tc,
+        tc_star: p.tc,
+        measured_t_over_tc: t_sum / pieces as f64 / p.tc,
+        collisions,
+        events,
+        seconds,
+        cpu_seconds,
+        collisions_per_second: collisions as f64 / seconds,
+        collisions_per_cpu_second: collisions as f64 / busy,
+        ns_per_collision: busy * 1e9 / collisions as f64,
+        engine_bytes_per_disk: e.heap_bytes() as f64 / case.n as f64,
+        peak_rss_bytes: peak_rss_bytes(),
+    })
+}
+
+fn wanted(case: &BenchCase, cfg: &BenchConfig) -> f64 {
+    (cfg.collisions_per_disk * case.n as f64).max(cfg.min_collisions as f64)
+}
+
 /// Run the benchmark cases in order.
 pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRow>, SimError> {
     let mut rows = Vec::new();
     for case in &cfg.cases {
-        let tc = cfg.tc_star.unwrap_or_else(|| critical_temperature(case.mu));
-        let t = case.t_over_tc * tc;
-        let mut e = Engine::new(&bench_scene(case, t, cfg))?;
-        // Equilibrate; the second half gives the collision rate to size the measurement.
-        let t_eq = cfg.equilibration;
-        e.run_until(0.5 * t_eq, &mut NullObserver)?;
-        let c_half = e.counters().collisions;
-        e.run_until(t_eq, &mut NullObserver)?;
-        let rate = (e.counters().collisions - c_half) as f64 / (0.5 * t_eq);
-        let want = (cfg.collisions_per_disk * case.n as f64).max(cfg.min_collisions as f64);
-        let span = want / rate.max(1e-9);
-        let (c0, ev0) = (e.counters().collisions, e.counters().events);
-        let mut t_sum = 0.0;
-        let step = span / 10.0;
-        let cpu0 = thread_cpu_seconds();
-        let wall = Instant::now();
-        // Ten pieces of the estimated span, more if the rate was overestimated.
-        let mut pieces = 0u32;
-        while pieces < 10 || ((e.counters().collisions - c0) as f64) < want {
-            pieces += 1;
-            e.run_until(t_eq + step * pieces as f64, &mut NullObserver)?;
-            t_sum += e.energies().0 / case.n as f64;
-            if pieces >= 1000 {
-                break;
-            }
-        }
-        let seconds = wall.elapsed().as_secs_f64();
-        let cpu_seconds = match (cpu0, thread_cpu_seconds()) {
-            (Some(a), Some(b)) => Some(b - a),
-            _ => None,
-        };
-        let collisions = e.counters().collisions - c0;
-        let events = e.counters().events - ev0;
-        let busy = cpu_seconds.unwrap_or(seconds);
-        rows.push(BenchRow {
-            label: case.label.clone(),
-            n: case.n,
-            mu: case.mu,
-            t_over_tc: case.t_over_tc,
-            tc_star: tc,
-            measured_t_over_tc: t_sum / pieces as f64 / tc,
-            collisions,
-            events,
-            seconds,
-            cpu_seconds,
-            collisions_per_second: collisions as f64 / seconds,
-            collisions_per_cpu_second: collisions as f64 / busy,
-            ns_per_collision: busy * 1e9 / collisions as f64,
-            engine_bytes_per_disk: e.heap_bytes() as f64 / case.n as f64,
-            peak_rss_bytes: peak_rss_bytes(),
-        });
+        let mut p = prepare(case, cfg)?;
+        rows.push(measure(&mut p, case, wanted(case, cfg))?);
     }
     Ok(rows)
+}
+
+/// The scaling comparison measured in alternation: two equilibrated beds, `small` and
+/// `large`, each measured for `1/rounds` of its collisions in turn, so that each round's
+/// ratio compares stretches measured seconds apart. On a shared machine the large bed's
+/// cost depends on what else uses the shared cache, which a single long stretch per size
+/// cannot tell from the engine; the rounds show the spread, and their median is the
+/// figure to compare with a target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interleaved {
+    /// Per round: the small bed's row and the large bed's row.
+    pub rounds: Vec<(BenchRow, BenchRow)>,
+}
+
+impl Interleaved {
+    /// Per-round ratios of the cost per collision, large over small.
+    pub fn ratios(&self) -> Vec<f64> {
+        self.rounds
+            .iter()
+            .map(|(a, b)| b.ns_per_collision / a.ns_per_collision)
+            .collect()
+    }
+
+    /// Median of [`Self::ratios`] (`NaN` without rounds).
+    pub fn median_ratio(&self) -> f64 {
+        let mut r = self.ratios();
+        if r.is_empty() {
+            return f64::NAN;
+        }
+        r.sort_by(f64::total_cmp);
+        let m = r.len() / 2;
+        if r.len() % 2 == 1 {
+            r[m]
+        } else {
+            0.5 * (r[m - 1] + r[m])
+        }
+    }
+
+    /// The rounds as a plain-text table, with the median ratio.
+    pub fn format(&self) -> String {
+        let mut s = String::from("round  N_small  ns/coll  N_large  ns/coll  ratio\n");
+        for (k, ((a, b), r)) in self.rounds.iter().zip(self.ratios()).enumerate() {
+            s.push_str(&format!(
+                "{:<6} {:<8} {:<8.0} {:<8} {:<8.0} {:.3}\n",
+                k + 1,
+                a.n,
+                a.ns_per_collision,
+                b.n,
+                b.ns_per_collision,
+                r
+            ));
+        }
+        s
+    }
+}
+
+/// Measure `small` and `large` (each at `T_c`, `mu = 40`) in `rounds` alternating stretches
+/// that together measure what [`run_bench`] measures for one case of each size.
+pub fn run_interleaved(
+    cfg: &BenchConfig,
+    small: usize,
+    large: usize,
+    rounds: u32,
+) -> Result<Interleaved, SimError> {
+    let case = |n: usize| BenchCase {
+        label: "alternate".into(),
+        n,
+        mu: 40.0,
+        t_over_tc: 1.0,
+    };
+    let (cs, cl) = (case(small), case(large));
+    let mut ps = prepare(&cs, cfg)?;
+    let mut pl = prepare(&cl, cfg)?;
+    let k = f64::from(rounds.max(1));
+    let mut out = Vec::new();
+    for _ in 0..rounds {
+        let a = measure(&mut ps, &cs, wanted(&cs, cfg) / k)?;
+        let b = measure(&mut pl, &cl, wanted(&cl, cfg) / k)?;
+        out.push((a, b));
+    }
+    Ok(Interleaved { rounds: out })
 }
 
 /// The rows as a plain-text table.

@@ -84,12 +84,10 @@ pub enum EventKind {
     Stale,
 }
 
-/// Per-disk bookkeeping, packed into 32 bytes so that one cache line serves an event: the
-/// pending event (kind, partner and the partner's counter at prediction), the collision
-/// counter, the time of the last collision (TC model) and the cell.
+/// Per-disk bookkeeping (24 bytes): the pending event (kind, partner and the partner's
+/// counter at prediction), the collision counter and the cell.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Meta {
-    pub t_last: f64,
     pub partner: u32,
     pub pcount: u32,
     pub count: u32,
@@ -97,6 +95,20 @@ pub(crate) struct Meta {
     pub row: u32,
     pub kind: EventKind,
 }
+
+/// A disk's state and bookkeeping in one aligned 64-byte cache line: an event on a disk,
+/// and a neighbour scan that finds it as partner (its counter), each load one line. At
+/// N = 1e5, where the arrays leave the cache, every line saved is a miss saved.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct Body {
+    /// State at the disk's local time.
+    pub d: Disk,
+    /// Pending event, counter and cell.
+    pub m: Meta,
+}
+
+const _: () = assert!(std::mem::size_of::<Body>() == 64);
 
 /// What one processed event was (for observers that watch every event).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,10 +164,27 @@ pub(crate) struct Setup {
     pub prefetch: bool,
 }
 
+impl Setup {
+    /// Whether the TC model can ever act (`t_c > 0` and some restitution below 1), i.e.
+    /// whether the engine must keep each disk's last collision time.
+    pub fn tc_active(p: &SimParams) -> bool {
+        let ceil = p.ceiling.map_or(1.0, |c| c.1);
+        let e_min = p
+            .restitution
+            .min(p.floor_restitution)
+            .min(p.wall_restitution)
+            .min(ceil);
+        p.tc > 0.0 && e_min < 1.0
+    }
+}
+
 /// From this many disks on, the engine's arrays (~160 B per disk) outgrow a 2 MiB L2
 /// cache and each event prefetches the likely next event's disk, bookkeeping, tree path
 /// and cells. Below it the hint would only cost time.
 pub const PREFETCH_MIN_N: usize = 16_384;
+
+/// Cell columns per strip of the spatial order (see `Core::sort_spatially`).
+pub const STRIP: u32 = 3;
 
 impl Setup {
     pub fn new(p: &SimParams) -> Self {
@@ -205,8 +234,11 @@ impl Default for Scratch {
 #[derive(Debug, Clone)]
 pub(crate) struct Core {
     pub s: Setup,
-    pub disks: Vec<Disk>,
-    pub meta: Vec<Meta>,
+    /// State and bookkeeping per internal slot.
+    pub b: Vec<Body>,
+    /// Time of each disk's last collision (`sqrt(D/g)`), kept only when the TC model can
+    /// act (`t_c > 0` and some restitution below 1), see [`Setup::tc_active`].
+    pub t_last: Option<Vec<f64>>,
     pub omega: Option<Vec<f64>>,
     pub next_kick: Option<Vec<f64>>,
     pub tree: EventTree,
@@ -226,7 +258,7 @@ impl Core {
     /// Advance disk `i` to time `t` (stored).
     #[inline(always)]
     fn advance(&mut self, i: usize, t: f64) {
-        let d = &mut self.disks[i];
+        let d = &mut self.b[i].d;
         let (x, z, vx, vz) = d.at(t);
         *d = Disk { x, z, vx, vz, t };
     }
@@ -235,9 +267,9 @@ impl Core {
     pub fn predict(&mut self, i: usize) {
         let now = self.t;
         let s = &self.s;
-        let (x, z, vx, vz) = self.disks[i].at(now);
+        let (x, z, vx, vz) = self.b[i].d.at(now);
         let grid = &self.grid;
-        let (col, row) = (self.meta[i].col, self.meta[i].row);
+        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
 
         // Down: from row 0 the floor, from higher rows the crossing into the row below,
         // which always comes first (the floor lies inside row 0). Gravity guarantees it.
@@ -308,11 +340,11 @@ impl Core {
             hit_d,
         } = &mut *self.scratch;
         let k = grid.gather(col, row, s.periodic, cand);
-        let disks = &self.disks;
+        let bodies = &self.b;
         let (periodic, l, half_l) = (s.periodic, s.l, s.half_l);
         let scan = |j: u32, best: &mut f64, partner: &mut u32| {
             let ju = j as usize;
-            let dj = &disks[ju];
+            let dj = &bodies[ju].d;
             let dt = now - dj.t;
             let xj = dj.x + dj.vx * dt;
             let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
@@ -338,7 +370,7 @@ impl Core {
         // avoids most branch mispredictions without paying a root for every candidate.
         let mut nh = 0usize;
         for &j in &cand[..k] {
-            let dj = &disks[j as usize];
+            let dj = &bodies[j as usize].d;
             let dt = now - dj.t;
             let xj = dj.x + dj.vx * dt;
             let zj = dj.z + (dj.vz - 0.5 * dt) * dt;
@@ -381,10 +413,10 @@ impl Core {
             kind = EventKind::Pair;
         }
         if kind == EventKind::Pair {
-            pcount = self.meta[partner as usize].count;
+            pcount = self.b[partner as usize].m.count;
         }
         let te = now + best;
-        let m = &mut self.meta[i];
+        let m = &mut self.b[i].m;
         m.partner = partner;
         m.pcount = pcount;
         m.kind = kind;
@@ -394,17 +426,16 @@ impl Core {
     /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
     #[inline(always)]
     fn tc_eps(&self, e: f64, i: usize, t: f64) -> f64 {
-        if e < 1.0 && t - self.meta[i].t_last < self.s.tc {
-            1.0
-        } else {
-            e
+        match &self.t_last {
+            Some(tl) if e < 1.0 && t - tl[i] < self.s.tc => 1.0,
+            _ => e,
         }
     }
 
     fn pair_collision(&mut self, i: usize, j: usize, t: f64) -> bool {
         self.advance(i, t);
         self.advance(j, t);
-        let (di, dj) = (self.disks[i], self.disks[j]);
+        let (di, dj) = (self.b[i].d, self.b[j].d);
         let mut dx = di.x - dj.x;
         if self.s.periodic {
             if dx > self.s.half_l {
@@ -417,8 +448,10 @@ impl Core {
         let r = (dx * dx + dz * dz).sqrt();
         let (nx, nz) = (dx / r, dz / r);
         let mut e = self.s.eps;
-        if e < 1.0 && (t - self.meta[i].t_last < self.s.tc || t - self.meta[j].t_last < self.s.tc) {
-            e = 1.0;
+        if let Some(tl) = &self.t_last {
+            if e < 1.0 && (t - tl[i] < self.s.tc || t - tl[j] < self.s.tc) {
+                e = 1.0;
+            }
         }
         let spin = match (&self.omega, self.s.beta) {
             (Some(w), Some(beta)) => Some((w[i], w[j], beta)),
@@ -427,10 +460,10 @@ impl Core {
         let Some(imp) = collide(nx, nz, di.vx - dj.vx, di.vz - dj.vz, e, spin) else {
             return false;
         };
-        let (a, b) = (&mut self.disks[i], imp);
+        let (a, b) = (&mut self.b[i].d, imp);
         a.vx += b.dvx;
         a.vz += b.dvz;
-        let c = &mut self.disks[j];
+        let c = &mut self.b[j].d;
         c.vx -= b.dvx;
         c.vz -= b.dvz;
         if let Some(w) = &mut self.omega {
@@ -438,9 +471,12 @@ impl Core {
             w[j] += imp.dw_j;
         }
         for k in [i, j] {
-            let m = &mut self.meta[k];
+            let m = &mut self.b[k].m;
             m.count = m.count.wrapping_add(1);
-            m.t_last = t;
+        }
+        if let Some(tl) = &mut self.t_last {
+            tl[i] = t;
+            tl[j] = t;
         }
         true
     }
@@ -454,7 +490,7 @@ impl Core {
         };
         let e = self.tc_eps(e, i, t);
         let (x_lo, x_hi, z_ceil) = (self.s.x_lo, self.s.x_hi, self.s.z_ceil);
-        let d = &mut self.disks[i];
+        let d = &mut self.b[i].d;
         let hit = match kind {
             EventKind::Floor => {
                 d.z = d.z.max(0.5);
@@ -493,9 +529,11 @@ impl Core {
             }
         };
         if hit {
-            let m = &mut self.meta[i];
+            let m = &mut self.b[i].m;
             m.count = m.count.wrapping_add(1);
-            m.t_last = t;
+            if let Some(tl) = &mut self.t_last {
+                tl[i] = t;
+            }
             match kind {
                 EventKind::Floor => self.counters.floor += 1,
                 EventKind::Ceiling => self.counters.ceiling += 1,
@@ -505,14 +543,14 @@ impl Core {
     }
 
     fn cross(&mut self, i: usize, kind: EventKind) {
-        let from = (self.meta[i].col, self.meta[i].row);
+        let from = (self.b[i].m.col, self.b[i].m.row);
         let (mut col, mut row) = from;
         let ncols = self.grid.ncols;
         match kind {
             EventKind::CellRight => {
                 if col + 1 == ncols {
                     col = 0;
-                    self.disks[i].x -= self.s.l;
+                    self.b[i].d.x -= self.s.l;
                 } else {
                     col += 1;
                 }
@@ -520,7 +558,7 @@ impl Core {
             EventKind::CellLeft => {
                 if col == 0 {
                     col = ncols - 1;
-                    self.disks[i].x += self.s.l;
+                    self.b[i].d.x += self.s.l;
                 } else {
                     col -= 1;
                 }
@@ -529,8 +567,8 @@ impl Core {
             _ => row -= 1,
         }
         self.grid.relocate(i, from, (col, row));
-        self.meta[i].col = col;
-        self.meta[i].row = row;
+        self.b[i].m.col = col;
+        self.b[i].m.row = row;
         self.counters.cell_crossings += 1;
     }
 
@@ -538,13 +576,13 @@ impl Core {
         self.advance(i, t);
         let (interval, width) = self.s.kick.expect("kick event without driving");
         let (a, b) = self.rng.normal_pair();
-        let d = &mut self.disks[i];
+        let d = &mut self.b[i].d;
         d.vx += width * a;
         d.vz += width * b;
         if let Some(nk) = &mut self.next_kick {
             nk[i] += interval;
         }
-        self.meta[i].count = self.meta[i].count.wrapping_add(1);
+        self.b[i].m.count = self.b[i].m.count.wrapping_add(1);
         self.counters.kicks += 1;
     }
 
@@ -558,11 +596,10 @@ impl Core {
     #[inline]
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
-        let ev = self.meta[i];
+        let ev = self.b[i].m;
         if self.s.prefetch && ev.kind == EventKind::Pair {
             // The partner's counter decides whether the event is stale: ask for it first.
-            prefetch(&self.meta[ev.partner as usize]);
-            prefetch(&self.disks[ev.partner as usize]);
+            prefetch(&self.b[ev.partner as usize]);
         }
         if self.s.prefetch {
             self.prefetch_runner_up();
@@ -578,14 +615,14 @@ impl Core {
         match ev.kind {
             EventKind::Pair => {
                 let j = ev.partner as usize;
-                if self.meta[j].count != ev.pcount {
+                if self.b[j].m.count != ev.pcount {
                     self.counters.stale += 1;
                     info.kind = EventKind::Stale;
                     self.predict(i);
                 } else {
                     if self.s.prefetch {
                         // The partner is predicted after this disk: ask for its cells now.
-                        let mj = &self.meta[j];
+                        let mj = &self.b[j].m;
                         let hint = self.grid.hint(mj.col, mj.row);
                         self.grid.prefetch_block(hint, self.s.periodic);
                     }
@@ -625,7 +662,7 @@ impl Core {
     pub fn synchronise(&mut self) {
         let t = self.t;
         let (l, periodic) = (self.s.l, self.s.periodic);
-        for d in &mut self.disks {
+        for d in self.b.iter_mut().map(|b| &mut b.d) {
             let (mut x, z, vx, vz) = d.at(t);
             if periodic {
                 if x >= l {
@@ -641,39 +678,45 @@ impl Core {
         }
         self.sort_spatially();
         let cells: Vec<(u32, u32)> = self
-            .disks
+            .b
             .iter()
-            .map(|d| self.grid.locate(d.x, d.z))
+            .map(|b| self.grid.locate(b.d.x, b.d.z))
             .collect();
-        for (m, &(c, r)) in self.meta.iter_mut().zip(&cells) {
-            m.col = c;
-            m.row = r;
+        for (b, &(c, r)) in self.b.iter_mut().zip(&cells) {
+            b.m.col = c;
+            b.m.row = r;
         }
         self.grid.rebuild(&cells);
-        for i in 0..self.disks.len() {
+        for i in 0..self.b.len() {
             self.predict(i);
         }
     }
 
-    /// Reorder the internal slots by cell (column-major, then height cell, then external
-    /// id), so that neighbours sit close together in memory. The order depends on the
-    /// states alone, never on history, so a restored run reorders identically.
+    /// Reorder the internal slots by strips of `STRIP` cell columns, then row, then
+    /// column, then external id, so that neighbours sit close together in memory. The
+    /// 3 x 3 block around a disk in a strip's middle column is one run of about ten
+    /// consecutive slots; for a disk in an edge column, two of its three columns are in
+    /// that run. (Sorted by column alone, two of every three columns lay a column's
+    /// length away.) The order depends on the states alone, never on history, so a
+    /// restored run reorders identically.
     fn sort_spatially(&mut self) {
-        let n = self.disks.len();
-        let mut keys: Vec<(u32, u32, u32, u32)> = (0..n)
+        let n = self.b.len();
+        let mut keys: Vec<(u32, u32, u32, u32, u32)> = (0..n)
             .map(|k| {
-                let (c, r) = self.grid.locate(self.disks[k].x, self.disks[k].z);
-                (c, r, self.ids[k], k as u32)
+                let (c, r) = self.grid.locate(self.b[k].d.x, self.b[k].d.z);
+                (c / STRIP, r, c % STRIP, self.ids[k], k as u32)
             })
             .collect();
         keys.sort_unstable();
-        let order: Vec<usize> = keys.iter().map(|k| k.3 as usize).collect();
+        let order: Vec<usize> = keys.iter().map(|k| k.4 as usize).collect();
         fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
             let new: Vec<T> = order.iter().map(|&k| v[k]).collect();
             *v = new;
         }
-        permute(&mut self.disks, &order);
-        permute(&mut self.meta, &order);
+        permute(&mut self.b, &order);
+        if let Some(w) = &mut self.t_last {
+            permute(w, &order);
+        }
         permute(&mut self.ids, &order);
         if let Some(w) = &mut self.omega {
             permute(w, &order);
@@ -688,8 +731,8 @@ impl Core {
 
     /// Distance (`D`) of disk `i` outside its assigned cell at time `self.t`.
     pub fn cell_error(&self, i: usize) -> f64 {
-        let (x, z, _, _) = self.disks[i].at(self.t);
-        let (col, row) = (self.meta[i].col, self.meta[i].row);
+        let (x, z, _, _) = self.b[i].d.at(self.t);
+        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
         let g = &self.grid;
         let (x0, x1) = (col as f64 * g.w, (col + 1) as f64 * g.w);
         let z0 = row as f64 * g.h;
@@ -705,8 +748,8 @@ impl Core {
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with any neighbour at time `self.t`
     /// (0 if none overlaps).
     pub fn overlap_near(&self, i: usize) -> f64 {
-        let (x, z, _, _) = self.disks[i].at(self.t);
-        let (col, row) = (self.meta[i].col, self.meta[i].row);
+        let (x, z, _, _) = self.b[i].d.at(self.t);
+        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
         let mut cand = [0u32; BLOCK];
         let k = self.grid.gather(col, row, self.s.periodic, &mut cand);
         let mut worst = 0.0f64;
@@ -715,7 +758,7 @@ impl Core {
             if ju == i {
                 continue;
             }
-            let (xj, zj, _, _) = self.disks[ju].at(self.t);
+            let (xj, zj, _, _) = self.b[ju].d.at(self.t);
             let mut dx = x - xj;
             if self.s.periodic {
                 dx -= self.s.l * (dx / self.s.l).round();

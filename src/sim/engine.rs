@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::dynamics::{Core, Counters, Disk, EventKind, Meta, Setup};
+use super::dynamics::{Body, Core, Counters, Disk, EventKind, Meta, Setup};
 use super::grid::Grid;
 use super::init;
 use super::kernels::Q_DISK;
@@ -213,21 +213,23 @@ impl Engine {
         }
         let core = Core {
             s: Setup::new(&p),
-            disks: cp.disks,
-            meta: cp
-                .count
+            b: cp
+                .disks
                 .iter()
-                .zip(&cp.t_last)
-                .map(|(&count, &t_last)| Meta {
-                    t_last,
-                    partner: 0,
-                    pcount: 0,
-                    count,
-                    col: 0,
-                    row: 0,
-                    kind: EventKind::None,
+                .zip(&cp.count)
+                .map(|(&d, &count)| Body {
+                    d,
+                    m: Meta {
+                        partner: 0,
+                        pcount: 0,
+                        count,
+                        col: 0,
+                        row: 0,
+                        kind: EventKind::None,
+                    },
                 })
                 .collect(),
+            t_last: Setup::tc_active(&p).then_some(cp.t_last),
             omega: cp.omega,
             next_kick: cp.next_kick,
             tree: EventTree::new(n),
@@ -269,9 +271,12 @@ impl Engine {
             format: CHECKPOINT_FORMAT,
             params: self.params.clone(),
             t: c.t,
-            disks: c.slot.iter().map(|&k| c.disks[k as usize]).collect(),
-            count: c.slot.iter().map(|&k| c.meta[k as usize].count).collect(),
-            t_last: c.slot.iter().map(|&k| c.meta[k as usize].t_last).collect(),
+            disks: c.slot.iter().map(|&k| c.b[k as usize].d).collect(),
+            count: c.slot.iter().map(|&k| c.b[k as usize].m.count).collect(),
+            t_last: match &c.t_last {
+                Some(tl) => ext(tl),
+                None => vec![LONG_AGO; c.b.len()],
+            },
             omega: c.omega.as_deref().map(ext),
             next_kick: c.next_kick.as_deref().map(ext),
             rng: c.rng.clone(),
@@ -419,19 +424,20 @@ impl Engine {
         };
         let t = self.core.t;
         let n = self.params.n as f64;
-        for d in &mut self.core.disks {
+        for d in self.core.b.iter_mut().map(|b| &mut b.d) {
             let (x, z, vx, vz) = d.at(t);
             *d = Disk { x, z, vx, vz, t };
         }
         let ke: f64 = self
             .core
-            .disks
+            .b
             .iter()
+            .map(|b| &b.d)
             .map(|d| 0.5 * (d.vx * d.vx + d.vz * d.vz))
             .sum();
         if ke > 0.0 {
             let f = (n * target / ke).sqrt();
-            for d in &mut self.core.disks {
+            for d in self.core.b.iter_mut().map(|b| &mut b.d) {
                 d.vx *= f;
                 d.vz *= f;
             }
@@ -447,7 +453,7 @@ impl Engine {
     pub fn energies(&self) -> (f64, f64, f64) {
         let t = self.core.t;
         let (mut ke, mut pe) = (0.0, 0.0);
-        for d in &self.core.disks {
+        for d in self.core.b.iter().map(|b| &b.d) {
             let (_, z, vx, vz) = d.at(t);
             ke += 0.5 * (vx * vx + vz * vz);
             pe += z;
@@ -476,7 +482,7 @@ impl Engine {
                 b.resize(n, 0.0);
             }
             let [bx, bz, bvx, bvz] = &mut self.buf;
-            for (d, &id) in self.core.disks.iter().zip(&self.core.ids) {
+            for (d, &id) in self.core.b.iter().map(|b| &b.d).zip(&self.core.ids) {
                 let i = id as usize;
                 let (mut x, z, vx, vz) = d.at(t);
                 if periodic {
@@ -529,10 +535,7 @@ impl Engine {
     /// Positions and velocities of all disks at the current time: `(x, z, vx, vz)` each.
     pub fn state_now(&self) -> Vec<(f64, f64, f64, f64)> {
         let c = &self.core;
-        c.slot
-            .iter()
-            .map(|&k| c.disks[k as usize].at(c.t))
-            .collect()
+        c.slot.iter().map(|&k| c.b[k as usize].d.at(c.t)).collect()
     }
 
     /// Largest overlap `1 - r_ij` (`D`) of disk `i` with its neighbours now (0 if none).
@@ -551,7 +554,7 @@ impl Engine {
         let g = &self.core.grid;
         format!(
             "cell {:?} w {} h {} ncols {} nrows {}",
-            (self.core.meta[i].col, self.core.meta[i].row),
+            (self.core.b[i].m.col, self.core.b[i].m.row),
             g.w,
             g.h,
             g.ncols,
@@ -570,7 +573,7 @@ impl Engine {
     pub fn max_boundary_penetration(&self) -> f64 {
         let s = &self.core.s;
         let mut worst = 0.0f64;
-        for d in &self.core.disks {
+        for d in self.core.b.iter().map(|b| &b.d) {
             let (x, z, _, _) = d.at(self.core.t);
             worst = worst.max(0.5 - z).max(z - s.z_ceil);
             if !s.periodic {
@@ -584,8 +587,8 @@ impl Engine {
     /// excluding the sample output buffers.
     pub fn heap_bytes(&self) -> usize {
         let c = &self.core;
-        c.disks.capacity() * std::mem::size_of::<Disk>()
-            + c.meta.capacity() * std::mem::size_of::<Meta>()
+        c.b.capacity() * std::mem::size_of::<Body>()
+            + c.t_last.as_ref().map_or(0, |v| v.capacity() * 8)
             + c.omega.as_ref().map_or(0, |w| w.capacity() * 8)
             + c.next_kick.as_ref().map_or(0, |w| w.capacity() * 8)
             + c.tree.bytes()
@@ -624,5 +627,37 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&with), bits(&without));
+    }
+
+    /// Last-collision times are kept only when the TC model can act: some restitution
+    /// below 1 (which requires `t_c > 0`). A `t_c` on an elastic bed stores nothing.
+    #[test]
+    fn last_collision_times_only_when_tc_can_act() {
+        let scene = |particles: &str, floor: &str| {
+            let text = format!(
+                "seed = 3\n[system]\nn = 200\nmu = 10\n[boundary]\nsides = \"walls\"\n{floor}\n\
+                 [particles]\n{particles}\n[initial]\nplacement = \"lattice\"\ntemperature = 2.0\n\
+                 [run]\nequilibration = 0.0\nproduction = 1.0\nsample_interval = 1.0\n"
+            );
+            Engine::new(&Scene::from_toml(&text).expect("scene")).expect("engine")
+        };
+        assert!(scene("", "").core.t_last.is_none());
+        assert!(scene("tc = 0.01", "").core.t_last.is_none());
+        assert!(scene("restitution = 0.9\ntc = 0.01", "")
+            .core
+            .t_last
+            .is_some());
+        assert!(scene("tc = 0.01", "floor_restitution = 0.8")
+            .core
+            .t_last
+            .is_some());
+        let mut e = scene("restitution = 0.9\ntc = 0.01", "");
+        e.run_until(0.5, &mut NullObserver).expect("runs");
+        let t = e.core.t;
+        let tl = e.core.t_last.as_ref().expect("kept");
+        assert!(
+            tl.iter().any(|&x| x > 0.0 && x <= t),
+            "collision times are recorded"
+        );
     }
 }

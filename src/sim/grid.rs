@@ -63,7 +63,7 @@ impl Grid {
 
     #[inline(always)]
     fn index(&self, col: u32, row: u32) -> usize {
-        // Column-major: a column of cells is contiguous, like the disks after sorting.
+        // Column-major: a column of cells is contiguous.
         col as usize * self.nrows as usize + row as usize
     }
 

@@ -12,17 +12,17 @@ use super::dynamics::Core;
 impl Core {
     /// Large beds: the next event is almost surely the runner-up's. Start loading its
     /// state now, so that its cache misses overlap with this event's work: its disk and
-    /// the neighbours in its own cell column (stored next to it: cell order, column-major,
-    /// re-sorted at every synchronisation), its bookkeeping, its 3 x 3 cells and the bottom
-    /// of its tree path. Hints only: no effect on results.
+    /// bookkeeping (one line) with the 5 slots on each side, which hold most of its
+    /// neighbours (strip order, re-sorted at every synchronisation, see
+    /// `Core::sort_spatially`), its 3 x 3 cells and the bottom of its tree path. Hints
+    /// only: no effect on results.
     #[inline(always)]
     pub(crate) fn prefetch_runner_up(&self) {
         let (r, cell) = self.tree.second_guess(6);
-        let n = self.disks.len();
-        prefetch(&self.disks[r.saturating_sub(2)]);
-        prefetch(&self.disks[r]);
-        prefetch(&self.disks[(r + 2).min(n - 1)]);
-        prefetch(&self.meta[r]);
+        let n = self.b.len();
+        for k in r.saturating_sub(5)..(r + 6).min(n) {
+            prefetch(&self.b[k]);
+        }
         self.grid.prefetch_block(cell, self.s.periodic);
         for up in 0..7 {
             prefetch(self.tree.path_node(r, up));

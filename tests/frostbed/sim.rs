@@ -659,6 +659,26 @@ fn bench_smoke_runs_and_reports() {
     assert!(r.engine_bytes_per_disk > 50.0 && r.engine_bytes_per_disk < 500.0);
     assert!((r.tc_star - 2.68).abs() < 0.03);
     assert!(format_table(&rows).contains("smoke"));
+    // The alternating comparison: each round measures both sizes, for 1/3 of the
+    // collisions each; the median lies within the rounds' range.
+    let alt = frostbed::sim::bench::run_interleaved(&cfg, 400, 800, 3).unwrap();
+    assert_eq!(alt.rounds.len(), 3);
+    for (a, b) in &alt.rounds {
+        assert_eq!((a.n, b.n), (400, 800));
+        assert!(a.collisions as f64 >= 10_000.0 / 3.0 && b.collisions as f64 >= 16_000.0 / 3.0);
+    }
+    let r = alt.ratios();
+    let m = alt.median_ratio();
+    assert!(
+        r.iter().all(|&x| x > 0.0 && x.is_finite()),
+        "{}",
+        alt.format()
+    );
+    assert!(
+        r.iter().any(|&x| x <= m) && r.iter().any(|&x| x >= m),
+        "{r:?} {m}"
+    );
+    assert_eq!(alt.format().lines().count(), 4);
 }
 
 /// The full benchmark of issue 4 (minutes):
