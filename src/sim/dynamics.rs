@@ -598,8 +598,13 @@ impl Core {
         let (t, i) = self.tree.min();
         let ev = self.b[i].m;
         if self.s.prefetch && ev.kind == EventKind::Pair {
-            // The partner's counter decides whether the event is stale: ask for it first.
-            prefetch(&self.b[ev.partner as usize]);
+            // The partner's counter decides whether the event is stale: ask for it first,
+            // then for the slots around it (its neighbours, in strip order).
+            let j = ev.partner as usize;
+            prefetch(&self.b[j]);
+            for k in j.saturating_sub(5)..(j + 6).min(self.b.len()) {
+                prefetch(&self.b[k]);
+            }
         }
         if self.s.prefetch {
             self.prefetch_runner_up();
@@ -709,20 +714,19 @@ impl Core {
             .collect();
         keys.sort_unstable();
         let order: Vec<usize> = keys.iter().map(|k| k.4 as usize).collect();
-        fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
-            let new: Vec<T> = order.iter().map(|&k| v[k]).collect();
-            *v = new;
-        }
-        permute(&mut self.b, &order);
+        // In place, cycle by cycle (`v[i]` becomes the old `v[order[i]]`): no second copy
+        // of the arrays, so a synchronisation does not raise the peak memory.
+        let mut done = vec![false; n];
+        permute_in_place(&mut self.b, &order, &mut done);
         if let Some(w) = &mut self.t_last {
-            permute(w, &order);
+            permute_in_place(w, &order, &mut done);
         }
-        permute(&mut self.ids, &order);
+        permute_in_place(&mut self.ids, &order, &mut done);
         if let Some(w) = &mut self.omega {
-            permute(w, &order);
+            permute_in_place(w, &order, &mut done);
         }
         if let Some(w) = &mut self.next_kick {
-            permute(w, &order);
+            permute_in_place(w, &order, &mut done);
         }
         for (k, &id) in self.ids.iter().enumerate() {
             self.slot[id as usize] = k as u32;
@@ -767,5 +771,49 @@ impl Core {
             worst = worst.max(1.0 - (dx * dx + dz * dz).sqrt());
         }
         worst
+    }
+}
+
+/// Reorder `v` so that `v[i]` becomes the old `v[order[i]]` (`order` a permutation), in
+/// place by following its cycles; `done` is scratch of the same length.
+fn permute_in_place<T>(v: &mut [T], order: &[usize], done: &mut [bool]) {
+    done.iter_mut().for_each(|d| *d = false);
+    for start in 0..v.len() {
+        let mut i = start;
+        while !done[i] {
+            done[i] = true;
+            let j = order[i];
+            if j == start {
+                break;
+            }
+            // `v[j]` still holds the old `v[j]`; position `j` takes over the old
+            // `v[start]`, which travels along the cycle to where it belongs.
+            v.swap(i, j);
+            i = j;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::permute_in_place;
+
+    #[test]
+    fn in_place_permutation_matches_a_copy() {
+        let mut rng = crate::sim::rng::Rng::new(5, 0);
+        for n in [0usize, 1, 2, 7, 100, 1000] {
+            // A random permutation (Fisher-Yates) and its naive application.
+            let mut order: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                let j = ((rng.uniform() * (i + 1) as f64) as usize).min(i);
+                order.swap(i, j);
+            }
+            let v: Vec<u64> = (0..n as u64).map(|k| k * 7 + 3).collect();
+            let want: Vec<u64> = order.iter().map(|&k| v[k]).collect();
+            let mut got = v.clone();
+            let mut done = vec![true; n];
+            permute_in_place(&mut got, &order, &mut done);
+            assert_eq!(got, want, "n = {n}");
+        }
     }
 }
