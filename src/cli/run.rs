@@ -444,6 +444,9 @@ pub fn run(a: RunArgs) -> Result<()> {
                     r.result.status
                 ));
             }
+            if let Some(w) = r.thin_window() {
+                prog.note(&w);
+            }
         }
         f_done += rows.len();
         f_skip += skipped;

@@ -242,6 +242,9 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
                     r.status
                 );
             }
+            if let Some(w) = f.thin_window() {
+                eprintln!("{w}");
+            }
             t.push(vec![
                 Value::from(f.run.clone()),
                 Value::from(r.eos_model.name()),

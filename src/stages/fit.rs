@@ -357,6 +357,39 @@ pub struct FitRow {
     pub t_kin: (f64, f64),
 }
 
+/// Below this mass in the fit window (layers of `L/D` disks) a fit rests on a handful of
+/// disks in the dilute tail, and `fit` and `run` warn (docs/stages.md, "Default window").
+pub const THIN_WINDOW_LAYERS: f64 = 0.5;
+
+/// The warning for a fit whose window holds less than [`THIN_WINDOW_LAYERS`] of fluid
+/// (`None` otherwise): too little above the ordered region to fit `T` from the profile.
+pub fn thin_window_warning(run: &str, model: Model, w: &Window, z: (f64, f64)) -> Option<String> {
+    (w.mu < THIN_WINDOW_LAYERS).then(|| {
+        format!(
+            "warning: run {run}: the {} fit's window {:.1}-{:.1} D holds {:.3} layers in {} bins \
+             (< {THIN_WINDOW_LAYERS}): too little fluid above the ordered region to fit T \
+             from the profile; its T_fit rests on a few disks",
+            model.name(),
+            z.0,
+            z.1,
+            w.mu,
+            w.end.saturating_sub(w.first)
+        )
+    })
+}
+
+impl FitRow {
+    /// See [`thin_window_warning`].
+    pub fn thin_window(&self) -> Option<String> {
+        thin_window_warning(
+            &self.run,
+            self.result.eos_model,
+            &self.window,
+            self.z_window,
+        )
+    }
+}
+
 /// Fit every profile of a run with every model and write the rows.
 pub fn fit_run(store: &Store, entry: &RunEntry, s: &FitSettings) -> Result<Vec<FitRow>> {
     Ok(fit_run_incremental(store, entry, s, None, false)?.0)
@@ -514,4 +547,30 @@ fn write_row(
         .f64("sd_tolerance", "1", vec![s.options.sd_tolerance]);
     write(store, TABLE, &[("run", entry.run.as_str())], key, &b)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thin_windows_are_warned_about_with_their_numbers() {
+        let w = |mu: f64| Window {
+            first: 43,
+            end: 46,
+            z_base: 21.5,
+            mu,
+        };
+        let msg = thin_window_warning("r1", Model::Luding, &w(0.057), (21.5, 23.0))
+            .expect("0.057 layers is thin");
+        assert!(
+            msg.contains("run r1") && msg.contains("0.057 layers in 3 bins"),
+            "{msg}"
+        );
+        assert!(msg.contains("21.5-23.0 D"), "{msg}");
+        assert!(
+            thin_window_warning("r1", Model::Luding, &w(THIN_WINDOW_LAYERS), (0.0, 1.0)).is_none()
+        );
+        assert!(thin_window_warning("r1", Model::Enskog, &w(3.2), (0.0, 1.0)).is_none());
+    }
 }
