@@ -1,9 +1,10 @@
 //! The engine benchmark.
 //!
-//! - `cargo run --release --example sim_bench` runs the full table of the issue;
+//! - `cargo run --release --example sim_bench` runs the full table of the issue, then
+//!   N = 1000 against N = 1e5 in 5 alternating rounds (as `frostbed bench sim`);
 //! - `... -- quick` a quick variant;
 //! - `... -- N T_OVER_TC` one case (mu = 40).
-use frostbed::sim::bench::{format_table, run_bench, BenchCase, BenchConfig};
+use frostbed::sim::bench::{format_table, run_bench, run_interleaved, BenchCase, BenchConfig};
 
 #[global_allocator]
 static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
@@ -25,4 +26,12 @@ fn main() {
     };
     let rows = run_bench(&cfg).expect("benchmark runs");
     print!("{}", format_table(&rows));
+    if args.is_empty() {
+        let alt = run_interleaved(&cfg, 1000, 100_000, 5).expect("benchmark runs");
+        println!(
+            "{}median ratio {:.2}x (target <= 1.5x)",
+            alt.format(),
+            alt.median_ratio()
+        );
+    }
 }
