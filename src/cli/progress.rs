@@ -35,14 +35,25 @@ pub enum Mode {
 
 impl Mode {
     /// `FROSTBED_PROGRESS` (`bar`, `lines`, `none`), else a bar on a terminal and lines
-    /// elsewhere.
-    pub fn from_env() -> Mode {
-        match std::env::var("FROSTBED_PROGRESS").as_deref() {
-            Ok("bar") => Mode::Bar,
-            Ok("lines") => Mode::Lines,
-            Ok("none") => Mode::None,
-            _ if std::io::stderr().is_terminal() => Mode::Bar,
-            _ => Mode::Lines,
+    /// elsewhere. Any other value is an error that names it.
+    pub fn from_env() -> Result<Mode, String> {
+        let v = std::env::var_os("FROSTBED_PROGRESS");
+        let v = v.as_ref().map(|s| s.to_string_lossy());
+        Mode::parse(v.as_deref(), std::io::stderr().is_terminal())
+    }
+
+    /// The mode for a `FROSTBED_PROGRESS` value (`None`: unset) and whether stderr is a
+    /// terminal.
+    pub fn parse(value: Option<&str>, terminal: bool) -> Result<Mode, String> {
+        match value {
+            Some("bar") => Ok(Mode::Bar),
+            Some("lines") => Ok(Mode::Lines),
+            Some("none") => Ok(Mode::None),
+            Some(other) => Err(format!(
+                "environment variable FROSTBED_PROGRESS: unknown value {other:?} (expected bar, lines or none)"
+            )),
+            None if terminal => Ok(Mode::Bar),
+            None => Ok(Mode::Lines),
         }
     }
 }
@@ -260,6 +271,20 @@ pub fn parse_report(line: &str) -> Option<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_mode_from_its_variable() {
+        assert_eq!(Mode::parse(Some("bar"), false), Ok(Mode::Bar));
+        assert_eq!(Mode::parse(Some("lines"), true), Ok(Mode::Lines));
+        assert_eq!(Mode::parse(Some("none"), true), Ok(Mode::None));
+        assert_eq!(Mode::parse(None, true), Ok(Mode::Bar));
+        assert_eq!(Mode::parse(None, false), Ok(Mode::Lines));
+        let e = Mode::parse(Some("fancy"), true).unwrap_err();
+        assert!(
+            e.contains("FROSTBED_PROGRESS") && e.contains("\"fancy\""),
+            "{e}"
+        );
+    }
 
     #[test]
     fn bars_are_clamped_and_rounded() {

@@ -200,6 +200,8 @@ fn spawn(
 
 /// Run `run`.
 pub fn run(a: RunArgs) -> Result<()> {
+    // Checked before anything is read or written.
+    let mode = Mode::from_env().map_err(anyhow::Error::msg)?;
     let p = Pipeline::parse(&a.pipeline)?;
     let scenes = p.scenes()?;
     let store = a.store.open()?;
@@ -276,7 +278,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         })
         .collect();
     let n_sims = todo.len();
-    let mut prog = Progress::new(Mode::from_env());
+    let mut prog = Progress::new(mode);
     prog.begin(1, "simulate", n_sims, "scenes");
     // Each scene's share of the stage: N (t_eq + t_prod).
     let weight: Vec<f64> = todo
