@@ -2,6 +2,19 @@
 //! All command code lives in `cli/` (binary-only, so `anyhow` stays out of the library).
 use clap::Parser;
 
+/// `eprintln!` that never panics. A diagnostic must not stop a computation when stderr is a
+/// closed pipe (`frostbed run … 2>&1 | head`); write errors are ignored.
+macro_rules! diag {
+    () => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr());
+    }};
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 mod cli;
 
 /// Large buffers on transparent huge pages (see `frostbed::hugepages`).
@@ -11,7 +24,7 @@ static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
 fn main() {
     let parsed = cli::Cli::parse();
     if let Err(err) = cli::run(parsed) {
-        eprintln!("error: {err:#}");
+        diag!("error: {err:#}");
         std::process::exit(2);
     }
 }

@@ -121,7 +121,7 @@ print(best, duckdb.__version__, con.execute("SELECT current_setting('threads')")
         .output()
         .ok()?;
     if !out.status.success() {
-        eprintln!(
+        diag!(
             "duckdb: {}",
             String::from_utf8_lossy(&out.stderr)
                 .lines()

@@ -13,7 +13,7 @@ pub fn out(text: &str) {
         if e.kind() == std::io::ErrorKind::BrokenPipe {
             std::process::exit(0);
         }
-        eprintln!("error: writing to stdout: {e}");
+        diag!("error: writing to stdout: {e}");
         std::process::exit(2);
     }
 }

@@ -112,9 +112,12 @@ impl Progress {
             done as f64 / self.total as f64
         };
         if let (Mode::Lines, Some(what)) = (self.mode, computed) {
-            eprintln!(
+            diag!(
                 "run: [{}/{STAGES} {} {}/{}] {what}",
-                self.stage, self.name, done, self.total
+                self.stage,
+                self.name,
+                done,
+                self.total
             );
         }
         self.draw(false);
@@ -123,9 +126,12 @@ impl Progress {
     /// Announce an item being started (lines mode: one line; bar: a redraw).
     pub fn starting(&mut self, index: usize, what: &str) {
         if self.mode == Mode::Lines {
-            eprintln!(
+            diag!(
                 "run: [{}/{STAGES} {} {}/{}] {what}",
-                self.stage, self.name, index, self.total
+                self.stage,
+                self.name,
+                index,
+                self.total
             );
         }
         self.draw(false);
@@ -142,7 +148,7 @@ impl Progress {
     /// A note or warning: printed on its own line, above the bar.
     pub fn note(&mut self, line: &str) {
         self.clear();
-        eprintln!("{line}");
+        diag!("{line}");
         self.draw(true);
     }
 
@@ -152,7 +158,7 @@ impl Progress {
             self.fraction = 1.0;
             self.done = self.total;
             self.draw(true);
-            eprintln!();
+            diag!();
             self.drawn = false;
         }
     }

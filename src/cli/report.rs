@@ -47,7 +47,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
     };
     let s = write_report(&store, &a.out, &opts)?;
     for n in &s.notes {
-        eprintln!("note: {n}");
+        diag!("note: {n}");
     }
     let mut t = Table::new(&["file", "kind", "subject"]);
     for f in &s.figures {

@@ -233,7 +233,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         ]);
     }
     for line in &shared {
-        eprintln!("run: {line}");
+        diag!("run: {line}");
     }
     if a.status {
         return super::slurm::status(&p, &store, &scenes, a.format);
@@ -546,14 +546,14 @@ pub fn run(a: RunArgs) -> Result<()> {
         ]);
     }
     if work == 0 {
-        eprintln!(
+        diag!(
             "run: nothing to do: every output of {} is up to date",
             p.name
         );
     }
     let n_failed: usize = failed.values().sum();
     if n_failed > 0 {
-        eprintln!(
+        diag!(
             "run: {n_failed} step(s) failed (warnings above); their runs are left out downstream"
         );
     }

@@ -140,7 +140,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             // Rows committed after the checkpoint (a kill between commit and checkpoint
             // write) are dropped: the restored engine delivers them again.
             drop_parts_except(&store, run, &keep)?;
-            eprintln!(
+            diag!(
                 "resuming run {run} from its checkpoint at t = {}",
                 engine.time()
             );
@@ -192,7 +192,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
     };
     simulate(&store, &run, engine, show)?;
     let e = store.complete_run(&run)?;
-    eprintln!(
+    diag!(
         "run {run}: {} snapshots, {} rows, content hash {}",
         e.n_snapshots,
         e.n_rows,
@@ -313,7 +313,7 @@ impl Observer for Sink<'_> {
         match self.show {
             Show::Quiet => return Ok(()),
             Show::Lines => {
-                eprintln!("{} {} {}", super::progress::REPORT_PREFIX, p.t, p.t_end);
+                diag!("{} {} {}", super::progress::REPORT_PREFIX, p.t, p.t_end);
                 return Ok(());
             }
             Show::Bar => {}
@@ -378,7 +378,7 @@ fn simulate(store: &Store, run: &str, mut engine: Engine, show: Show) -> Result<
         .run(&mut sink)
         .map_err(|e| anyhow::anyhow!("simulation of run {run}: {e}"))?;
     if show == Show::Bar {
-        eprintln!();
+        diag!();
     }
     if let Some(w) = sink.snaps.take() {
         w.finish()?;

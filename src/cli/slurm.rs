@@ -178,9 +178,7 @@ esac
             .map(|o| !String::from_utf8_lossy(&o.stdout).trim().is_empty())
             .unwrap_or(false);
         if queued {
-            eprintln!(
-                "run: cancelling the earlier analysis job {old} (replaced by this submission)"
-            );
+            diag!("run: cancelling the earlier analysis job {old} (replaced by this submission)");
             let _ = Command::new("scancel").arg(&old).status();
         }
     }

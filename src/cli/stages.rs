@@ -227,15 +227,17 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
         for f in stages::fit::fit_run(&store, e, &s)? {
             let r = &f.result;
             if a.report {
-                eprintln!(
+                diag!(
                     "== run {} · profile {} · fit {}",
-                    f.run, f.profile_key, f.key
+                    f.run,
+                    f.profile_key,
+                    f.key
                 );
-                eprintln!("{}", frostbed::analysis::report::report(r, 0.1));
+                diag!("{}", frostbed::analysis::report::report(r, 0.1));
             }
             if !r.converged {
                 failed += 1;
-                eprintln!(
+                diag!(
                     "warning: run {}: the {} fit did not converge: {}",
                     f.run,
                     r.eos_model.name(),
@@ -243,7 +245,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
                 );
             }
             if let Some(w) = f.thin_window() {
-                eprintln!("{w}");
+                diag!("{w}");
             }
             t.push(vec![
                 Value::from(f.run.clone()),

@@ -120,7 +120,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let t0 = Instant::now();
         let mut children = Vec::new();
         for (id, f) in &batch {
-            eprintln!("study: simulate {id}");
+            diag!("study: simulate {id}");
             children.push(
                 std::process::Command::new(&exe)
                     .arg("simulate")
@@ -185,7 +185,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             let (est, _) = match estimate(&store, e, &s) {
                 Ok(x) => x,
                 Err(err) => {
-                    eprintln!("study: {id} at tau = {tau}: {err}");
+                    diag!("study: {id} at tau = {tau}: {err}");
                     continue;
                 }
             };

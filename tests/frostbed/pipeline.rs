@@ -246,16 +246,26 @@ fn pipeline_errors_name_the_line_or_key() {
 /// On a terminal (forced here with `FROSTBED_PROGRESS=bar`) one status line covers every
 /// stage and the whole pipeline, and the simulation stage moves with the children's
 /// simulated time (`frostbed simulate --progress-lines`), not only when a scene ends.
-#[test]
-fn progress_bar_covers_the_pipeline_and_each_stage() {
-    let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    // One scene long enough for several progress reports (one per 2^18 events).
+/// `frostbed run PIPE --store DIR/store --jobs 1 --report-dir DIR/report`.
+fn run_in(dir: &Path, pipe: &str) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_frostbed"));
+    c.args(["run", pipe, "--jobs", "1"])
+        .arg("--store")
+        .arg(dir.join("store"))
+        .arg("--report-dir")
+        .arg(dir.join("report"));
+    c
+}
+
+/// A fresh `dir` with a pipeline of one scene (the first set at 0.9 `T_c`) whose base
+/// scene has `production` (a `production = …` line); returns the pipeline's path.
+fn one_scene_pipeline(dir: &Path, production: &str) -> String {
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
     write(
-        &dir,
+        dir,
         "base.toml",
-        &BASE.replace("production = 400.0", "production = 2000.0"),
+        &BASE.replace("production = 400.0", production),
     );
     let one_set = PIPELINE
         .split("[[set]]")
@@ -263,23 +273,19 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
         .collect::<Vec<_>>()
         .join("[[set]]")
         + &PIPELINE[PIPELINE.find("[sweep]").unwrap()..];
-    let pipe = write(
-        &dir,
+    write(
+        dir,
         "one.toml",
         &one_set.replace("t_over_tc = [0.6, 0.75, 0.9, 1.3]", "t_over_tc = [0.9]"),
-    );
-    let store = dir.join("store");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_frostbed"))
-        .args([
-            "run",
-            &pipe,
-            "--store",
-            store.to_str().unwrap(),
-            "--jobs",
-            "1",
-        ])
-        .arg("--report-dir")
-        .arg(dir.join("report"))
+    )
+}
+
+#[test]
+fn progress_bar_covers_the_pipeline_and_each_stage() {
+    let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
+    // One scene long enough for several progress reports (one per 2^18 events).
+    let pipe = one_scene_pipeline(&dir, "production = 2000.0");
+    let out = run_in(&dir, &pipe)
         .env("FROSTBED_PROGRESS", "bar")
         .output()
         .unwrap();
@@ -330,5 +336,31 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
             .any(|l| l.contains("snapshots, ") && l.contains("rows, content hash")),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A closed stderr (`frostbed run … 2>&1 | head` once `head` has exited) must not stop the
+/// run: diagnostics that cannot be written are dropped, the study completes.
+#[test]
+fn run_completes_when_stderr_is_a_closed_pipe() {
+    use std::process::Stdio;
+    let dir = std::env::temp_dir().join(format!("frostbed-closed-stderr-{}", std::process::id()));
+    let pipe = one_scene_pipeline(&dir, "production = 400.0");
+    let mut child = run_in(&dir, &pipe)
+        .arg("--format")
+        .arg("json")
+        .env("FROSTBED_PROGRESS", "lines")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end at once: every write to stderr now fails with EPIPE.
+    drop(child.stderr.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "exit {:?}", out.status);
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["failed"], 0, "{j}");
+    assert!(j["work_done"].as_u64().unwrap() > 0, "{j}");
+    assert!(dir.join("report/index.html").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
