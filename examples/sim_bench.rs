@@ -28,10 +28,6 @@ fn main() {
     print!("{}", format_table(&rows));
     if args.is_empty() {
         let alt = run_interleaved(&cfg, 1000, 100_000, 5).expect("benchmark runs");
-        println!(
-            "{}median ratio {:.2}x (target <= 1.5x)",
-            alt.format(),
-            alt.median_ratio()
-        );
+        print!("{}{}", alt.format(), alt.summary());
     }
 }

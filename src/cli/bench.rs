@@ -157,18 +157,11 @@ fn sim_bench(b: SimBench) -> Result<()> {
                 ));
             }
             if let Some(a) = &alt {
-                let r = a.ratios();
-                let (lo, hi) = r
-                    .iter()
-                    .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
                 s.push_str(&format!(
-                    "\nthe same comparison in {} alternating rounds (T = T_c):\n{}\
-                     median cost ratio N = {large} / N = {small}: {:.2}x (rounds {:.2}-{:.2}x; target <= 1.5x)\n",
-                    r.len(),
+                    "\nthe same comparison in {} alternating rounds (T = T_c):\n{}{}",
+                    a.rounds.len(),
                     a.format(),
-                    a.median_ratio(),
-                    lo,
-                    hi
+                    a.summary()
                 ));
             }
             out(&s);

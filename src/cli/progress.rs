@@ -111,20 +111,14 @@ impl Progress {
         } else {
             done as f64 / self.total as f64
         };
-        if let (Mode::Lines, Some(what)) = (self.mode, computed) {
-            diag!(
-                "run: [{}/{STAGES} {} {}/{}] {what}",
-                self.stage,
-                self.name,
-                done,
-                self.total
-            );
+        if let Some(what) = computed {
+            self.line(done, what);
         }
         self.draw(false);
     }
 
-    /// Announce an item being started (lines mode: one line; bar: a redraw).
-    pub fn starting(&mut self, index: usize, what: &str) {
+    /// Lines mode: `run: [STAGE/6 NAME INDEX/TOTAL] WHAT`.
+    fn line(&self, index: usize, what: &str) {
         if self.mode == Mode::Lines {
             diag!(
                 "run: [{}/{STAGES} {} {}/{}] {what}",
@@ -134,6 +128,11 @@ impl Progress {
                 self.total
             );
         }
+    }
+
+    /// Announce an item being started (lines mode: one line; bar: a redraw).
+    pub fn starting(&mut self, index: usize, what: &str) {
+        self.line(index, what);
         self.draw(false);
     }
 

@@ -328,7 +328,20 @@ impl Interleaved {
         }
     }
 
-    /// The rounds as a plain-text table, with the median ratio.
+    /// The median and range of the round ratios against the 1.5x target, one line.
+    pub fn summary(&self) -> String {
+        let r = self.ratios();
+        let (lo, hi) = r
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+        let (small, large) = self.rounds.first().map_or((0, 0), |(a, b)| (a.n, b.n));
+        format!(
+            "median cost ratio N = {large} / N = {small}: {:.2}x (rounds {lo:.2}-{hi:.2}x; target <= 1.5x)\n",
+            self.median_ratio()
+        )
+    }
+
+    /// The rounds as a plain-text table (one line per round, after a header).
     pub fn format(&self) -> String {
         let mut s = String::from("round  N_small  ns/coll  N_large  ns/coll  ratio\n");
         for (k, ((a, b), r)) in self.rounds.iter().zip(self.ratios()).enumerate() {

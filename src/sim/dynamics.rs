@@ -25,7 +25,6 @@ use serde::{Deserialize, Serialize};
 
 use super::grid::{Grid, BLOCK};
 use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
-use super::prefetch::prefetch;
 use super::rng::Rng;
 use super::scene::{Sides, SimParams};
 use super::tree::EventTree;
@@ -164,20 +163,6 @@ pub(crate) struct Setup {
     pub prefetch: bool,
 }
 
-impl Setup {
-    /// Whether the TC model can ever act (`t_c > 0` and some restitution below 1), i.e.
-    /// whether the engine must keep each disk's last collision time.
-    pub fn tc_active(p: &SimParams) -> bool {
-        let ceil = p.ceiling.map_or(1.0, |c| c.1);
-        let e_min = p
-            .restitution
-            .min(p.floor_restitution)
-            .min(p.wall_restitution)
-            .min(ceil);
-        p.tc > 0.0 && e_min < 1.0
-    }
-}
-
 /// From this many disks on, the engine's arrays (~160 B per disk) outgrow a 2 MiB L2
 /// cache and each event prefetches the likely next event's disk, bookkeeping, tree path
 /// and cells. Below it the hint would only cost time.
@@ -205,6 +190,18 @@ impl Setup {
             kick: p.driving,
             prefetch: p.n >= PREFETCH_MIN_N,
         }
+    }
+
+    /// Whether the TC model can ever act (`t_c > 0` and some restitution below 1), i.e.
+    /// whether the engine must keep each disk's last collision time.
+    pub fn tc_active(p: &SimParams) -> bool {
+        let ceil = p.ceiling.map_or(1.0, |c| c.1);
+        let e_min = p
+            .restitution
+            .min(p.floor_restitution)
+            .min(p.wall_restitution)
+            .min(ceil);
+        p.tc > 0.0 && e_min < 1.0
     }
 }
 
@@ -255,6 +252,16 @@ pub(crate) struct Core {
 }
 
 impl Core {
+    /// The disk states, in internal order.
+    pub fn disks(&self) -> impl Iterator<Item = &Disk> {
+        self.b.iter().map(|b| &b.d)
+    }
+
+    /// The disk states, in internal order, to change.
+    pub fn disks_mut(&mut self) -> impl Iterator<Item = &mut Disk> {
+        self.b.iter_mut().map(|b| &mut b.d)
+    }
+
     /// Advance disk `i` to time `t` (stored).
     #[inline(always)]
     fn advance(&mut self, i: usize, t: f64) {
@@ -597,16 +604,12 @@ impl Core {
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
         let ev = self.b[i].m;
-        if self.s.prefetch && ev.kind == EventKind::Pair {
-            // The partner's counter decides whether the event is stale: ask for it first,
-            // then for the slots around it (its neighbours, in strip order).
-            let j = ev.partner as usize;
-            prefetch(&self.b[j]);
-            for k in j.saturating_sub(5)..(j + 6).min(self.b.len()) {
-                prefetch(&self.b[k]);
-            }
-        }
         if self.s.prefetch {
+            if ev.kind == EventKind::Pair {
+                // The partner's counter decides whether the event is stale: ask for it
+                // first, with the slots around it (its neighbours, in strip order).
+                self.prefetch_around(ev.partner as usize);
+            }
             self.prefetch_runner_up();
         }
         self.t = t;
@@ -667,7 +670,7 @@ impl Core {
     pub fn synchronise(&mut self) {
         let t = self.t;
         let (l, periodic) = (self.s.l, self.s.periodic);
-        for d in self.b.iter_mut().map(|b| &mut b.d) {
+        for d in self.disks_mut() {
             let (mut x, z, vx, vz) = d.at(t);
             if periodic {
                 if x >= l {

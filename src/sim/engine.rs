@@ -424,20 +424,18 @@ impl Engine {
         };
         let t = self.core.t;
         let n = self.params.n as f64;
-        for d in self.core.b.iter_mut().map(|b| &mut b.d) {
+        for d in self.core.disks_mut() {
             let (x, z, vx, vz) = d.at(t);
             *d = Disk { x, z, vx, vz, t };
         }
         let ke: f64 = self
             .core
-            .b
-            .iter()
-            .map(|b| &b.d)
+            .disks()
             .map(|d| 0.5 * (d.vx * d.vx + d.vz * d.vz))
             .sum();
         if ke > 0.0 {
             let f = (n * target / ke).sqrt();
-            for d in self.core.b.iter_mut().map(|b| &mut b.d) {
+            for d in self.core.disks_mut() {
                 d.vx *= f;
                 d.vz *= f;
             }
@@ -453,7 +451,7 @@ impl Engine {
     pub fn energies(&self) -> (f64, f64, f64) {
         let t = self.core.t;
         let (mut ke, mut pe) = (0.0, 0.0);
-        for d in self.core.b.iter().map(|b| &b.d) {
+        for d in self.core.disks() {
             let (_, z, vx, vz) = d.at(t);
             ke += 0.5 * (vx * vx + vz * vz);
             pe += z;
@@ -482,7 +480,7 @@ impl Engine {
                 b.resize(n, 0.0);
             }
             let [bx, bz, bvx, bvz] = &mut self.buf;
-            for (d, &id) in self.core.b.iter().map(|b| &b.d).zip(&self.core.ids) {
+            for (d, &id) in self.core.disks().zip(&self.core.ids) {
                 let i = id as usize;
                 let (mut x, z, vx, vz) = d.at(t);
                 if periodic {
@@ -573,7 +571,7 @@ impl Engine {
     pub fn max_boundary_penetration(&self) -> f64 {
         let s = &self.core.s;
         let mut worst = 0.0f64;
-        for d in self.core.b.iter().map(|b| &b.d) {
+        for d in self.core.disks() {
             let (x, z, _, _) = d.at(self.core.t);
             worst = worst.max(0.5 - z).max(z - s.z_ceil);
             if !s.periodic {

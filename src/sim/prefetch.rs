@@ -19,13 +19,24 @@ impl Core {
     #[inline(always)]
     pub(crate) fn prefetch_runner_up(&self) {
         let (r, cell) = self.tree.second_guess(6);
-        let n = self.b.len();
-        for k in r.saturating_sub(5)..(r + 6).min(n) {
-            prefetch(&self.b[k]);
-        }
+        self.prefetch_around(r);
         self.grid.prefetch_block(cell, self.s.periodic);
         for up in 0..7 {
             prefetch(self.tree.path_node(r, up));
+        }
+    }
+}
+
+impl Core {
+    /// Start loading disk `k`'s line, then the 5 slots on each side: most of its
+    /// neighbours in the strip order. Hints only.
+    #[inline(always)]
+    pub(crate) fn prefetch_around(&self, k: usize) {
+        prefetch(&self.b[k]);
+        for j in k.saturating_sub(5)..(k + 6).min(self.b.len()) {
+            if j != k {
+                prefetch(&self.b[j]);
+            }
         }
     }
 }
