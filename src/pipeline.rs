@@ -139,6 +139,13 @@ struct FitToml {
 
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
+struct CompareToml {
+    width: Option<f64>,
+    models: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 struct FrozenToml {
     window: Option<f64>,
     threshold: Option<f64>,
@@ -163,8 +170,25 @@ struct PipelineToml {
     #[serde(default)]
     fit: FitToml,
     #[serde(default)]
+    compare: Option<CompareToml>,
+    #[serde(default)]
     frozen: FrozenToml,
 }
+
+/// The model comparison over the whole bed (`[compare]`): a second binning, of
+/// slice-area fractions in wide bins, fitted in the bed window
+/// ([`crate::stages::fit::FitWindow::Bed`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compare {
+    /// Its binning (slice areas; equilibration cut and blocks as `[bin]`).
+    pub bin: BinSettings,
+    /// Its fits.
+    pub fit: FitSettings,
+}
+
+/// Default bin width of the model comparison (`D`): several crystal rows (spacing
+/// ≈ 0.94 D), so that slab-averaged slice areas smooth them out.
+pub const COMPARE_WIDTH: f64 = 4.0;
 
 /// A validated pipeline.
 #[derive(Debug, Clone)]
@@ -185,6 +209,8 @@ pub struct Pipeline {
     pub bin: BinSettings,
     /// Stage settings.
     pub fit: FitSettings,
+    /// The model comparison, when the file has a `[compare]` table.
+    pub compare: Option<Compare>,
     /// Stage settings.
     pub frozen: FrozenSettings,
 }
@@ -365,6 +391,39 @@ impl Pipeline {
             ..fit.options
         };
         fit.check().map_err(|e| bad("fit", e.to_string()))?;
+        let compare = match &raw.compare {
+            None => None,
+            Some(c) => {
+                let models = match &c.models {
+                    None => fit.models.clone(),
+                    Some(ms) => ms
+                        .iter()
+                        .map(|m| {
+                            m.parse::<Model>()
+                                .map_err(|e| bad("compare.models", format!("`{m}`: {e}")))
+                        })
+                        .collect::<Result<_, _>>()?,
+                };
+                let cmp = Compare {
+                    bin: BinSettings {
+                        width: c.width.unwrap_or(COMPARE_WIDTH),
+                        area: true,
+                        ..bin.clone()
+                    },
+                    fit: FitSettings {
+                        floor_exclusion: fit.floor_exclusion,
+                        min_count: fit.min_count,
+                        options: fit.options,
+                        ..FitSettings::bed(models)
+                    },
+                };
+                cmp.bin
+                    .check()
+                    .map_err(|e| bad("compare.width", e.to_string()))?;
+                cmp.fit.check().map_err(|e| bad("compare", e.to_string()))?;
+                Some(cmp)
+            }
+        };
         let mut frozen = FrozenSettings::default();
         let z = &raw.frozen;
         frozen.window = z.window.unwrap_or(frozen.window);
@@ -381,6 +440,7 @@ impl Pipeline {
             sweep: raw.sweep,
             bin,
             fit,
+            compare,
             frozen,
         };
         // Expand once so that scene errors surface here, naming the key.

@@ -3,13 +3,13 @@
 //!
 //! - **Bar** (stderr is a terminal, or `FROSTBED_PROGRESS=bar`): one line, redrawn at most
 //!   10 times a second, e.g.
-//!   `[1/6 simulate] ########------------  41%  3/8 scenes  ETA 52 s | pipeline ###------- 7%`.
+//!   `[1/7 simulate] ########------------  41%  3/8 scenes  ETA 52 s | pipeline ###------- 7%`.
 //!   Warnings and notes are printed above it.
 //! - **Lines** (logs, CI; `FROSTBED_PROGRESS=lines`): one line per computed item, as
-//!   `run: [2/6 bin 3/40] RUN`.
+//!   `run: [2/7 bin 3/40] RUN`.
 //! - **None** (`FROSTBED_PROGRESS=none`): notes and warnings only.
 //!
-//! The pipeline bar counts stages: stage `k` of 6 at fraction `f` is `(k - 1 + f) / 6`.
+//! The pipeline bar counts stages: stage `k` of 7 at fraction `f` is `(k - 1 + f) / 7`.
 //! Stages are not weighted by cost (a simulation stage dwarfs the others, and how much
 //! depends on the scenes), so the ETA is given for the current stage only. The simulation
 //! stage's fraction is the simulated time of every scene to simulate, weighted by its
@@ -19,8 +19,8 @@
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
-/// Number of pipeline stages: simulate, bin, fit, frozen, regress, report.
-pub const STAGES: usize = 6;
+/// Number of pipeline stages: simulate, bin, fit, compare, frozen, regress, report.
+pub const STAGES: usize = 7;
 
 /// How progress is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,7 +117,7 @@ impl Progress {
         self.draw(false);
     }
 
-    /// Lines mode: `run: [STAGE/6 NAME INDEX/TOTAL] WHAT`.
+    /// Lines mode: `run: [STAGE/7 NAME INDEX/TOTAL] WHAT`.
     fn line(&self, index: usize, what: &str) {
         if self.mode == Mode::Lines {
             diag!(
@@ -313,14 +313,14 @@ mod tests {
             elapsed: 4.0,
         };
         let line = render(&s);
-        // Stage 2 of 6 half done: (1 + 0.5) / 6 = 25% of the pipeline; ETA 4 s.
+        // Stage 2 of 7 half done: (1 + 0.5) / 7 = 21% of the pipeline; ETA 4 s.
         assert!(
-            line.starts_with("[2/6 bin] ##########----------  50%  3/6 runs  ETA 4 s"),
+            line.starts_with("[2/7 bin] ##########----------  50%  3/6 runs  ETA 4 s"),
             "{line}"
         );
-        assert!(line.ends_with("| pipeline ###-------  25%"), "{line}");
+        assert!(line.ends_with("| pipeline ##--------  21%"), "{line}");
         let done = render(&Status {
-            stage: 6,
+            stage: 7,
             fraction: 1.0,
             ..s
         });

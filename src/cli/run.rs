@@ -82,6 +82,76 @@ fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
     ))
 }
 
+/// Bin run `e` with settings `s` unless its profile exists (item `index` of the stage):
+/// the profile's key, and whether it was computed now.
+fn bin_if_missing(
+    store: &Store,
+    e: &RunEntry,
+    s: &stages::bin::BinSettings,
+    prog: &mut Progress,
+    index: usize,
+) -> Result<(String, bool)> {
+    let key = stages::bin::key_for(e, s);
+    let path = store
+        .run_dir(stages::bin::TABLE, &e.run)
+        .join(format!("{key}.parquet"));
+    if path.exists() {
+        return Ok((key, false));
+    }
+    prog.starting(index, &e.run);
+    stages::bin::bin_run(store, e, s)?;
+    Ok((key, true))
+}
+
+/// Stage 4, the model comparison (`[compare]`): bin each run's slice areas in wide bins
+/// and fit them in the bed window, skipping what exists. A run whose comparison fails is
+/// warned about and counted; nothing downstream uses these fits but the report.
+fn compare_pass<'a>(
+    store: &Store,
+    p: &Pipeline,
+    runs: &[RunEntry],
+    prog: &mut Progress,
+    counts: &mut BTreeMap<&'a str, (usize, usize)>,
+    failed: &mut BTreeMap<&'a str, usize>,
+) -> Result<()> {
+    let Some(c) = &p.compare else {
+        prog.begin(4, "compare (off)", 0, "runs");
+        prog.item(0, None);
+        return Ok(());
+    };
+    let (mut done, mut skip) = (0, 0);
+    prog.begin(4, "compare", runs.len(), "runs");
+    for (i, e) in runs.iter().enumerate() {
+        let (key, computed) = bin_if_missing(store, e, &c.bin, prog, i + 1)?;
+        if computed {
+            done += 1;
+        } else {
+            skip += 1;
+        }
+        match stages::fit::fit_run_incremental(store, e, &c.fit, Some(&key), true) {
+            Ok((rows, skipped)) => {
+                for r in rows.iter().filter(|r| !r.result.converged) {
+                    prog.note(&format!(
+                        "warning: run {}: the {} fit of the whole bed did not converge: {}",
+                        r.run,
+                        r.result.eos_model.name(),
+                        r.result.status
+                    ));
+                }
+                done += rows.len();
+                skip += skipped;
+            }
+            Err(err) => {
+                prog.note(&format!("warning: model comparison: {err}"));
+                *failed.entry("compare").or_default() += 1;
+            }
+        }
+        prog.item(i + 1, None);
+    }
+    counts.insert("compare", (done, skip));
+    Ok(())
+}
+
 /// Where simulations run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Executor {
@@ -403,16 +473,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     let n_runs = runs.len();
     prog.begin(2, "bin", n_runs, "runs");
     for (i, e) in runs.iter().enumerate() {
-        let key = stages::bin::key_for(e, &p.bin);
-        let path = store
-            .run_dir(stages::bin::TABLE, &e.run)
-            .join(format!("{key}.parquet"));
-        if path.exists() {
-            b_skip += 1;
-        } else {
-            prog.starting(i + 1, &e.run);
-            stages::bin::bin_run(&store, e, &p.bin)?;
+        let (key, computed) = bin_if_missing(&store, e, &p.bin, &mut prog, i + 1)?;
+        if computed {
             b_done += 1;
+        } else {
+            b_skip += 1;
         }
         prog.item(i + 1, None);
         profile_keys.push(key);
@@ -459,8 +524,9 @@ pub fn run(a: RunArgs) -> Result<()> {
         fit_keys.push(key);
     }
     counts.insert("fit", (f_done, f_skip));
+    compare_pass(&store, &p, &runs, &mut prog, &mut counts, &mut failed)?;
     let (mut z_done, mut z_skip) = (0, 0);
-    prog.begin(4, "frozen", n_runs, "runs");
+    prog.begin(5, "frozen", n_runs, "runs");
     for (i, (e, fk)) in runs.iter().zip(&fit_keys).enumerate() {
         let Some(fk) = fk else {
             prog.item(i + 1, None);
@@ -479,7 +545,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let frozen_id = stages::frozen::frozen_settings_id(&fit_id, &p.frozen);
     let (mut r_done, mut r_skip) = (0, 0);
     let mut regressions = Vec::new();
-    prog.begin(5, "regress", labels.len(), "sets");
+    prog.begin(6, "regress", labels.len(), "sets");
     for (i, label) in labels.iter().enumerate() {
         let (now, stored) = stages::regress::staleness(&store, label, &frozen_id)?;
         if now.is_none() {
@@ -506,13 +572,22 @@ pub fn run(a: RunArgs) -> Result<()> {
     counts.insert("regress", (r_done, r_skip));
     // 3. The report, when its inputs changed.
     if !a.no_report {
-        let shown = vec![bin_id.clone(), fit_id.clone(), frozen_id.clone()];
+        let mut shown = vec![bin_id.clone(), fit_id.clone(), frozen_id.clone()];
+        if let Some(c) = &p.compare {
+            let cb = c.bin.settings_id();
+            shown.extend(
+                c.fit
+                    .models
+                    .iter()
+                    .map(|&m| stages::fit::fit_settings_id(&cb, &c.fit, m)),
+            );
+        }
         let stamp = report_stamp(&store, &shown)?;
         let stamp_file = a.report_dir.join(".frostbed-stamp");
         let index = a.report_dir.join("index.html");
         let fresh =
             index.exists() && std::fs::read_to_string(&stamp_file).is_ok_and(|s| s.trim() == stamp);
-        prog.begin(6, "report", 1, "pages");
+        prog.begin(7, "report", 1, "pages");
         if fresh {
             counts.insert("report", (0, 1));
         } else {
@@ -530,7 +605,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         }
         prog.item(1, None);
     } else {
-        prog.begin(6, "report (off)", 0, "pages");
+        prog.begin(7, "report (off)", 0, "pages");
         prog.item(0, None);
     }
     prog.finish();

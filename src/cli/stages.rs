@@ -142,6 +142,9 @@ pub struct FitArgs {
     /// EOS models to fit (comma-separated): luding (global), enskog (P4 only), ideal, henderson.
     #[arg(long, value_delimiter = ',', default_value = "luding,enskog,ideal")]
     pub model: Vec<frostbed::eos::Model>,
+    /// Automatic window: `fluid` (above the crystal: the temperature) or `bed` (the whole bed above --floor-exclusion on slice areas: the model comparison; implies --area).
+    #[arg(long, default_value = "fluid", value_parser = parse_window)]
+    pub window: stages::fit::FitWindow,
     /// Lower edge of the fit window (D) [default: automatic, see --floor-exclusion, --ordered-nu].
     #[arg(long, value_name = "D")]
     pub z_lo: Option<f64>,
@@ -184,6 +187,7 @@ impl FitArgs {
     pub fn settings(&self) -> stages::fit::FitSettings {
         let mut s = stages::fit::FitSettings {
             models: self.model.clone(),
+            window: self.window,
             z_lo: self.z_lo,
             z_hi: self.z_hi,
             floor_exclusion: self.floor_exclusion,
@@ -192,12 +196,16 @@ impl FitArgs {
             min_count: self.min_count,
             free_z0: self.free_z0,
             z0_range: self.z0_range,
-            area: self.area,
+            area: self.area || self.window == stages::fit::FitWindow::Bed,
             ..Default::default()
         };
         s.options.max_iters = self.max_iters;
         s
     }
+}
+
+fn parse_window(s: &str) -> Result<stages::fit::FitWindow, String> {
+    s.parse()
 }
 
 /// Run `fit`.
@@ -209,6 +217,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
     let mut t = Table::new(&[
         "run",
         "model",
+        "window",
         "t_fit",
         "t_fit_err",
         "t_kin",
@@ -250,6 +259,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
             t.push(vec![
                 Value::from(f.run.clone()),
                 Value::from(r.eos_model.name()),
+                Value::from(s.window.name()),
                 num(r.temperature),
                 r.temperature_err.map_or(Value::Null, num),
                 num(f.t_kin.0),

@@ -74,8 +74,17 @@ pub struct FitRec {
     pub mu_window: f64,
     /// Reduced χ².
     pub redchi: f64,
+    /// χ².
+    pub chi2: f64,
     /// Bins in the window.
     pub n_points: f64,
+    /// Layers of the run (`mu`; NaN in files without the column).
+    pub mu: f64,
+    /// Region of the automatic window: `fluid` (the temperature) or `bed` (the model
+    /// comparison over the whole bed).
+    pub region: String,
+    /// Whether the optimiser converged.
+    pub converged: bool,
 }
 
 /// One binned profile of `profiles` (all its bins, in order).
@@ -172,8 +181,11 @@ pub struct RegRec {
 /// Every input of the report.
 #[derive(Debug, Clone)]
 pub struct Inputs {
-    /// Fits of the settings shown (one per run and model).
+    /// Fluid-window fits of the settings shown (one per run and model).
     pub fits: Loaded<FitRec>,
+    /// Bed-window fits (the model comparison) of the settings shown, one per run and
+    /// model; empty when the store has none.
+    pub bed_fits: Vec<FitRec>,
     /// Profiles referenced by the fits shown, by key.
     pub profiles: BTreeMap<String, ProfileRec>,
     /// Why profiles are missing, if they are.
@@ -277,7 +289,11 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
     let (lo, hi) = (f64_col(df, "window_lo")?, f64_col(df, "window_hi")?);
     let mu_w = f64_col(df, "mu_window")?;
     let redchi = f64_or_nan(df, "redchi")?;
+    let chi2 = f64_or_nan(df, "chi2")?;
     let np = f64_or_nan(df, "n_points")?;
+    let mu = f64_or_nan(df, "mu")?;
+    let region = str_or(df, "window", "fluid")?;
+    let conv = str_or(df, "converged", "true")?;
     Ok((0..df.height())
         .map(|i| FitRec {
             run: run[i].clone(),
@@ -292,7 +308,11 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             window: (lo[i], hi[i]),
             mu_window: mu_w[i],
             redchi: redchi[i],
+            chi2: chi2[i],
             n_points: np[i],
+            mu: mu[i],
+            region: region[i].clone(),
+            converged: conv[i] == "true",
         })
         .collect())
 }
@@ -454,8 +474,21 @@ fn loaded<T>(r: Result<Vec<T>, String>) -> Loaded<T> {
 /// Read every table the report uses; `preferred` settings ids win where present.
 pub fn load(store: &Store, preferred: &[String]) -> Inputs {
     let mut shown = Vec::new();
+    let mut bed_fits = Vec::new();
     let fits = loaded(read_table(store, "fits", "fit").and_then(|df| {
         let rows = fits_of(&df).map_err(|e| format!("table `fits`: {e}"))?;
+        let (bed, rows): (Vec<FitRec>, Vec<FitRec>) =
+            rows.into_iter().partition(|r| r.region == "bed");
+        bed_fits = choose(
+            bed,
+            "fits",
+            |r: &FitRec| format!("bed window, model {}", r.model),
+            |r| &r.settings_id,
+            preferred,
+            &mut shown,
+        );
+        bed_fits.sort_by(|a, b| (&a.run, &a.model).cmp(&(&b.run, &b.model)));
+        bed_fits.dedup_by(|a, b| a.run == b.run && a.model == b.model);
         // The main model (the global EOS) first; the other models' fits are taken
         // among those of the same profiles, so one figure shows one binning.
         let main = if rows.iter().any(|r| r.model == "luding") {
@@ -563,6 +596,7 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
     }));
     Inputs {
         fits,
+        bed_fits,
         profiles,
         profiles_missing,
         frozen,

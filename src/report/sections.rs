@@ -38,6 +38,7 @@ pub(crate) fn build(
     let mut out = Vec::new();
     let mut sections = vec![
         profile_section(&inp, opts, &mut out),
+        compare_section(&inp),
         zeta_section(&inp, &mut out),
     ];
     let (bed, zeta_seen) = bed_section(store, &inp, &runs, catalog_note, opts, &mut out);
@@ -167,6 +168,89 @@ bin means over the fit window (shaded)."
             )),
         }
     }
+    s
+}
+
+/// The model comparison over the whole bed (bed-window fits): per run, the χ² of each
+/// model, and how often the global EOS has the lowest χ² below `T_c`.
+fn compare_section(inp: &Inputs) -> Section {
+    let mut s = Section {
+        id: "compare".into(),
+        title: "Which equation of state fits the whole bed (seed's Fig. 1)".into(),
+        intro: "Each model fitted to the whole bed above the floor layering, crystal included: slice-area fractions in wide bins (the <code>[compare]</code> table of the pipeline; <code>frostbed fit --window bed</code>), rows <code>window = \"bed\"</code> of table <code>fits</code>. In the fluid window above the crystal the global EOS and the P4-only model coincide; here they do not. T_c is that of the global EOS at ν_th = π/4. The fits' temperatures are biased by the crystal's structure and are not used downstream."
+            .into(),
+        ..Default::default()
+    };
+    if inp.bed_fits.is_empty() {
+        s.notes.push(
+            "No bed-window fits in the store: add a [compare] table to the pipeline, or run `frostbed bin --area --bin-width 4` and `frostbed fit --window bed`."
+                .into(),
+        );
+        return s;
+    }
+    let eos = Eos::with_model(Model::Luding);
+    let mut by_run: BTreeMap<&str, Vec<&FitRec>> = BTreeMap::new();
+    for f in &inp.bed_fits {
+        by_run.entry(f.run.as_str()).or_default().push(f);
+    }
+    let models = ["luding", "enskog", "ideal"];
+    let mut rows: Vec<(f64, Vec<String>)> = Vec::new();
+    let (mut below, mut global_best) = (0, 0);
+    for (run, fits) in by_run {
+        let get = |m: &str| fits.iter().find(|f| f.model == m).copied();
+        let Some(any) = get("luding").or(fits.first().copied()) else {
+            continue;
+        };
+        let tc = Critical::new(&eos, any.mu, NU_TH_DEFAULT).map_or(f64::NAN, |c| c.tc_reduced);
+        let ratio = any.t_kin / tc;
+        let best = fits
+            .iter()
+            .filter(|f| f.chi2.is_finite())
+            .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
+            .map(|f| f.model.clone())
+            .unwrap_or_default();
+        if ratio < 1.0 && get("luding").is_some() && get("enskog").is_some() {
+            below += 1;
+            if best == "luding" {
+                global_best += 1;
+            }
+        }
+        let mut r = vec![
+            esc(run),
+            sig(any.t_kin, 4),
+            sig(ratio, 3),
+            format!("{}–{}", sig(any.window.0, 3), sig(any.window.1, 3)),
+        ];
+        for m in models {
+            r.push(match get(m) {
+                Some(f) if f.converged => sig(f.chi2, 4),
+                Some(f) => format!("{} (not converged)", sig(f.chi2, 4)),
+                None => "–".into(),
+            });
+        }
+        r.push(sig(any.n_points, 3));
+        r.push(model_label(&best).to_string());
+        rows.push((any.t_kin, r));
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let rows: Vec<Vec<String>> = rows.into_iter().map(|r| r.1).collect();
+    s.extra = format!(
+        "<p>Below T_c the global EOS has the lowest χ² in <b>{global_best} of {below}</b> runs.</p>\n{}",
+        simple_table(
+            &[
+                "run",
+                "T_kin (m g D)",
+                "T_kin/T_c",
+                "window (D)",
+                "χ² global",
+                "χ² Enskog (P4)",
+                "χ² ideal gas",
+                "bins",
+                "lowest χ²",
+            ],
+            &rows
+        )
+    );
     s
 }
 

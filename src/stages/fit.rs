@@ -26,6 +26,20 @@
 //!
 //! `--z-lo`/`--z-hi` set the window by hand. `z0` is fixed at the base unless
 //! `free_z0` (then fitted within `± z0_range`).
+//!
+//! ## Two windows: the temperature, and the model comparison
+//! The default window ([`FitWindow::Fluid`]) gives `T_fit`: in it the global EOS and the
+//! P4-only model coincide (Luding's merging function is below 3% for `nu < 0.66`), so it
+//! cannot tell them apart. [`FitWindow::Bed`] is the seed's Fig. 1 comparison: the whole
+//! bed above `floor_exclusion`, crystal included, fitted to the exact slice-area
+//! fractions of wide bins (`bin --area --bin-width 4`). Centre counts alias the crystal
+//! rows (spacing ≈ 0.94 D at `nu ≈ 0.77`); slab-averaged slice areas suppress the rows by
+//! the chord's Fourier factor times the bin's (≈ 0.1 × h/(π w) for bins of width `w`).
+//! The model stays the bin-averaged centre density: for a profile smooth on the disk
+//! scale, the slab mean of the area fraction differs from it by
+//! `(D²/(32 w)) [nu'(z_hi) - nu'(z_lo)]` (the chord's variance is `D²/16`), ≲ 1e-4 for
+//! `w = 4 D`. The bed window's `T` is biased by the crystal's structure, so `frozen`
+//! never uses it.
 
 use std::f64::consts::FRAC_PI_4;
 
@@ -43,11 +57,45 @@ pub const TABLE: &str = "fits";
 /// The models fitted by default (the seed's Fig. 1 comparison).
 pub const DEFAULT_MODELS: [Model; 3] = [Model::Luding, Model::Enskog, Model::Ideal];
 
+/// Which region of the bed a fit's automatic window covers (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FitWindow {
+    /// The fluid above the ordered region and its interface: the temperature.
+    #[default]
+    Fluid,
+    /// The whole bed above the floor layering, on slice-area fractions: the comparison
+    /// of the equations of state.
+    Bed,
+}
+
+impl FitWindow {
+    /// Its name in tables and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitWindow::Fluid => "fluid",
+            FitWindow::Bed => "bed",
+        }
+    }
+}
+
+impl std::str::FromStr for FitWindow {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "fluid" => Ok(FitWindow::Fluid),
+            "bed" => Ok(FitWindow::Bed),
+            _ => Err(format!("unknown fit window `{s}` (fluid, bed)")),
+        }
+    }
+}
+
 /// Settings of `fit`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitSettings {
     /// EOS models to fit.
     pub models: Vec<Model>,
+    /// Region of the automatic window.
+    pub window: FitWindow,
     /// Lower edge of the window (`D`); `None`: automatic.
     pub z_lo: Option<f64>,
     /// Upper edge of the window (`D`); `None`: automatic.
@@ -76,6 +124,7 @@ impl Default for FitSettings {
     fn default() -> Self {
         FitSettings {
             models: DEFAULT_MODELS.to_vec(),
+            window: FitWindow::Fluid,
             z_lo: None,
             z_hi: None,
             floor_exclusion: 3.0,
@@ -91,10 +140,27 @@ impl Default for FitSettings {
 }
 
 impl FitSettings {
+    /// The settings of the model comparison over the whole bed ([`FitWindow::Bed`]):
+    /// these models on slice-area fractions, the other settings at their defaults.
+    pub fn bed(models: Vec<Model>) -> Self {
+        FitSettings {
+            models,
+            window: FitWindow::Bed,
+            area: true,
+            ..Default::default()
+        }
+    }
+
     /// Validate; errors name the setting.
     pub fn check(&self) -> Result<()> {
         if self.models.is_empty() {
             return Err(StageError::setting("model", "give at least one model"));
+        }
+        if self.window == FitWindow::Bed && !self.area {
+            return Err(StageError::setting(
+                "window",
+                "the bed window fits slice-area fractions (--area): centre counts alias the crystal rows",
+            ));
         }
         if !(self.floor_exclusion.is_finite() && self.floor_exclusion >= 0.0) {
             return Err(StageError::setting(
@@ -128,7 +194,7 @@ impl FitSettings {
     /// The settings as JSON (without the model list: each row has one model).
     pub fn to_json(&self, model: Model) -> serde_json::Value {
         let o = &self.options;
-        json!({"model": model.name(), "z_lo": self.z_lo, "z_hi": self.z_hi,
+        json!({"model": model.name(), "window": self.window.name(), "z_lo": self.z_lo, "z_hi": self.z_hi,
                "floor_exclusion": self.floor_exclusion, "ordered_nu": self.ordered_nu,
                "interface_exclusion": self.interface_exclusion,
                "min_count": self.min_count, "free_z0": self.free_z0, "z0_range": self.z0_range,
@@ -241,7 +307,7 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
             let mut f = (0..n)
                 .find(|&i| lo(i) >= s.floor_exclusion - 1e-12)
                 .unwrap_or(n);
-            if s.ordered_nu < 1.0 {
+            if s.window == FitWindow::Fluid && s.ordered_nu < 1.0 {
                 let mid: Vec<f64> = (0..n).map(|i| 0.5 * (lo(i) + hi(i))).collect();
                 let smooth = |i: usize| {
                     let (mut a, mut w) = (0.0, 0.0);
@@ -512,6 +578,8 @@ fn write_row(
         .str("settings_id", vec![settings_id.into()])
         .str("profile_key", vec![p.key.clone()])
         .str("model", vec![r.eos_model.name().into()])
+        .str("window", vec![s.window.name().into()])
+        .bool("area", vec![s.area])
         .str_opt("param_set", vec![entry.param_set.clone()])
         .f64("mu", "1", vec![entry.mu])
         .f64("t_fit", "m g D", vec![r.temperature])
@@ -552,6 +620,65 @@ fn write_row(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A bed of 1 D bins: a crystal (`nu = 0.78`) up to 20 D, then a fluid thinning out.
+    fn bed_profile() -> StoredProfile {
+        let n = 40;
+        let nu: Vec<f64> = (0..n)
+            .map(|i| {
+                if i < 20 {
+                    0.78
+                } else {
+                    0.6 * (-(i as f64 - 20.0) / 6.0).exp()
+                }
+            })
+            .collect();
+        StoredProfile {
+            key: "k".into(),
+            settings_id: "s".into(),
+            edges: (0..=n).map(|i| i as f64).collect(),
+            count_mean: nu.iter().map(|v| 25.0 * v / FRAC_PI_4).collect(),
+            nu_err: vec![0.01; n],
+            nu,
+            snapshots: 160.0,
+            blocks: 16.0,
+            t_kin: (1.0, 0.01),
+        }
+    }
+
+    #[test]
+    fn the_fluid_window_starts_above_the_crystal_and_the_bed_window_at_the_floor_cut() {
+        let p = bed_profile();
+        let fluid = window(&p, &FitSettings::default(), "r").unwrap();
+        // Ordered up to 20 D, plus the 5 D interface exclusion.
+        assert_eq!(fluid.first, 25);
+        let bed = window(&p, &FitSettings::bed(DEFAULT_MODELS.to_vec()), "r").unwrap();
+        assert_eq!(bed.first, 3, "only the 3 D floor exclusion");
+        assert_eq!(bed.end, fluid.end, "the same upper edge");
+        // The model's mass is the measured mass above the window's lower edge.
+        let mass: f64 = p.nu[3..].iter().sum();
+        assert!((bed.mu - mass / FRAC_PI_4).abs() < 1e-12);
+        assert!(bed.mu > fluid.mu);
+    }
+
+    #[test]
+    fn the_bed_window_needs_slice_areas_and_is_part_of_the_key() {
+        let mut s = FitSettings::bed(vec![Model::Luding]);
+        assert!(s.check().is_ok());
+        s.area = false;
+        let e = s.check().unwrap_err().to_string();
+        assert!(e.contains("window") && e.contains("--area"), "{e}");
+        let fluid = FitSettings {
+            area: true,
+            ..FitSettings::default()
+        };
+        assert_ne!(
+            fit_settings_id("b", &fluid, Model::Luding),
+            fit_settings_id("b", &FitSettings::bed(vec![Model::Luding]), Model::Luding)
+        );
+        assert_eq!("bed".parse::<FitWindow>(), Ok(FitWindow::Bed));
+        assert!("crystal".parse::<FitWindow>().is_err());
+    }
 
     #[test]
     fn thin_windows_are_warned_about_with_their_numbers() {

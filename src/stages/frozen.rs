@@ -1,7 +1,7 @@
 //! # `frozen`: frozen layers per run (`frozen` table)
 //!
-//! For each run and each of its fits with the chosen model (default the global EOS),
-//! one row with `zeta_f` measured two ways and predicted by theory
+//! For each run and each of its fluid-window fits (never the bed-window model
+//! comparison) with the chosen model (default the global EOS), one row with `zeta_f` measured two ways and predicted by theory
 //! ([`crate::analysis::frozen`], [`crate::theory`]):
 //! - **mobility**: the cage test over observation windows, streaming the run's
 //!   snapshots in time order (`t, id, x, z`, read in slices; memory `O(N)`);
@@ -242,6 +242,12 @@ pub fn frozen_run_incremental(
     let t_fit = f64_col(&fits, "t_fit")?;
     let t_fit_err = f64_col(&fits, "t_fit_err")?;
     let fit_ids = str_col(&fits, "settings_id")?;
+    // The bed-window fits compare the equations of state; their T is not an estimate
+    // (files written before the `window` column are fluid-window fits).
+    let bed: Vec<bool> = match str_col(&fits, "window") {
+        Ok(w) => w.iter().map(|w| w == "bed").collect(),
+        Err(_) => vec![false; fits.height()],
+    };
     let profiles = run_rows(store, super::bin::TABLE, run)?;
     let p_keys = str_col(&profiles, "key")?;
     // The profile columns used below, converted once.
@@ -255,7 +261,7 @@ pub fn frozen_run_incremental(
     let energy = entry.scales.energy_j();
     let mut out = Vec::new();
     let mut mob_cache: Vec<(Option<f64>, Mobility)> = Vec::new();
-    for i in (0..fits.height()).filter(|&i| models[i] == s.model.name()) {
+    for i in (0..fits.height()).filter(|&i| models[i] == s.model.name() && !bed[i]) {
         if only_fit.is_some_and(|k| k != fit_keys[i]) {
             continue;
         }

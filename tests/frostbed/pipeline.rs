@@ -90,6 +90,8 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["share"], (4, 0));
     assert_eq!(c["bin"], (8, 0));
     assert_eq!(c["fit"], (24, 0));
+    // The model comparison: one slice-area binning and three bed-window fits per run.
+    assert_eq!(c["compare"], (8 + 24, 0));
     assert_eq!(c["frozen"], (8, 0));
     assert_eq!(c["regress"], (2, 0));
     assert_eq!(c["report"], (1, 0));
@@ -176,6 +178,7 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["simulate"], (0, 8));
     assert_eq!(c["bin"], (1, 8), "only the appended run is binned");
     assert_eq!(c["fit"], (3, 24));
+    assert_eq!(c["compare"], (1 + 3, 8 + 24));
     assert_eq!(c["frozen"], (1, 8));
     assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
     assert_eq!(c["report"], (1, 0), "the report follows its inputs");
@@ -222,6 +225,14 @@ fn pipeline_errors_name_the_line_or_key() {
             "set[1].label",
         ),
         (PIPELINE.replace("blocks = 8", "blocks = 1"), "bin"),
+        (
+            PIPELINE.replace("width = 2.0", "width = -2.0"),
+            "compare.width",
+        ),
+        (
+            PIPELINE.replace("width = 2.0", "width = 2.0\nmodels = [\"vdw\"]"),
+            "compare.models",
+        ),
         (
             PIPELINE.replace("base = \"base.toml\"", "base = \"missing.toml\""),
             "missing.toml",
@@ -308,7 +319,7 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
     // The simulation stage passes through intermediate fractions.
     let sim: Vec<f64> = frames
         .iter()
-        .filter(|f| f.starts_with("[1/6 simulate]"))
+        .filter(|f| f.starts_with("[1/7 simulate]"))
         .map(|f| percent(f))
         .collect();
     assert!(
@@ -317,11 +328,12 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
     );
     assert!(sim.windows(2).all(|w| w[1] >= w[0]), "{sim:?}");
     for stage in [
-        "[2/6 bin]",
-        "[3/6 fit]",
-        "[4/6 frozen]",
-        "[5/6 regress]",
-        "[6/6 report]",
+        "[2/7 bin]",
+        "[3/7 fit]",
+        "[4/7 compare",
+        "[5/7 frozen]",
+        "[6/7 regress]",
+        "[7/7 report]",
     ] {
         assert!(
             frames.iter().any(|f| f.starts_with(stage)),

@@ -1,6 +1,6 @@
 //! The stages on `simulate` output: elastic N = 1000, mu = 40 beds at 0.5, 0.8 and
-//! 1.2 T_c, through the CLI (simulate → bin → fit → frozen → regress). Prints the
-//! figures quoted in the notes.
+//! 1.2 T_c, through the CLI (simulate → bin → fit → frozen → regress, then the model
+//! comparison over the whole bed). Prints the figures quoted in the notes.
 
 use std::path::PathBuf;
 
@@ -144,5 +144,50 @@ fn stages_on_simulated_elastic_beds() {
         );
         assert_eq!(r["n"].as_u64(), Some(2), "two runs below T_c");
     }
+    // The model comparison over the whole bed (the seed's Fig. 1): slice-area fractions
+    // in 4 D bins from the floor layering up, crystal included. Below T_c the global EOS
+    // fits better than P4 alone and than the ideal gas.
+    frostbed_json(&[
+        "bin",
+        "--store",
+        &root_s,
+        "--area",
+        "--bin-width",
+        "4",
+        "--format",
+        "json",
+    ]);
+    let bed = frostbed_json(&[
+        "fit", "--store", &root_s, "--window", "bed", "--format", "json",
+    ]);
+    let bed_rows = bed["fits"].as_array().unwrap();
+    assert_eq!(
+        bed_rows.len(),
+        3 * cases.len(),
+        "one bed fit per run and model"
+    );
+    let chi2 = |run: &str, model: &str| -> f64 {
+        let r = bed_rows
+            .iter()
+            .find(|r| r["run"] == run && r["model"] == model)
+            .unwrap_or_else(|| panic!("no bed fit {run} {model}"));
+        assert_eq!(r["window"], "bed");
+        r["chi2"].as_f64().unwrap()
+    };
+    for &(run, f, _) in &cases {
+        let (cg, ce, ci) = (chi2(run, "luding"), chi2(run, "enskog"), chi2(run, "ideal"));
+        eprintln!(
+            "{run} (T ≈ {f} T_c), whole bed: chi2 global {cg:.1}, enskog {ce:.1}, ideal {ci:.1}"
+        );
+        if f < 1.0 {
+            assert!(
+                cg < ce && cg < ci,
+                "{run}: global {cg}, enskog {ce}, ideal {ci}"
+            );
+        }
+    }
+    // The bed-window fits are not temperature estimates: `frozen` leaves them alone.
+    let frozen = frostbed_json(&["frozen", "--store", &root_s, "--format", "json"]);
+    assert_eq!(frozen["frozen"].as_array().unwrap().len(), cases.len());
     std::fs::remove_dir_all(&dir).ok();
 }
