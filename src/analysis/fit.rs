@@ -16,10 +16,14 @@
 //! 3. **Check and errors** at the best point, with the accurate model: the Jacobian
 //!    `J = ∂m_i/∂θ` in the external parameters `θ = (T*, z0)` by central differences,
 //!    `A = Jᵀ W J` (`W = diag(1/err²)`). The Gauss–Newton step `δ = A⁻¹ Jᵀ W r` predicts the
-//!    `χ²` still to gain, `gᵀ A⁻¹ g`; if that exceeds `chi2_tolerance` (e.g. a 1-D simplex
-//!    that straddled the minimum), Nelder–Mead restarts from the best point (with a simplex
-//!    of twice that step and `sd_tolerance` at most 1e-3 of the gain). The covariance
-//!    is `A⁻¹` times the reduced `χ²`, as lmfit's `scale_covar=True`.
+//!    `χ²` still to gain, `gᵀ A⁻¹ g`; if that exceeds `chi2_tolerance` times
+//!    `max(1, χ²/dof)` (e.g. a 1-D simplex that straddled the minimum), Nelder–Mead
+//!    restarts from the best point (with a simplex of twice that step and `sd_tolerance`
+//!    at most 1e-3 of the gain). The factor keeps the criterion in units of the reported
+//!    errors, which are scaled by the reduced `χ²`. The check also runs when a run of
+//!    Nelder–Mead ends on its iteration cap: the simplex of a large `χ²` cannot shrink
+//!    below its round-off. The covariance is `A⁻¹` times the reduced `χ²`, as lmfit's
+//!    `scale_covar=True`.
 //! 4. **Kinks**: the model has a kink in `z0` at every bin edge (`nu = 0` below `z0`), and a
 //!    minimum on an edge (common when the true base coincides with the lowest edge) is
 //!    resolved by the simplex only very slowly. A free `z0` that ends within 1e-6 D of an
@@ -244,6 +248,20 @@ fn uncertainties(
     (st, sz, corr.is_finite().then_some(corr))
 }
 
+/// The factor on the convergence check's tolerance at a minimum of cost `chi2`:
+/// `max(1, χ²/dof)`. The reported errors are scaled by the reduced `χ²` (lmfit's
+/// `scale_covar`), so a standard error spans `Δχ² = max(1, χ²/dof)` rather than 1; scaled
+/// alike, the tolerance keeps its meaning in standard errors (and stays above the
+/// round-off of a large `χ²`). Fits with `χ²/dof <= 1` are unaffected.
+fn tolerance_scale(chi2: f64, dof: f64) -> f64 {
+    let r = chi2 / dof;
+    if r.is_finite() && r > 1.0 {
+        r
+    } else {
+        1.0
+    }
+}
+
 /// Fit `T*` (and `z0` if free) to a binned profile. See the module docs.
 ///
 /// Errors only for invalid input; a fit that does not converge is returned with
@@ -272,6 +290,9 @@ pub fn fit(
     let mut iterations = 0u64;
     let mut restarts = 0u32;
     let mut sd_tolerance = opts.sd_tolerance;
+    // The check's tolerance is in units of the reported (scaled) errors: see
+    // `tolerance_scale`.
+    let dof = (n - k).max(1) as f64;
     // While set, z0 is pinned on a bin edge (its `u`) and T* is refined alone.
     let mut pinned: Option<f64> = None;
     let mut kink_tried = false;
@@ -331,8 +352,17 @@ pub fn fit(
             check_columns(map, x.get(1).copied().unwrap_or(0.0), data.edges, clamped);
         let verdict = gauss_newton(&obj, &loc, &cols);
         let gain = verdict.as_ref().map(|v| v.0);
-        if nm_ok && !clamped && gain.is_some_and(|g| g <= opts.chi2_tolerance) {
-            break (true, format!("{reason}{note}"), Some(loc));
+        let chi2_tolerance = opts.chi2_tolerance * tolerance_scale(loc.chi2, dof);
+        if (nm_ok || stage_capped) && !clamped && gain.is_some_and(|g| g <= chi2_tolerance) {
+            // The check is the criterion. A simplex that ran out of its stage's
+            // iterations can be at the minimum all the same: its spread cannot fall
+            // below `sd_tolerance` when that is under the round-off of a large χ².
+            let status = if nm_ok {
+                format!("{reason}{note}")
+            } else {
+                format!("Gauss-Newton check passed at the simplex's stage limit{note}")
+            };
+            break (true, status, Some(loc));
         }
         let can_restart = (nm_ok || stage_capped)
             && !clamped
@@ -344,8 +374,7 @@ pub fn fit(
                 None => format!("{reason}; Jacobian singular, check not possible{note}"),
                 Some(g) => format!(
                     "{reason}; Gauss-Newton check failed after {restarts} restarts: \
-                     predicted chi-square decrease {g:.3e} > {:.1e}{note}",
-                    opts.chi2_tolerance
+                     predicted chi-square decrease {g:.3e} > {chi2_tolerance:.1e}{note}"
                 ),
             };
             break (false, status, Some(loc));

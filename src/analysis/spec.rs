@@ -81,9 +81,11 @@ pub struct FitOptions {
     pub max_iters: u64,
     /// Nelder–Mead stops when the sample standard deviation of the simplex's `χ²` values
     /// is below this (default 1e-9, i.e. vertices within ~3e-5 standard errors of the minimum).
+    /// A run that ends on its iteration cap instead is checked all the same.
     pub sd_tolerance: f64,
     /// Converged when the Gauss–Newton step predicts a further `χ²` decrease below this
-    /// (default 1e-6: the parameters are within 1e-3 standard errors of the minimum).
+    /// times `max(1, χ²/dof)` (default 1e-6: the parameters are within 1e-3 of their
+    /// reported, scaled standard errors of the minimum).
     pub chi2_tolerance: f64,
     /// Nelder–Mead restarts allowed when the check fails or a run of 80 iterations ends
     /// unconverged (default 3).

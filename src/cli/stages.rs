@@ -169,7 +169,7 @@ pub struct FitArgs {
     /// Range of a free z0 around the window base (D).
     #[arg(long, default_value_t = 1.0, value_name = "D")]
     pub z0_range: f64,
-    /// Fit the exact slice-area fractions (profiles binned with `bin --area`) instead of centre counts.
+    /// Fit the exact slice-area fractions of the profiles binned with `bin --area` (without it: the centre counts of those binned without `--area`).
     #[arg(long)]
     pub area: bool,
     /// Maximum Nelder–Mead iterations.

@@ -225,6 +225,8 @@ pub struct StoredProfile {
     pub blocks: f64,
     /// Run kinetic temperature and error (`m g D`).
     pub t_kin: (f64, f64),
+    /// Whether it was binned with slice-area fractions (`bin --area`).
+    pub area: bool,
 }
 
 /// The profiles of a run, one per binning key.
@@ -241,8 +243,9 @@ pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredPro
     let sids = str_col(&df, "settings_id")?;
     let bin = f64_col(&df, "bin")?;
     let (lo, hi) = (f64_col(&df, "z_lo")?, f64_col(&df, "z_hi")?);
+    let areas = f64_col(&df, "nu_area")?;
     let (nu, err) = if area {
-        let a = f64_col(&df, "nu_area")?;
+        let a = areas.clone();
         if a.iter().all(|v| v.is_nan()) {
             return Err(StageError::run(
                 run,
@@ -277,6 +280,7 @@ pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredPro
             snapshots: ns[i0],
             blocks: nb[i0],
             t_kin: (tk[i0], tke[i0]),
+            area: idx.iter().any(|&i| !areas[i].is_nan()),
         });
     }
     Ok(out)
@@ -388,6 +392,7 @@ pub fn fit_estimate(
         snapshots: est.snapshots as f64,
         blocks: blocks as f64,
         t_kin: (est.t_kin, est.t_kin_err),
+        area: false,
     };
     let w = window(&p, s, run)?;
     let data = BinnedProfile {
@@ -501,13 +506,35 @@ pub fn fit_run_incremental(
     let run = entry.run.as_str();
     let mut out = Vec::new();
     let mut skipped = 0;
-    for p in profiles_of(store, run, s.area)? {
-        if s.area && p.nu.iter().all(|v| v.is_nan()) {
-            continue; // a binning without --area
-        }
-        if only_profile.is_some_and(|k| k != p.key) {
-            continue;
-        }
+    let profiles = profiles_of(store, run, s.area)?;
+    // A profile named by key is fitted as asked; otherwise the binnings of the kind the
+    // settings fit: centre counts those binned without `--area`, slice areas those with.
+    let chosen: Vec<StoredProfile> = profiles
+        .into_iter()
+        .filter(|p| match only_profile {
+            Some(k) => k == p.key,
+            None => p.area == s.area,
+        })
+        .filter(|p| !(s.area && p.nu.iter().all(|v| v.is_nan())))
+        .collect();
+    if chosen.is_empty() && only_profile.is_none() {
+        let how = if s.area { "with" } else { "without" };
+        return Err(StageError::run(
+            run,
+            "profiles",
+            format!(
+                "no profile binned {how} --area to fit {}; run `frostbed bin{}`{}",
+                if s.area {
+                    "slice areas"
+                } else {
+                    "centre counts"
+                },
+                if s.area { " --area" } else { "" },
+                if s.area { "" } else { ", or fit --area" }
+            ),
+        ));
+    }
+    for p in chosen {
         let todo: Vec<Model> = fit_keys(&p.key, s)
             .into_iter()
             .filter(|(_, k)| {
@@ -643,6 +670,7 @@ mod tests {
             snapshots: 160.0,
             blocks: 16.0,
             t_kin: (1.0, 0.01),
+            area: true,
         }
     }
 

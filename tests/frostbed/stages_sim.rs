@@ -186,6 +186,12 @@ fn stages_on_simulated_elastic_beds() {
             );
         }
     }
+    // A plain `fit` fits the centre counts of the binning without `--area` only (the
+    // 4 D slice-area binning has no fluid window at 0.5 T_c): one fit per run and model.
+    let again = frostbed_json(&["fit", "--store", &root_s, "--format", "json"]);
+    let again = again["fits"].as_array().unwrap();
+    assert_eq!(again.len(), 3 * cases.len());
+    assert!(again.iter().all(|r| r["window"] == "fluid"));
     // The bed-window fits are not temperature estimates: `frozen` leaves them alone.
     let frozen = frostbed_json(&["frozen", "--store", &root_s, "--format", "json"]);
     assert_eq!(frozen["frozen"].as_array().unwrap().len(), cases.len());

@@ -680,3 +680,113 @@ fn fit_timing() {
         );
     }
 }
+
+/// A model that cannot describe the data (the ideal gas on a dense bed, χ²/dof ≫ 1):
+/// convergence is judged in units of the reported standard errors, which lmfit's scaling
+/// makes `sqrt(χ²/dof)` times the unscaled ones, so the fit converges — at the minimum of
+/// χ² along `T`, to far better than its standard error.
+#[test]
+fn a_poor_model_converges_in_units_of_its_scaled_errors() {
+    let tc = tc();
+    let e = edges();
+    let nu = exact(&Eos::default(), 0.9 * tc, Z_BASE, &e);
+    let err: Vec<f64> = nu.iter().map(|v| 1e-3 * v + 1e-3).collect();
+    let data = BinnedProfile {
+        edges: &e,
+        nu: &nu,
+        nu_err: &err,
+    };
+    let ideal = Eos::with_model(Model::Ideal);
+    let spec = ModelSpec::new(&ideal, MU, Z_BASE);
+    let r = fit(&data, &spec, &FitOptions::default()).unwrap();
+    assert!(r.reduced_chi_square > 1e3, "{}", r.reduced_chi_square);
+    assert!(r.converged, "{}", r.status);
+    let sd = r.temperature_err.expect("an error bar");
+    let chi2 = |t: f64| -> f64 {
+        exact(&ideal, t, Z_BASE, &e)
+            .iter()
+            .zip(&nu)
+            .zip(&err)
+            .map(|((m, v), s)| ((v - m) / s).powi(2))
+            .sum()
+    };
+    let c0 = chi2(r.temperature);
+    for side in [-1.0, 1.0] {
+        let c = chi2(r.temperature + side * 1e-2 * sd);
+        assert!(c > c0, "T + {side} 0.01 SE: chi2 {c} <= {c0} at the fit");
+    }
+}
+
+/// The slice-area profile of a Koser–Quinn run (set 5, 0.9 `T_c`, seed 1, the bed window:
+/// 4 D bins from 4 D up), whose ideal-gas fit has `χ² ≈ 4.4e6`.
+const BED_NU: [f64; 16] = [
+    0.7820282610806781,
+    0.7699173727535094,
+    0.7454044143587228,
+    0.70755528896864,
+    0.6706021203707857,
+    0.6405733023256212,
+    0.6081514100258413,
+    0.5659244439073625,
+    0.5118438486869866,
+    0.4381895578994963,
+    0.335768893667841,
+    0.2054250984926858,
+    0.08288208079094622,
+    0.02191021869319514,
+    0.004357530908613201,
+    0.0009652805924954721,
+];
+const BED_ERR: [f64; 16] = [
+    0.0002391006943179614,
+    0.00018236879635990844,
+    0.00034421932167587397,
+    0.00032940855935049496,
+    0.0003416323397584395,
+    0.00030573157811177997,
+    0.0004461764492206706,
+    0.0006441056077634679,
+    0.0005603486813628788,
+    0.0006588701227393195,
+    0.0005698778998162636,
+    0.0008434411533429402,
+    0.0005561881193340676,
+    0.0004903773430341288,
+    0.00020428721215373335,
+    7.341710991315196e-05,
+];
+
+/// With absolute tolerances this fit sat at its minimum but never met them: a simplex
+/// spread of 1e-9 in a χ² of 4.4e6 is below its round-off (it stopped after 3 restarts,
+/// "Maximum number of iterations reached"). Scaled by `χ²/dof` it converges.
+#[test]
+fn a_huge_chi_square_converges_at_its_minimum() {
+    let e: Vec<f64> = (0..=16).map(|i| 4.0 + 4.0 * i as f64).collect();
+    let data = BinnedProfile {
+        edges: &e,
+        nu: &BED_NU,
+        nu_err: &BED_ERR,
+    };
+    let ideal = Eos::with_model(Model::Ideal);
+    let mu = 36.11781555256205;
+    let spec = ModelSpec::new(&ideal, mu, 4.0);
+    let r = fit(&data, &spec, &FitOptions::default()).unwrap();
+    assert!(r.converged, "{}", r.status);
+    let sd = r.temperature_err.expect("an error bar");
+    let chi2 = |t: f64| -> f64 {
+        let mut m = Vec::new();
+        Profile::new(&ideal, mu, t, 4.0)
+            .unwrap()
+            .bin_means(&e, &mut m);
+        m.iter()
+            .zip(&BED_NU)
+            .zip(&BED_ERR)
+            .map(|((m, v), s)| ((v - m) / s).powi(2))
+            .sum()
+    };
+    let c0 = chi2(r.temperature);
+    for side in [-1.0, 1.0] {
+        let c = chi2(r.temperature + side * 1e-2 * sd);
+        assert!(c > c0, "T + {side} 0.01 SE: chi2 {c} <= {c0} at the fit");
+    }
+}
