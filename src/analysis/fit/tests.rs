@@ -701,12 +701,21 @@ fn a_poor_model_converges_in_units_of_its_scaled_errors() {
     let r = fit(&data, &spec, &FitOptions::default()).unwrap();
     assert!(r.reduced_chi_square > 1e3, "{}", r.reduced_chi_square);
     assert!(r.converged, "{}", r.status);
+    assert_minimum_along_t(&r, &ideal, MU, Z_BASE, &data);
+}
+
+/// χ² rises on both sides of the fitted `T` at 1% of its standard error: the fit sits at
+/// the minimum (model of `eos`, `mu` layers, base `z0`).
+fn assert_minimum_along_t(r: &FitResult, eos: &Eos, mu: f64, z0: f64, data: &BinnedProfile) {
     let sd = r.temperature_err.expect("an error bar");
     let chi2 = |t: f64| -> f64 {
-        exact(&ideal, t, Z_BASE, &e)
-            .iter()
-            .zip(&nu)
-            .zip(&err)
+        let mut m = Vec::new();
+        Profile::new(eos, mu, t, z0)
+            .unwrap()
+            .bin_means(data.edges, &mut m);
+        m.iter()
+            .zip(data.nu)
+            .zip(data.nu_err)
             .map(|((m, v), s)| ((v - m) / s).powi(2))
             .sum()
     };
@@ -772,21 +781,5 @@ fn a_huge_chi_square_converges_at_its_minimum() {
     let spec = ModelSpec::new(&ideal, mu, 4.0);
     let r = fit(&data, &spec, &FitOptions::default()).unwrap();
     assert!(r.converged, "{}", r.status);
-    let sd = r.temperature_err.expect("an error bar");
-    let chi2 = |t: f64| -> f64 {
-        let mut m = Vec::new();
-        Profile::new(&ideal, mu, t, 4.0)
-            .unwrap()
-            .bin_means(&e, &mut m);
-        m.iter()
-            .zip(&BED_NU)
-            .zip(&BED_ERR)
-            .map(|((m, v), s)| ((v - m) / s).powi(2))
-            .sum()
-    };
-    let c0 = chi2(r.temperature);
-    for side in [-1.0, 1.0] {
-        let c = chi2(r.temperature + side * 1e-2 * sd);
-        assert!(c > c0, "T + {side} 0.01 SE: chi2 {c} <= {c0} at the fit");
-    }
+    assert_minimum_along_t(&r, &ideal, mu, 4.0, &data);
 }
