@@ -470,6 +470,7 @@ fn tfit_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
             ideal.len()
         ));
     }
+    s.notes.extend(thin_window_note(inp.fits.rows()));
     if shown.is_empty() {
         return s;
     }
@@ -503,6 +504,31 @@ fn tfit_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
             .push(format!("the T_fit figure could not be drawn: {e}")),
     }
     s
+}
+
+/// The global-EOS fits resting on less than half a layer of fluid (as `fit` and `run`
+/// warn), as one note.
+fn thin_window_note(fits: &[FitRec]) -> Option<String> {
+    use crate::stages::fit::THIN_WINDOW_LAYERS;
+    let thin: Vec<String> = fits
+        .iter()
+        .filter(|f| f.model == "luding" && f.mu_window < THIN_WINDOW_LAYERS)
+        .map(|f| {
+            format!(
+                "{} (T_fit/T_kin = {}: {} layers in {} bins)",
+                f.run,
+                sig(f.t_fit / f.t_kin, 4),
+                sig(f.mu_window, 2),
+                f.n_points
+            )
+        })
+        .collect();
+    (!thin.is_empty()).then(|| {
+        format!(
+            "Thin fit windows (under {THIN_WINDOW_LAYERS} layers of fluid above the ordered region; T_fit rests on a few disks): {}.",
+            thin.join("; ")
+        )
+    })
 }
 
 fn tc_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
@@ -658,4 +684,50 @@ smaller than its own formula): <a href=\"{0}/theory.md\">docs/theory.md</a>, sec
         esc(docs)
     ));
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fit_rec(run: &str, model: &str, mu_window: f64) -> FitRec {
+        FitRec {
+            run: run.into(),
+            settings_id: "s".into(),
+            profile_key: "p".into(),
+            model: model.into(),
+            t_fit: 0.38,
+            t_fit_err: 0.005,
+            t_kin: 0.40,
+            t_kin_err: 0.001,
+            z0: 21.5,
+            window: (21.5, 23.0),
+            mu_window,
+            redchi: 0.4,
+            chi2: 0.8,
+            n_points: 3.0,
+            mu: 20.0,
+            region: "fluid".into(),
+            converged: true,
+        }
+    }
+
+    #[test]
+    fn thin_windows_of_the_global_eos_are_noted_with_their_numbers() {
+        let fits = [
+            fit_rec("cold", "luding", 0.057),
+            fit_rec("cold", "enskog", 0.057),
+            fit_rec("warm", "luding", 3.2),
+        ];
+        let note = thin_window_note(&fits).expect("one thin window");
+        assert!(
+            note.contains("cold (T_fit/T_kin = 0.9500: 0.057 layers in 3 bins)"),
+            "{note}"
+        );
+        assert!(
+            !note.contains("warm") && note.matches("cold").count() == 1,
+            "{note}"
+        );
+        assert!(thin_window_note(&fits[2..]).is_none());
+    }
 }
