@@ -232,8 +232,12 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
         "ms",
     ]);
     let mut failed = 0;
+    let mut run_errors = RunErrors::default();
     for e in &runs {
-        for f in stages::fit::fit_run(&store, e, &s)? {
+        let Some(fits) = run_errors.take(stages::fit::fit_run(&store, e, &s)) else {
+            continue;
+        };
+        for f in fits {
             let r = &f.result;
             if a.report {
                 diag!(
@@ -283,7 +287,39 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
         ],
         Some(("fits", &t)),
     );
-    Ok(())
+    run_errors.finish("fitted")
+}
+
+/// Per-run failures of a stage over several runs: each is reported and the other runs go
+/// on; the command fails at the end, naming how many runs failed.
+#[derive(Default)]
+struct RunErrors {
+    n: usize,
+}
+
+impl RunErrors {
+    /// The stage's rows of one run, or `None` after reporting its error.
+    fn take<T>(&mut self, r: Result<T, stages::StageError>) -> Option<T> {
+        match r {
+            Ok(v) => Some(v),
+            Err(e) => {
+                diag!("error: {e}");
+                self.n += 1;
+                None
+            }
+        }
+    }
+
+    /// `Ok` if no run failed.
+    fn finish(self, what: &str) -> anyhow::Result<()> {
+        if self.n > 0 {
+            anyhow::bail!(
+                "{} run(s) could not be {what} (errors above); the other runs' rows are written",
+                self.n
+            );
+        }
+        Ok(())
+    }
 }
 
 /// Count frozen layers by mobility and density, beside theory (table `frozen`).
@@ -337,8 +373,12 @@ pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
         "zeta_theory_fit",
         "zeta_theory_kin",
     ]);
+    let mut run_errors = RunErrors::default();
     for e in &runs {
-        for r in stages::frozen::frozen_run(&store, e, &s)? {
+        let Some(rows) = run_errors.take(stages::frozen::frozen_run(&store, e, &s)) else {
+            continue;
+        };
+        for r in rows {
             t.push(vec![
                 Value::from(r.run.clone()),
                 num(r.t_fit),
@@ -359,7 +399,7 @@ pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
         ],
         Some(("frozen", &t)),
     );
-    Ok(())
+    run_errors.finish("counted")
 }
 
 /// Regress frozen layers against temperature per parameter set (table `regressions`).

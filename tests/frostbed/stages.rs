@@ -357,5 +357,21 @@ fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
     assert_eq!(count("profiles"), 2);
     assert_eq!(count("fits"), 6);
     assert_eq!(count("frozen"), 0);
+    // A run that cannot be fitted (never binned) is reported and fails the command,
+    // but does not stop the other runs.
+    write_run(&store, "syn-b", &spec(tc40(), 8, 10), &eos).unwrap();
+    let out = frostbed(&["fit", "--store", &root, "--format", "json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("syn-b") && err.contains("frostbed bin"),
+        "{err}"
+    );
+    assert!(err.contains("1 run(s) could not be fitted"), "{err}");
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("the table of syn-a");
+    let rows = j["fits"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    assert!(rows.iter().all(|r| r["run"] == "syn-a"));
+    assert_eq!(count("fits"), 6);
     std::fs::remove_dir_all(dir).ok();
 }
