@@ -268,6 +268,17 @@ fn run_in(dir: &Path, pipe: &str) -> std::process::Command {
     c
 }
 
+/// Run `c` to its end; it must succeed (else its stderr is the message).
+fn succeed(c: &mut std::process::Command) -> std::process::Output {
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// A fresh `dir` with a pipeline of one scene (the first set at 0.9 `T_c`) whose base
 /// scene has `production` (a `production = …` line); returns the pipeline's path.
 fn one_scene_pipeline(dir: &Path, production: &str) -> String {
@@ -296,15 +307,7 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
     let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
     // One scene long enough for several progress reports (one per 2^18 events).
     let pipe = one_scene_pipeline(&dir, "production = 2000.0");
-    let out = run_in(&dir, &pipe)
-        .env("FROSTBED_PROGRESS", "bar")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeed(run_in(&dir, &pipe).env("FROSTBED_PROGRESS", "bar"));
     let err = String::from_utf8_lossy(&out.stderr);
     let frames: Vec<&str> = err
         .split(['\r', '\n'])
@@ -374,5 +377,38 @@ fn run_completes_when_stderr_is_a_closed_pipe() {
     assert_eq!(j["failed"], 0, "{j}");
     assert!(j["work_done"].as_u64().unwrap() > 0, "{j}");
     assert!(dir.join("report/index.html").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Without a `[compare]` table the model comparison is off: no second binning, no
+/// bed-window fits, and the report says how to get them.
+#[test]
+fn a_pipeline_without_compare_computes_no_comparison() {
+    let dir = std::env::temp_dir().join(format!("frostbed-no-compare-{}", std::process::id()));
+    let pipe = one_scene_pipeline(&dir, "production = 400.0");
+    let text = std::fs::read_to_string(&pipe).unwrap();
+    assert!(text.contains("[compare]\nwidth = 2.0\n"), "{text}");
+    std::fs::write(&pipe, text.replace("[compare]\nwidth = 2.0\n", "")).unwrap();
+    let out = succeed(run_in(&dir, &pipe).args(["--format", "json"]));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = counts(&j);
+    assert!(!c.contains_key("compare"), "{c:?}");
+    assert_eq!(c["bin"], (1, 0));
+    assert_eq!(c["fit"], (3, 0));
+    let store = dir.join("store");
+    let bed = frostbed_json(&[
+        "query",
+        "SELECT count(*) AS n FROM fits WHERE \"window\" = 'bed'",
+        "--store",
+        store.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(bed[0]["n"].as_u64(), Some(0), "{bed}");
+    let page = std::fs::read_to_string(dir.join("report/index.html")).unwrap();
+    assert!(
+        page.contains("No bed-window fits in the store"),
+        "the report's note"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
