@@ -324,6 +324,12 @@ pub fn run(a: RunArgs) -> Result<()> {
                 ("pipeline", Value::from(p.name.clone())),
                 ("dry_run", Value::from(true)),
                 ("store", Value::from(store.root().display().to_string())),
+                (
+                    "compare",
+                    Value::from(p.compare.as_ref().map_or("off".to_string(), |c| {
+                        format!("slice areas in {} D bins, bed window", c.bin.width)
+                    })),
+                ),
             ],
             Some(("scenes", &t)),
         );

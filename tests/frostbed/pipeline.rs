@@ -57,6 +57,7 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     ]);
     let plan = dry["scenes"].as_array().unwrap();
     assert_eq!(plan.len(), 8);
+    assert_eq!(dry["compare"], "slice areas in 2 D bins, bed window");
     assert_eq!(
         plan.iter()
             .filter(|r| r["simulation"] == "simulate")
