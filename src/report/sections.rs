@@ -228,7 +228,7 @@ fn compare_section(inp: &Inputs) -> Section {
                 None => "–".into(),
             });
         }
-        r.push(sig(any.n_points, 3));
+        r.push(format!("{}", any.n_points));
         r.push(model_label(&best).to_string());
         rows.push((any.t_kin, r));
     }

@@ -97,6 +97,16 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["regress"], (2, 0));
     assert_eq!(c["report"], (1, 0));
     assert!(dir.join("report").join("index.html").exists());
+    // The model comparison's table, with the count below T_c (tiny beds: 3 of 4 nominal
+    // temperatures per set are below T_c).
+    let page = std::fs::read_to_string(dir.join("report").join("index.html")).unwrap();
+    assert!(page.contains("Which equation of state fits the whole bed"));
+    let count = page
+        .split("the global EOS has the lowest χ² in <b>")
+        .nth(1)
+        .and_then(|r| r.split("</b>").next())
+        .expect("the comparison's count");
+    assert!(count.ends_with(" of 6"), "{count}");
 
     // Sets a and b are one reduced system: identical reduced results, and T_c in SI in the
     // ratio of m g D (4 exactly).
