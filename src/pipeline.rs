@@ -373,14 +373,17 @@ impl Pipeline {
         bin.check().map_err(|e| bad("bin", e.to_string()))?;
         let mut fit = FitSettings::default();
         let f = &raw.fit;
-        if let Some(ms) = &f.models {
-            fit.models = ms
-                .iter()
+        // A list of model names, or an error naming `key` and the bad name.
+        let models = |key: &str, ms: &[String]| -> Result<Vec<Model>, PipelineError> {
+            ms.iter()
                 .map(|m| {
                     m.parse::<Model>()
-                        .map_err(|e| bad("fit.models", format!("`{m}`: {e}")))
+                        .map_err(|e| bad(key, format!("`{m}`: {e}")))
                 })
-                .collect::<Result<_, _>>()?;
+                .collect()
+        };
+        if let Some(ms) = &f.models {
+            fit.models = models("fit.models", ms)?;
         }
         fit.floor_exclusion = f.floor_exclusion.unwrap_or(fit.floor_exclusion);
         fit.ordered_nu = f.ordered_nu.unwrap_or(fit.ordered_nu);
@@ -396,13 +399,7 @@ impl Pipeline {
             Some(c) => {
                 let models = match &c.models {
                     None => fit.models.clone(),
-                    Some(ms) => ms
-                        .iter()
-                        .map(|m| {
-                            m.parse::<Model>()
-                                .map_err(|e| bad("compare.models", format!("`{m}`: {e}")))
-                        })
-                        .collect::<Result<_, _>>()?,
+                    Some(ms) => models("compare.models", ms)?,
                 };
                 let cmp = Compare {
                     bin: BinSettings {

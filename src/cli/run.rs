@@ -130,13 +130,8 @@ fn compare_pass<'a>(
         }
         match stages::fit::fit_run_incremental(store, e, &c.fit, Some(&key), true) {
             Ok((rows, skipped)) => {
-                for r in rows.iter().filter(|r| !r.result.converged) {
-                    prog.note(&format!(
-                        "warning: run {}: the {} fit of the whole bed did not converge: {}",
-                        r.run,
-                        r.result.eos_model.name(),
-                        r.result.status
-                    ));
+                for w in rows.iter().filter_map(|r| r.not_converged()) {
+                    prog.note(&w);
                 }
                 done += rows.len();
                 skip += skipped;
@@ -508,18 +503,11 @@ pub fn run(a: RunArgs) -> Result<()> {
             };
         let what = format!("{} ({} model(s))", e.run, rows.len());
         prog.item(i + 1, (!rows.is_empty()).then_some(what.as_str()));
-        for r in &rows {
-            if !r.result.converged {
-                prog.note(&format!(
-                    "warning: run {}: the {} fit did not converge: {}",
-                    r.run,
-                    r.result.eos_model.name(),
-                    r.result.status
-                ));
-            }
-            if let Some(w) = r.thin_window() {
-                prog.note(&w);
-            }
+        for w in rows
+            .iter()
+            .flat_map(|r| r.not_converged().into_iter().chain(r.thin_window()))
+        {
+            prog.note(&w);
         }
         f_done += rows.len();
         f_skip += skipped;

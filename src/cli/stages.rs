@@ -248,14 +248,9 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
                 );
                 diag!("{}", frostbed::analysis::report::report(r, 0.1));
             }
-            if !r.converged {
+            if let Some(w) = f.not_converged() {
                 failed += 1;
-                diag!(
-                    "warning: run {}: the {} fit did not converge: {}",
-                    f.run,
-                    r.eos_model.name(),
-                    r.status
-                );
+                diag!("{w}");
             }
             if let Some(w) = f.thin_window() {
                 diag!("{w}");

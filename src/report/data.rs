@@ -487,8 +487,7 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
             preferred,
             &mut shown,
         );
-        bed_fits.sort_by(|a, b| (&a.run, &a.model).cmp(&(&b.run, &b.model)));
-        bed_fits.dedup_by(|a, b| a.run == b.run && a.model == b.model);
+        one_per_run_and_model(&mut bed_fits);
         // The main model (the global EOS) first; the other models' fits are taken
         // among those of the same profiles, so one figure shows one binning.
         let main = if rows.iter().any(|r| r.model == "luding") {
@@ -522,8 +521,7 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
         );
         rows.extend(others);
         // One fit per run and model (the same settings id means the same binning).
-        rows.sort_by(|a, b| (&a.run, &a.model).cmp(&(&b.run, &b.model)));
-        rows.dedup_by(|a, b| a.run == b.run && a.model == b.model);
+        one_per_run_and_model(&mut rows);
         Ok(rows)
     }));
     let frozen = loaded(read_table(store, "frozen", "frozen").and_then(|df| {
@@ -603,6 +601,12 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
         regressions,
         settings: shown,
     }
+}
+
+/// Sort fits by run and model and keep the first of each pair.
+fn one_per_run_and_model(rows: &mut Vec<FitRec>) {
+    rows.sort_by(|a, b| (&a.run, &a.model).cmp(&(&b.run, &b.model)));
+    rows.dedup_by(|a, b| a.run == b.run && a.model == b.model);
 }
 
 fn frozen_settings_of(frozen: &Loaded<FrozenRec>) -> Option<String> {

@@ -454,12 +454,8 @@ impl Core {
         let dz = di.z - dj.z;
         let r = (dx * dx + dz * dz).sqrt();
         let (nx, nz) = (dx / r, dz / r);
-        let mut e = self.s.eps;
-        if let Some(tl) = &self.t_last {
-            if e < 1.0 && (t - tl[i] < self.s.tc || t - tl[j] < self.s.tc) {
-                e = 1.0;
-            }
-        }
+        // Elastic if either disk collided less than `t_c` ago.
+        let e = self.tc_eps(self.tc_eps(self.s.eps, i, t), j, t);
         let spin = match (&self.omega, self.s.beta) {
             (Some(w), Some(beta)) => Some((w[i], w[j], beta)),
             _ => None,
@@ -477,15 +473,20 @@ impl Core {
             w[i] += imp.dw_i;
             w[j] += imp.dw_j;
         }
-        for k in [i, j] {
-            let m = &mut self.b[k].m;
-            m.count = m.count.wrapping_add(1);
-        }
-        if let Some(tl) = &mut self.t_last {
-            tl[i] = t;
-            tl[j] = t;
-        }
+        self.collided(i, t);
+        self.collided(j, t);
         true
+    }
+
+    /// Disk `k` collided at `t`: its counter moves on (invalidating the events predicted
+    /// with the old one) and, for the TC model, its last collision time is `t`.
+    #[inline(always)]
+    fn collided(&mut self, k: usize, t: f64) {
+        let m = &mut self.b[k].m;
+        m.count = m.count.wrapping_add(1);
+        if let Some(tl) = &mut self.t_last {
+            tl[k] = t;
+        }
     }
 
     fn bounce(&mut self, i: usize, t: f64, kind: EventKind) {
@@ -536,11 +537,7 @@ impl Core {
             }
         };
         if hit {
-            let m = &mut self.b[i].m;
-            m.count = m.count.wrapping_add(1);
-            if let Some(tl) = &mut self.t_last {
-                tl[i] = t;
-            }
+            self.collided(i, t);
             match kind {
                 EventKind::Floor => self.counters.floor += 1,
                 EventKind::Ceiling => self.counters.ceiling += 1,

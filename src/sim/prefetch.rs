@@ -25,9 +25,7 @@ impl Core {
             prefetch(self.tree.path_node(r, up));
         }
     }
-}
 
-impl Core {
     /// Start loading disk `k`'s line, then the 5 slots on each side: most of its
     /// neighbours in the strip order. Hints only.
     #[inline(always)]

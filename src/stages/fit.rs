@@ -420,6 +420,8 @@ pub struct FitRow {
     pub profile_key: String,
     /// The window.
     pub window: Window,
+    /// Which region the settings' automatic window covers.
+    pub region: FitWindow,
     /// Its lower and upper edge (`D`).
     pub z_window: (f64, f64),
     /// The fit.
@@ -450,6 +452,23 @@ pub fn thin_window_warning(run: &str, model: Model, w: &Window, z: (f64, f64)) -
 }
 
 impl FitRow {
+    /// The warning for a fit that did not converge, naming run, model and status.
+    pub fn not_converged(&self) -> Option<String> {
+        let r = &self.result;
+        let whole = match self.region {
+            FitWindow::Fluid => "",
+            FitWindow::Bed => " of the whole bed",
+        };
+        (!r.converged).then(|| {
+            format!(
+                "warning: run {}: the {} fit{whole} did not converge: {}",
+                self.run,
+                r.eos_model.name(),
+                r.status
+            )
+        })
+    }
+
     /// See [`thin_window_warning`].
     pub fn thin_window(&self) -> Option<String> {
         thin_window_warning(
@@ -579,6 +598,7 @@ pub fn fit_run_incremental(
                 key,
                 profile_key: p.key.clone(),
                 window: w,
+                region: s.window,
                 z_window: (p.edges[w.first], p.edges[w.end]),
                 result: r,
                 t_kin: p.t_kin,

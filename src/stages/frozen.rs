@@ -1,8 +1,9 @@
 //! # `frozen`: frozen layers per run (`frozen` table)
 //!
 //! For each run and each of its fluid-window fits (never the bed-window model
-//! comparison) with the chosen model (default the global EOS), one row with `zeta_f` measured two ways and predicted by theory
-//! ([`crate::analysis::frozen`], [`crate::theory`]):
+//! comparison) with the chosen model (default the global EOS), one row with `zeta_f`
+//! measured two ways and predicted by theory ([`crate::analysis::frozen`],
+//! [`crate::theory`]):
 //! - **mobility**: the cage test over observation windows, streaming the run's
 //!   snapshots in time order (`t, id, x, z`, read in slices; memory `O(N)`);
 //! - **density**: the particles where the smoothed profile exceeds `nu_th`;
