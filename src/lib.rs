@@ -15,7 +15,8 @@
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
 //! - [`pipeline`]: pipeline files (scenes × stage settings) for `frostbed run`;
 //! - [`hugepages`]: the binary's global allocator (2 MiB pages for the engine's large arrays);
-//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet.
+//! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
+//! - [`version`]: the crate version and digests of the code, which stored results name.
 //!
 //! The physics core (`eos`, `profile`, `theory`, `sim`) and `analysis` have no storage or CLI dependencies.
 //!
@@ -34,3 +35,4 @@ pub mod stages;
 pub mod store;
 pub mod theory;
 pub mod units;
+pub mod version;

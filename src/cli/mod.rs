@@ -28,7 +28,7 @@ pub mod theory;
 
 /// frostbed: vibrated hard-disk beds under gravity — EOS, density profiles, T_c and frozen layers.
 #[derive(Debug, Parser)]
-#[command(name = "frostbed", version, about, long_about = None)]
+#[command(name = "frostbed", version = frostbed::version::LONG, about, long_about = None)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

@@ -11,7 +11,7 @@
 //!   rows changed (new runs, appended runs).
 //! - Every finished step is durable, so after Ctrl-C or a crash the next `run` continues.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -215,6 +215,36 @@ fn plan(store: &Store, scenes: &[PlannedScene]) -> Result<Vec<(SimAction, String
     Ok(out)
 }
 
+/// A note when simulations kept by the plan were made by another engine build (or by one
+/// that did not record it): they are kept, since a scene's physics is its parameters, but
+/// the user should know.
+fn other_engine_note(store: &Store, actions: &[(SimAction, String)]) -> Result<Option<String>> {
+    let kept: BTreeSet<&str> = actions
+        .iter()
+        .filter(|(a, _)| matches!(a, SimAction::Keep))
+        .map(|(_, id)| id.as_str())
+        .collect();
+    let other: Vec<String> = store
+        .runs()?
+        .into_iter()
+        .filter(|e| kept.contains(e.run.as_str()))
+        .filter(|e| e.engine_code.as_deref() != Some(frostbed::version::ENGINE_CODE))
+        .map(|e| e.run)
+        .collect();
+    Ok(other.first().map(|first| {
+        format!(
+            "{} of {} kept simulations ({first}{}) were made by another engine build than this \
+             one ({}), or by one that did not record it (catalog column `engine_code`); they \
+             are kept and analysed with this build. To simulate them again, run the pipeline \
+             into a new store (`--store`)",
+            other.len(),
+            kept.len(),
+            if other.len() > 1 { ", …" } else { "" },
+            frostbed::version::ENGINE_CODE
+        )
+    }))
+}
+
 /// What a simulation child says on stderr: a progress report, or any other line.
 enum ChildMsg {
     /// `(t, t_end)` in `sqrt(D/g)`.
@@ -298,6 +328,9 @@ pub fn run(a: RunArgs) -> Result<()> {
         ]);
     }
     for line in &shared {
+        diag!("run: {line}");
+    }
+    if let Some(line) = other_engine_note(&store, &actions)? {
         diag!("run: {line}");
     }
     if a.status {

@@ -20,6 +20,7 @@ use frostbed::sim::{Checkpoint, Engine, Observer, Progress, Scene, SinkError, Sn
 use frostbed::store::catalog::{RunEntry, Scales, SourceKind};
 use frostbed::store::writer::{SnapshotWriter, TableWriter, WriterOptions};
 use frostbed::store::Store;
+use frostbed::version::ENGINE_CODE;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -51,6 +52,28 @@ pub struct SimulateCmd {
     pub store: StoreArgs,
 }
 
+/// Only the engine that wrote a checkpoint continues its run bit for bit: refuse another.
+fn check_engine_code(path: &Path, saved: Option<&str>) -> Result<()> {
+    match saved {
+        Some(c) if c != ENGINE_CODE => bail!(
+            "{}: field `engine_code`: the checkpoint was written by engine {c}, this frostbed \
+             has engine {ENGINE_CODE}; a resumed run would match neither engine's uninterrupted \
+             run. Resume with the frostbed that started the run, or simulate the scene again \
+             (into a new store, or under a new `--run` id)",
+            path.display()
+        ),
+        Some(_) => Ok(()),
+        None => {
+            diag!(
+                "warning: {}: the checkpoint does not record its engine build; \
+                 resuming it with engine {ENGINE_CODE}",
+                path.display()
+            );
+            Ok(())
+        }
+    }
+}
+
 fn checkpoint_dir(store: &Store, run: &str) -> PathBuf {
     store.root().join(".checkpoints").join(run)
 }
@@ -60,6 +83,10 @@ fn checkpoint_dir(store: &Store, run: &str) -> PathBuf {
 struct Saved {
     files: Vec<String>,
     engine: Checkpoint,
+    /// The engine build that wrote it ([`frostbed::version::ENGINE_CODE`]); absent in
+    /// checkpoints written before it was recorded.
+    #[serde(default)]
+    engine_code: Option<String>,
 }
 
 /// The run's partition directories that `simulate` writes.
@@ -125,6 +152,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 let saved: Saved = serde_json::from_slice(&bytes).with_context(|| {
                     format!("{}: checkpoint: not valid JSON", cp_path.display())
                 })?;
+                check_engine_code(&cp_path, saved.engine_code.as_deref())?;
                 let engine = Engine::from_checkpoint(saved.engine)
                     .with_context(|| format!("{}: checkpoint", cp_path.display()))?;
                 (engine, saved.files)
@@ -242,6 +270,7 @@ fn register(
     e.scene_json = Some(serde_json::to_string(scene)?);
     e.seed = Some(p.seed);
     e.with_omega = p.record_omega && p.beta.is_some();
+    e.engine_code = Some(ENGINE_CODE.to_string());
     store
         .begin_run(&e)
         .with_context(|| format!("--run {run}"))?;
@@ -300,6 +329,7 @@ impl Observer for Sink<'_> {
         let saved = Saved {
             files: list_parts(self.store, self.run)?,
             engine: engine.checkpoint()?,
+            engine_code: Some(ENGINE_CODE.to_string()),
         };
         let bytes = serde_json::to_vec(&saved)?;
         frostbed::store::atomic::write_atomic(

@@ -140,7 +140,7 @@ pub fn write_report(
         std::fs::canonicalize(store.root()).unwrap_or_else(|_| store.root().to_path_buf());
     let page = html::page(
         &store_path.display().to_string(),
-        crate::store::schema::FROSTBED_VERSION,
+        crate::version::LONG,
         &settings,
         &sections,
     );

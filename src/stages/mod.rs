@@ -151,10 +151,19 @@ impl Selection {
 }
 
 /// A file key for stage output: `<prefix>-<16 hex>` of the SHA-256 of the frostbed
-/// version and `parts` (the inputs' identities and the settings, as canonical JSON).
+/// version, the digest of its code ([`crate::version::CODE`]) and `parts` (the inputs'
+/// identities and the settings, as canonical JSON). A build from changed sources gives
+/// new keys, so its `run` recomputes every analysis stage.
 pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
+    key_for_code(crate::version::CODE, prefix, parts)
+}
+
+/// [`settings_key`] for the code digest `code`.
+fn key_for_code(code: &str, prefix: &str, parts: &serde_json::Value) -> String {
     let mut h = Sha256::new();
-    h.update(crate::store::schema::FROSTBED_VERSION.as_bytes());
+    h.update(crate::version::VERSION.as_bytes());
+    h.update([0u8]);
+    h.update(code.as_bytes());
     h.update([0u8]);
     h.update(parts.to_string().as_bytes());
     let d = h.finalize();
@@ -247,4 +256,29 @@ pub fn read_file(path: &std::path::Path) -> Result<polars::prelude::DataFrame> {
         .to_str()
         .ok_or_else(|| StageError::Selection(format!("{} is not valid UTF-8", path.display())))?;
     Ok(LazyFrame::scan_parquet(PlRefPath::new(s), no_hive_args())?.collect()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn stage_keys_change_with_the_code_settings_and_inputs() {
+        let parts = json!({"profile_key": "bin-0123456789abcdef", "settings": {"width": 0.5}});
+        let k = settings_key("fit", &parts);
+        assert_eq!(k, key_for_code(crate::version::CODE, "fit", &parts));
+        assert_eq!(
+            k,
+            settings_key("fit", &parts.clone()),
+            "keys are deterministic"
+        );
+        assert!(k.starts_with("fit-") && k.len() == 4 + 16, "{k}");
+        // Another build of the code, other settings, other inputs: other keys.
+        assert_ne!(k, key_for_code("0000000000000000", "fit", &parts));
+        let wider = json!({"profile_key": "bin-0123456789abcdef", "settings": {"width": 1.0}});
+        assert_ne!(k, settings_key("fit", &wider));
+        let other = json!({"profile_key": "bin-fedcba9876543210", "settings": {"width": 0.5}});
+        assert_ne!(k, settings_key("fit", &other));
+    }
 }

@@ -155,8 +155,12 @@ pub struct RunEntry {
     pub scene_json: Option<String>,
     /// RNG seed, when known.
     pub seed: Option<u64>,
-    /// frostbed version that created the entry.
+    /// frostbed build that created the entry: `VERSION (code …, engine …)`.
     pub frostbed_version: String,
+    /// Digest of the engine's sources ([`crate::version::ENGINE_CODE`]) that simulated the
+    /// run; `None` for imported runs and for entries written before it was recorded.
+    #[serde(default)]
+    pub engine_code: Option<String>,
     /// Creation time, RFC 3339 UTC.
     pub created_at: String,
     /// Creation time, ms since the Unix epoch.
@@ -235,6 +239,7 @@ impl RunEntry {
             scene_json: None,
             seed: None,
             frostbed_version: FROSTBED_VERSION.to_string(),
+            engine_code: None,
             created_at,
             created_unix_ms,
             content_hash: None,
@@ -303,6 +308,7 @@ pub fn runs_schema() -> SchemaRef {
         f("scene_json", Utf8, true),
         f("seed", UInt64, true),
         f("frostbed_version", Utf8, false),
+        f("engine_code", Utf8, true),
         f("created_at", Utf8, false),
         f("created_unix_ms", Int64, false),
         f("content_hash", Utf8, true),
@@ -373,6 +379,7 @@ fn entry_batch(e: &RunEntry) -> Result<RecordBatch> {
         os(e.scene_json.as_deref()),
         Arc::new(UInt64Array::from(vec![e.seed])),
         s(&e.frostbed_version),
+        os(e.engine_code.as_deref()),
         s(&e.created_at),
         i(e.created_unix_ms),
         os(e.content_hash.as_deref()),

@@ -36,8 +36,8 @@ pub mod keys {
     pub const VERSION: &str = "frostbed.version";
 }
 
-/// The frostbed version writing files.
-pub const FROSTBED_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The frostbed build writing files: `VERSION (code …, engine …)` ([`crate::version::LONG`]).
+pub const FROSTBED_VERSION: &str = crate::version::LONG;
 
 /// Name of the snapshots table.
 pub const SNAPSHOTS: &str = "snapshots";

@@ -132,18 +132,11 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     }
 
     // Nothing changed: no work, and it says so.
-    let out = frostbed(&[
-        "run",
-        &pipe,
-        "--store",
-        &st,
-        "--report-dir",
-        &rep,
-        "--format",
-        "json",
-    ]);
+    let out = frostbed(&run_args(&pipe, &st, &rep));
     assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to do"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nothing to do"));
+    assert!(!err.contains("another engine build"), "{err}");
     let second: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(second["work_done"].as_u64(), Some(0));
 
@@ -175,16 +168,7 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         "10",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let third = frostbed_json(&[
-        "run",
-        &pipe,
-        "--store",
-        &st,
-        "--report-dir",
-        &rep,
-        "--format",
-        "json",
-    ]);
+    let third = frostbed_json(&run_args(&pipe, &st, &rep));
     let c = counts(&third);
     assert_eq!(c["simulate"], (0, 8));
     assert_eq!(c["bin"], (1, 8), "only the appended run is binned");
@@ -193,7 +177,36 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["frozen"], (1, 8));
     assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
     assert_eq!(c["report"], (1, 0), "the report follows its inputs");
+
+    // A simulation made by another engine build (here: one that did not record it) is
+    // kept, and `run` says so.
+    let store = frostbed::store::Store::open(&st).unwrap();
+    let mut e = store.run(&src).unwrap();
+    e.engine_code = None;
+    store.put_run(&e).unwrap();
+    let out = frostbed(&run_args(&pipe, &st, &rep));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("1 of 8 kept simulations ({src})"))
+            && err.contains("another engine build"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `run PIPE --store ST --report-dir REP --format json`.
+fn run_args<'a>(pipe: &'a str, st: &'a str, rep: &'a str) -> [&'a str; 8] {
+    [
+        "run",
+        pipe,
+        "--store",
+        st,
+        "--report-dir",
+        rep,
+        "--format",
+        "json",
+    ]
 }
 
 fn first_run(store: &str, set: &str) -> String {

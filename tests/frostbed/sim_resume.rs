@@ -56,6 +56,15 @@ fn hash_of(store: &std::path::Path, run: &str) -> String {
         Some("complete"),
         "{v}"
     );
+    // The catalog names the engine build that simulated the run.
+    let code = v
+        .get("engine_code")
+        .or_else(|| v.pointer("/run/engine_code"));
+    assert_eq!(
+        code.and_then(|c| c.as_str()),
+        Some(frostbed::version::ENGINE_CODE),
+        "{v}"
+    );
     h.as_str().unwrap().to_string()
 }
 
@@ -128,6 +137,7 @@ fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
         first = false;
     }
     assert!(kills >= 2, "only {kills} kills landed mid-run");
+    refuses_a_checkpoint_of_another_engine(&store, &cp);
     let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(res.status.success(), "{err}");
@@ -145,4 +155,66 @@ fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
     assert!(a.lines().count() > 300_000, "{} rows", a.lines().count());
     assert!(a == b, "snapshot rows differ after kill and resume");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A checkpoint written by another engine build is refused, with the file and field named,
+/// and the run's files are left as they were; the genuine checkpoint still resumes.
+fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::path::Path) {
+    let genuine = std::fs::read(cp).unwrap();
+    let mut v: serde_json::Value = serde_json::from_slice(&genuine).unwrap();
+    assert_eq!(
+        v["engine_code"].as_str(),
+        Some(frostbed::version::ENGINE_CODE)
+    );
+    v["engine_code"] = serde_json::Value::from("0123456789abcdef");
+    std::fs::write(cp, serde_json::to_vec(&v).unwrap()).unwrap();
+    let listing = |dir: &std::path::Path| {
+        let mut out = Vec::new();
+        for table in ["snapshots", "summary", "runs"] {
+            // Hidden temporaries of the killed process are not part of the dataset (opening
+            // the store sweeps them).
+            for e in walk(&dir.join(table)).into_iter().filter(|e| {
+                !e.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+            }) {
+                let len = std::fs::metadata(&e).map(|m| m.len()).unwrap_or(0);
+                out.push(format!("{} {len}", e.display()));
+            }
+        }
+        out.sort();
+        out
+    };
+    let before = listing(store);
+    let s = store.to_str().unwrap();
+    let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success(), "resumed another engine's checkpoint");
+    assert!(
+        err.contains("checkpoint.json")
+            && err.contains("engine_code")
+            && err.contains("0123456789abcdef")
+            && err.contains(frostbed::version::ENGINE_CODE),
+        "{err}"
+    );
+    assert_eq!(
+        before,
+        listing(store),
+        "the refused resume changed the store"
+    );
+    std::fs::write(cp, &genuine).unwrap();
+}
+
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(walk(&p));
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
 }

@@ -1,0 +1,64 @@
+//! Build script: digests of the source code, so that stored results can name the code
+//! that made them (`frostbed::version`).
+//!
+//! - `FROSTBED_CODE`: every file under `src/` and `Cargo.lock` (the dependencies' exact
+//!   versions). Analysis stage outputs are keyed by it: a change anywhere in the code
+//!   recomputes them (they are cheap), and no change can be missed.
+//! - `FROSTBED_ENGINE_CODE`: the files under `src/sim/`, the engine. Simulations are not
+//!   re-run when it changes (they are expensive, and a scene's physics is its parameters);
+//!   the catalog records it, and `simulate --resume` refuses a checkpoint of another engine.
+//!
+//! Digest: 64-bit FNV-1a over `path \0 contents \0` of the files in sorted path order
+//! (change detection, not security), printed as 16 hex digits.
+
+use std::path::{Path, PathBuf};
+
+fn files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            files(&p, out);
+        } else {
+            out.push(p);
+        }
+    }
+}
+
+fn digest(paths: &[PathBuf]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for p in paths {
+        // Paths relative to the crate root, with `/`, so clones anywhere agree.
+        let rel = p.to_string_lossy().replace('\\', "/");
+        eat(rel.as_bytes());
+        eat(&[0]);
+        eat(&std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())));
+        eat(&[0]);
+    }
+    format!("{h:016x}")
+}
+
+fn main() {
+    println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=Cargo.lock");
+    let mut all = Vec::new();
+    files(Path::new("src"), &mut all);
+    all.push(PathBuf::from("Cargo.lock"));
+    all.retain(|p| p.exists());
+    all.sort();
+    let engine: Vec<PathBuf> = all
+        .iter()
+        .filter(|p| p.starts_with("src/sim"))
+        .cloned()
+        .collect();
+    println!("cargo:rustc-env=FROSTBED_CODE={}", digest(&all));
+    println!("cargo:rustc-env=FROSTBED_ENGINE_CODE={}", digest(&engine));
+}
