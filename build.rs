@@ -2,8 +2,8 @@
 //! that made them (`frostbed::version`).
 //!
 //! - `FROSTBED_CODE`: every file under `src/` and `Cargo.lock` (the dependencies' exact
-//!   versions). Analysis stage outputs are keyed by it: a change anywhere in the code
-//!   recomputes them (they are cheap), and no change can be missed.
+//!   versions). Stage files record it, and a file of other code is recomputed: a change
+//!   anywhere in the code recomputes the analysis (it is cheap), and none can be missed.
 //! - `FROSTBED_ENGINE_CODE`: the files under `src/sim/`, the engine. Simulations are not
 //!   re-run when it changes (they are expensive, and a scene's physics is its parameters);
 //!   the catalog records it, and `simulate --resume` refuses a checkpoint of another engine.

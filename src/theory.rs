@@ -8,7 +8,10 @@
 //! - `T_c* = mu / h0`, i.e. `T_c = m g D mu / h0`,
 //! - `zeta_f(T) = mu (1 - T/T_c)` for `T < T_c`, else 0 (exact: the fluid above the height
 //!   where `nu = nu_th` holds `mu T/T_c` layers),
-//! - `d zeta_f/dT = -mu/T_c` below `T_c` (reduced: `-h0`; SI: per joule).
+//! - `d zeta_f/dT = -mu/T_c` below `T_c` (reduced: `-h0`; SI: per joule);
+//! - inversely, measured frozen layers `zeta` at `T*` put the top of the crystal at the
+//!   density `nu` with `nu Z(nu) = (pi/4)(mu - zeta)/T*` ([`front_density`]): the threshold
+//!   that the measurement implies, to compare with `nu_th`.
 //!
 //! ## References
 //! - A. E. Koser and P. V. Quinn, arXiv:1011.5213, Eqs. 13–16 (see `docs/theory.md` for
@@ -95,9 +98,43 @@ impl Critical {
     }
 }
 
+/// The density at the top of `zeta` frozen layers measured at `T*` (`m g D`), by force
+/// balance: the fluid above holds `mu - zeta` layers, so `nu Z(nu) = (pi/4) (mu - zeta) / T*`.
+/// This is the threshold `nu_th` that the measured layers imply: for `zeta = zeta_f(T*)` of
+/// a threshold `nu_th` it returns `nu_th`. `None` without fluid above (`zeta >= mu`), for
+/// `T* <= 0` or non-finite inputs, or where the EOS cannot carry the pressure.
+pub fn front_density(eos: &Eos, mu: f64, zeta: f64, t_reduced: f64) -> Option<f64> {
+    let above = mu - zeta;
+    if !(above.is_finite() && above > 0.0 && t_reduced.is_finite() && t_reduced > 0.0) {
+        return None;
+    }
+    crate::profile::solve_pressure(eos, PI / 4.0 * above / t_reduced)
+        .ok()
+        .map(|p| p.nu)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_front_density_of_the_theory_layers_is_the_threshold() {
+        // Identity: zeta_f(T) layers of threshold nu_th give back nu_th at every T < T_c.
+        let eos = Eos::default();
+        for nu_th in [0.5, 0.70, 0.72, NU_TH_DEFAULT, 0.85] {
+            for mu in [20.0, 40.0] {
+                let c = Critical::new(&eos, mu, nu_th).unwrap();
+                for f in [0.05, 0.3, 0.6, 0.9, 0.999] {
+                    let t = f * c.tc_reduced;
+                    let nu = front_density(&eos, mu, c.zeta_f(t), t).unwrap();
+                    assert!((nu - nu_th).abs() < 1e-10, "{nu_th} {mu} {f}: {nu}");
+                }
+            }
+        }
+        assert_eq!(front_density(&eos, 40.0, 40.0, 1.0), None);
+        assert_eq!(front_density(&eos, 40.0, 10.0, 0.0), None);
+        assert_eq!(front_density(&eos, 40.0, f64::NAN, 1.0), None);
+    }
 
     #[test]
     fn zeta_is_mu_at_zero_and_zero_at_tc() {

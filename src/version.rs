@@ -3,8 +3,9 @@
 //! Stored results name the code that made them:
 //! - [`VERSION`]: the crate version;
 //! - [`CODE`]: a digest of every source file and `Cargo.lock`, computed by `build.rs`.
-//!   Analysis stage outputs are keyed by it ([`crate::stages::settings_key`]), so any code
-//!   change recomputes them on the next `frostbed run`;
+//!   Every stage file records it in its metadata (`frostbed.version` = [`LONG`]), and a
+//!   file of another build counts as missing ([`crate::stages::is_current`]), so any code
+//!   change recomputes the analysis on the next `frostbed run`;
 //! - [`ENGINE_CODE`]: a digest of the engine's sources (`src/sim/`). The catalog records it
 //!   for each simulated run, and `simulate --resume` refuses a checkpoint written by another
 //!   engine: only the same engine continues a run bit for bit.

@@ -78,7 +78,7 @@ fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
     names.sort();
     Ok(stages::settings_key(
         "report",
-        &json!({"files": names, "settings": settings}),
+        &json!({"files": names, "settings": settings, "code": frostbed::version::CODE}),
     ))
 }
 
@@ -95,7 +95,7 @@ fn bin_if_missing(
     let path = store
         .run_dir(stages::bin::TABLE, &e.run)
         .join(format!("{key}.parquet"));
-    if path.exists() {
+    if stages::is_current(&path) {
         return Ok((key, false));
     }
     prog.starting(index, &e.run);

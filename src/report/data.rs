@@ -137,6 +137,9 @@ pub struct FrozenRec {
     pub threshold: f64,
     /// Density threshold `nu_th` (1).
     pub nu_th: f64,
+    /// Density at the mobility front by force balance at `T_fit` (1; NaN if none, or in
+    /// rows written before it was recorded).
+    pub nu_front: f64,
 }
 
 /// One row of `regressions`.
@@ -367,7 +370,12 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
         g("zeta_mobility_err")?,
         g("zeta_density")?,
     );
-    let (w, th, nuth) = (g("window")?, g("threshold")?, g("nu_th")?);
+    let (w, th, nuth, nuf) = (
+        g("window")?,
+        g("threshold")?,
+        g("nu_th")?,
+        g("nu_front_fit")?,
+    );
     Ok((0..df.height())
         .map(|i| FrozenRec {
             run: run[i].clone(),
@@ -384,6 +392,7 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
             window: w[i],
             threshold: th[i],
             nu_th: nuth[i],
+            nu_front: nuf[i],
         })
         .collect())
 }

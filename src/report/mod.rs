@@ -25,6 +25,7 @@
 pub mod bed;
 pub mod data;
 pub mod figures;
+mod freeze;
 pub mod html;
 pub mod plot;
 mod sections;

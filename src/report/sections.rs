@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use super::bed::{bed_figure, frozen_bed};
 use super::data::{load, FitRec, FrozenRec, Inputs, RegRec, SettingsShown};
 use super::figures::{model_label, profile_fit, tc_vs_energy, tfit_vs_tkin, zeta_vs_t};
+use super::freeze::freeze_table;
 use super::html::{esc, regression_table, simple_table, Fig, Section};
 use super::plot::{pm, sig};
 use super::{slug, spread, Rendered, ReportOptions};
@@ -608,6 +609,9 @@ fn summary_section(
                 .push_str("<h3>Regressions of ζ_f on T (table <code>regressions</code>)</h3>\n");
             s.extra.push_str(&regression_table(&rows));
         }
+    }
+    if let Some(t) = freeze_table(inp.frozen.rows(), inp.regressions.rows()) {
+        s.extra.push_str(&t);
     }
     // The seed's figures beside ours.
     let (m, g, d, mu) = SEED_BED;

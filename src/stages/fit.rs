@@ -557,10 +557,8 @@ pub fn fit_run_incremental(
         let todo: Vec<Model> = fit_keys(&p.key, s)
             .into_iter()
             .filter(|(_, k)| {
-                let exists = store
-                    .run_dir(TABLE, run)
-                    .join(format!("{k}.parquet"))
-                    .exists();
+                let exists =
+                    super::is_current(&store.run_dir(TABLE, run).join(format!("{k}.parquet")));
                 if skip_existing && exists {
                     skipped += 1;
                 }

@@ -25,7 +25,7 @@ use crate::analysis::frozen::{
 };
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
-use crate::theory::{Critical, NU_TH_DEFAULT};
+use crate::theory::{front_density, Critical, NU_TH_DEFAULT};
 
 /// Name of the table written by this stage.
 pub const TABLE: &str = "frozen";
@@ -267,10 +267,11 @@ pub fn frozen_run_incremental(
             continue;
         }
         if skip_existing
-            && store
-                .run_dir(TABLE, run)
-                .join(format!("{}.parquet", frozen_key(run, &fit_keys[i], s)))
-                .exists()
+            && super::is_current(
+                &store
+                    .run_dir(TABLE, run)
+                    .join(format!("{}.parquet", frozen_key(run, &fit_keys[i], s))),
+            )
         {
             skipped += 1;
             continue;
@@ -343,6 +344,16 @@ pub fn frozen_run_incremental(
             .f64("zeta_theory_fit_err", "layers", vec![th_fit.1])
             .f64("zeta_theory_kin", "layers", vec![th_kin.0])
             .f64("zeta_theory_kin_err", "layers", vec![th_kin.1])
+            .f64_opt(
+                "nu_front_fit",
+                "1",
+                vec![front_density(&eos, entry.mu, mob.zeta, t_fit[i])],
+            )
+            .f64_opt(
+                "nu_front_kin",
+                "1",
+                vec![front_density(&eos, entry.mu, mob.zeta, t_kin)],
+            )
             .f64("window", "sqrt(D/g)", vec![s.window])
             .f64("threshold", "D", vec![s.threshold])
             .f64("nu_th", "1", vec![s.nu_th])

@@ -151,24 +151,38 @@ impl Selection {
 }
 
 /// A file key for stage output: `<prefix>-<16 hex>` of the SHA-256 of the frostbed
-/// version, the digest of its code ([`crate::version::CODE`]) and `parts` (the inputs'
-/// identities and the settings, as canonical JSON). A build from changed sources gives
-/// new keys, so its `run` recomputes every analysis stage.
+/// version and `parts` (the inputs' identities and the settings, as canonical JSON).
+///
+/// The code that computed a file is recorded in its metadata instead
+/// (`frostbed.version`, [`crate::store::schema::FROSTBED_VERSION`], which carries the
+/// digest [`crate::version::CODE`]); [`is_current`] treats a file of other code as missing,
+/// so a new build recomputes it and replaces it under the same name, instead of leaving
+/// rows of two builds side by side.
 pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
-    key_for_code(crate::version::CODE, prefix, parts)
-}
-
-/// [`settings_key`] for the code digest `code`.
-fn key_for_code(code: &str, prefix: &str, parts: &serde_json::Value) -> String {
     let mut h = Sha256::new();
     h.update(crate::version::VERSION.as_bytes());
-    h.update([0u8]);
-    h.update(code.as_bytes());
     h.update([0u8]);
     h.update(parts.to_string().as_bytes());
     let d = h.finalize();
     let hex: String = d.iter().take(8).map(|b| format!("{b:02x}")).collect();
     format!("{prefix}-{hex}")
+}
+
+/// Whether a stage output file exists and was written by this build of the code (its
+/// `frostbed.version` metadata is [`crate::store::schema::FROSTBED_VERSION`]). A file that
+/// cannot be read counts as not current, so it is recomputed.
+pub fn is_current(path: &std::path::Path) -> bool {
+    written_by(path).is_some_and(|v| v == crate::store::schema::FROSTBED_VERSION)
+}
+
+/// The `frostbed.version` metadata of a Parquet file, if it can be read.
+fn written_by(path: &std::path::Path) -> Option<String> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let reader = SerializedFileReader::new(std::fs::File::open(path).ok()?).ok()?;
+    let kv = reader.metadata().file_metadata().key_value_metadata()?;
+    kv.iter()
+        .find(|k| k.key == crate::store::schema::keys::VERSION)
+        .and_then(|k| k.value.clone())
 }
 
 /// Check that a setting is finite and positive.
@@ -264,21 +278,72 @@ mod tests {
     use serde_json::json;
 
     #[test]
-    fn stage_keys_change_with_the_code_settings_and_inputs() {
+    fn stage_keys_name_inputs_and_settings() {
         let parts = json!({"profile_key": "bin-0123456789abcdef", "settings": {"width": 0.5}});
         let k = settings_key("fit", &parts);
-        assert_eq!(k, key_for_code(crate::version::CODE, "fit", &parts));
         assert_eq!(
             k,
             settings_key("fit", &parts.clone()),
             "keys are deterministic"
         );
         assert!(k.starts_with("fit-") && k.len() == 4 + 16, "{k}");
-        // Another build of the code, other settings, other inputs: other keys.
-        assert_ne!(k, key_for_code("0000000000000000", "fit", &parts));
         let wider = json!({"profile_key": "bin-0123456789abcdef", "settings": {"width": 1.0}});
         assert_ne!(k, settings_key("fit", &wider));
         let other = json!({"profile_key": "bin-fedcba9876543210", "settings": {"width": 0.5}});
         assert_ne!(k, settings_key("fit", &other));
+    }
+
+    /// A one-row Parquet file whose `frostbed.version` metadata is `version`.
+    fn file_by(path: &std::path::Path, version: Option<&str>) {
+        use arrow::array::Float64Array;
+        use arrow::datatypes::{DataType, Field, Schema};
+        use parquet::file::metadata::KeyValue;
+        use parquet::file::properties::WriterProperties;
+        let schema =
+            std::sync::Arc::new(Schema::new(vec![Field::new("x", DataType::Float64, false)]));
+        let batch = arrow::record_batch::RecordBatch::try_new(
+            schema.clone(),
+            vec![std::sync::Arc::new(Float64Array::from(vec![1.0]))],
+        )
+        .unwrap();
+        let kv = version.map(|v| {
+            vec![KeyValue::new(
+                crate::store::schema::keys::VERSION.into(),
+                v.to_string(),
+            )]
+        });
+        let props = WriterProperties::builder()
+            .set_key_value_metadata(kv)
+            .build();
+        let f = std::fs::File::create(path).unwrap();
+        let mut w = parquet::arrow::ArrowWriter::try_new(f, schema, Some(props)).unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+    }
+
+    #[test]
+    fn only_files_of_this_build_are_current() {
+        let dir = std::env::temp_dir().join(format!("frostbed-current-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let this = dir.join("this.parquet");
+        file_by(&this, Some(crate::store::schema::FROSTBED_VERSION));
+        assert!(is_current(&this));
+        // Another build of the same version (other code digest), no record, no file, not
+        // Parquet: all recomputed.
+        let other = dir.join("other.parquet");
+        let older = format!(
+            "{} (code 0123456789abcdef, engine 0123456789abcdef)",
+            crate::version::VERSION
+        );
+        file_by(&other, Some(&older));
+        assert!(!is_current(&other));
+        let bare = dir.join("bare.parquet");
+        file_by(&bare, None);
+        assert!(!is_current(&bare));
+        assert!(!is_current(&dir.join("missing.parquet")));
+        let junk = dir.join("junk.parquet");
+        std::fs::write(&junk, b"not parquet").unwrap();
+        assert!(!is_current(&junk));
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -68,10 +68,15 @@ fn set_labels(df: &polars::prelude::DataFrame) -> Result<Vec<String>> {
         .collect())
 }
 
-/// Hash of a sorted list of `frozen` keys (the identity of a regression's inputs).
+/// Hash of a sorted list of `frozen` keys and of the code digest (the identity of a
+/// regression's inputs: a new build regresses again, as it recomputes the `frozen` rows
+/// under the same keys).
 pub fn inputs_hash(keys: &mut [String]) -> String {
     keys.sort();
-    settings_key("inputs", &json!(keys))
+    settings_key(
+        "inputs",
+        &json!({"frozen": keys, "code": crate::version::CODE}),
+    )
 }
 
 /// The inputs hash of set `label`'s `frozen` rows with settings id `settings_id` as

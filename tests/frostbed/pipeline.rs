@@ -178,6 +178,33 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
     assert_eq!(c["report"], (1, 0), "the report follows its inputs");
 
+    // A stage file written by another build of the code counts as missing: it alone is
+    // recomputed, under the same name (here: one fit; a new build makes every file stale).
+    let fit_file = frostbed_json(&[
+        "query",
+        &format!(
+            "SELECT key FROM fits WHERE run = '{src}' AND model = 'luding' AND window = 'fluid'"
+        ),
+        "--store",
+        &st,
+        "--format",
+        "json",
+    ])[0]["key"]
+        .as_str()
+        .map(|k| {
+            store
+                .join("fits")
+                .join(format!("run={src}"))
+                .join(format!("{k}.parquet"))
+        })
+        .unwrap();
+    rewrite_as_another_build(&fit_file);
+    let c = counts(&frostbed_json(&run_args(&pipe, &st, &rep)));
+    assert_eq!(c["fit"], (1, 26), "only the other build's fit");
+    assert!(frostbed::stages::is_current(&fit_file));
+    let c = counts(&frostbed_json(&run_args(&pipe, &st, &rep)));
+    assert_eq!(c["fit"], (0, 27));
+
     // A simulation made by another engine build (here: one that did not record it) is
     // kept, and `run` says so.
     let store = frostbed::store::Store::open(&st).unwrap();
@@ -435,4 +462,67 @@ fn a_pipeline_without_compare_computes_no_comparison() {
         "the report's note"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every pipeline shipped in `pipelines/` parses and plans its scenes.
+#[test]
+fn shipped_pipelines_parse_and_plan() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines");
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap().flatten() {
+        let path = e.path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let p = frostbed::pipeline::Pipeline::parse(&path)
+                .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+            let scenes = p
+                .scenes()
+                .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+            assert!(!scenes.is_empty(), "{}", path.display());
+            names.push(p.name);
+        }
+    }
+    names.sort();
+    assert_eq!(names, ["koser-quinn", "quickstart", "wide-bed"]);
+}
+
+/// Rewrite a Parquet file as if another build of frostbed had written it (its
+/// `frostbed.version` metadata names another code digest); the rows stay the same.
+fn rewrite_as_another_build(path: &Path) {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::file::metadata::KeyValue;
+    let b = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut kv: Vec<KeyValue> = b
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .cloned()
+        .unwrap_or_default();
+    let other = format!(
+        "{} (code 0123456789abcdef, engine {})",
+        frostbed::version::VERSION,
+        frostbed::version::ENGINE_CODE
+    );
+    let v = kv
+        .iter_mut()
+        .find(|k| k.key == "frostbed.version")
+        .expect("a frostbed.version key");
+    v.value = Some(other);
+    let schema = b.schema().clone();
+    let batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
+    let props = parquet::file::properties::WriterProperties::builder()
+        .set_key_value_metadata(Some(kv))
+        .build();
+    let tmp = path.with_extension("tmp");
+    let mut w = parquet::arrow::ArrowWriter::try_new(
+        std::fs::File::create(&tmp).unwrap(),
+        schema,
+        Some(props),
+    )
+    .unwrap();
+    for batch in &batches {
+        w.write(batch).unwrap();
+    }
+    w.close().unwrap();
+    std::fs::rename(&tmp, path).unwrap();
+    assert!(!frostbed::stages::is_current(path));
 }
