@@ -18,7 +18,7 @@ use thiserror::Error;
 use super::dynamics::{Body, Core, Counters, Disk, EventKind, Meta, Setup};
 use super::grid::Grid;
 use super::init;
-use super::kernels::Q_DISK;
+use super::kernels::{fold_periodic, Q_DISK};
 use super::observer::{Observer, Phase, Progress, SinkError, Snapshot, Summary};
 use super::rng::Rng;
 use super::scene::{Scene, SceneError, SimParams};
@@ -482,15 +482,8 @@ impl Engine {
             let [bx, bz, bvx, bvz] = &mut self.buf;
             for (d, &id) in self.core.disks().zip(&self.core.ids) {
                 let i = id as usize;
-                let (mut x, z, vx, vz) = d.at(t);
-                if periodic {
-                    if x >= l {
-                        x -= l;
-                    } else if x < 0.0 {
-                        x += l;
-                    }
-                }
-                bx[i] = x;
+                let (x, z, vx, vz) = d.at(t);
+                bx[i] = if periodic { fold_periodic(x, l) } else { x };
                 bz[i] = z;
                 bvx[i] = vx;
                 bvz[i] = vz;

@@ -19,6 +19,24 @@ pub const G: f64 = 1.0;
 /// Reduced moment-of-inertia factor of a uniform disk, `I = Q_DISK m (D/2)^2`.
 pub const Q_DISK: f64 = 0.5;
 
+/// A horizontal position (`D`) folded back into `[0, l)` of a periodic bed of width `l`
+/// (`D`), for a disk at most one width outside; a fold that rounds to `l` gives 0.
+#[inline]
+pub fn fold_periodic(x: f64, l: f64) -> f64 {
+    let x = if x >= l {
+        x - l
+    } else if x < 0.0 {
+        x + l
+    } else {
+        x
+    };
+    if x >= l {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// Position and velocity after free flight for `dt` (`sqrt(D/g)`): returns `(x, z, vx, vz)`.
 #[inline(always)]
 pub fn fly(x: f64, z: f64, vx: f64, vz: f64, dt: f64) -> (f64, f64, f64, f64) {
@@ -139,6 +157,22 @@ pub fn collide(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn folding_stays_in_the_box() {
+        // Exact results (all values representable): compared as bits.
+        let l = 25.0;
+        for (x, want) in [
+            (3.5, 3.5),
+            (25.0, 0.0),
+            (26.25, 1.25),
+            (-1.25, 23.75),
+            // -1e-17 + 25 rounds to 25: folded to 0, inside [0, L).
+            (-1e-17, 0.0),
+        ] {
+            assert_eq!(fold_periodic(x, l).to_bits(), f64::to_bits(want), "{x}");
+        }
+    }
 
     #[test]
     fn fall_and_rise_times_are_roots() {

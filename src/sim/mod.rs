@@ -15,7 +15,7 @@
 //! - [`observer`]: the [`Observer`] trait through which all output leaves the engine;
 //! - [`mod@bench`]: the collisions-per-second benchmark;
 //! - internal: `kernels` (free flight, stable roots, collision rules), `dynamics`
-//!   (prediction and processing), `tree` (event queue), `grid` (cell lists), `prefetch` (cache hints for large beds),
+//!   (prediction and processing), `sync` (synchronisation points, self-checks), `tree` (event queue), `grid` (cell lists), `prefetch` (cache hints for large beds),
 //!   `init`, `rng`.
 //!
 //! The engine has no storage or CLI dependencies and never touches files.
@@ -37,6 +37,7 @@ pub mod observer;
 mod prefetch;
 pub mod rng;
 pub mod scene;
+mod sync;
 mod tree;
 
 pub use dynamics::{Counters, Disk, EventInfo, EventKind};
