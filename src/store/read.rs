@@ -122,10 +122,22 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
     let file_schema = if name == SNAPSHOTS {
         None
     } else {
-        // Stage tables gain columns as frostbed evolves: read every file against the
-        // union of their schemas (missing columns are null).
+        // Tables gain columns as frostbed evolves: read every file against the union of
+        // their schemas (missing columns are null), and for the catalog against its
+        // current schema as well, so a column added since (`engine_code`) reads as null
+        // in a store written before it, instead of being unknown.
         let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
-        Some(Arc::new(union_schema(&paths)?))
+        let mut s = union_schema(&paths)?;
+        if name == RUNS {
+            if let Some(known) = empty_frame(RUNS) {
+                for (n, dt) in known.schema().iter() {
+                    if s.get(n).is_none() {
+                        s.insert(n.clone(), dt.clone());
+                    }
+                }
+            }
+        }
+        Some(Arc::new(s))
     };
     let file_schema = file_schema.or_else(|| {
         (name == SNAPSHOTS).then(|| {

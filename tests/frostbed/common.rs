@@ -89,3 +89,39 @@ pub fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64) -> f64 {
     }
     total
 }
+
+/// Rewrite a Parquet file in place after `edit` has changed its key-value metadata and
+/// its record batches (to make files as another build, or an older one, wrote them).
+pub fn rewrite_parquet(
+    path: &std::path::Path,
+    edit: impl FnOnce(
+        &mut Vec<parquet::file::metadata::KeyValue>,
+        &mut Vec<arrow::record_batch::RecordBatch>,
+    ),
+) {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let b = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut kv = b
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .cloned()
+        .unwrap_or_default();
+    let mut batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
+    edit(&mut kv, &mut batches);
+    let props = parquet::file::properties::WriterProperties::builder()
+        .set_key_value_metadata(Some(kv))
+        .build();
+    let tmp = path.with_extension("rewrite");
+    let mut w = parquet::arrow::ArrowWriter::try_new(
+        std::fs::File::create(&tmp).unwrap(),
+        batches[0].schema(),
+        Some(props),
+    )
+    .unwrap();
+    for batch in &batches {
+        w.write(batch).unwrap();
+    }
+    w.close().unwrap();
+    std::fs::rename(&tmp, path).unwrap();
+}

@@ -488,41 +488,16 @@ fn shipped_pipelines_parse_and_plan() {
 /// Rewrite a Parquet file as if another build of frostbed had written it (its
 /// `frostbed.version` metadata names another code digest); the rows stay the same.
 fn rewrite_as_another_build(path: &Path) {
-    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-    use parquet::file::metadata::KeyValue;
-    let b = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap();
-    let mut kv: Vec<KeyValue> = b
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .cloned()
-        .unwrap_or_default();
-    let other = format!(
-        "{} (code 0123456789abcdef, engine {})",
-        frostbed::version::VERSION,
-        frostbed::version::ENGINE_CODE
-    );
-    let v = kv
-        .iter_mut()
-        .find(|k| k.key == "frostbed.version")
-        .expect("a frostbed.version key");
-    v.value = Some(other);
-    let schema = b.schema().clone();
-    let batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
-    let props = parquet::file::properties::WriterProperties::builder()
-        .set_key_value_metadata(Some(kv))
-        .build();
-    let tmp = path.with_extension("tmp");
-    let mut w = parquet::arrow::ArrowWriter::try_new(
-        std::fs::File::create(&tmp).unwrap(),
-        schema,
-        Some(props),
-    )
-    .unwrap();
-    for batch in &batches {
-        w.write(batch).unwrap();
-    }
-    w.close().unwrap();
-    std::fs::rename(&tmp, path).unwrap();
+    super::common::rewrite_parquet(path, |kv, _| {
+        let v = kv
+            .iter_mut()
+            .find(|k| k.key == "frostbed.version")
+            .expect("a frostbed.version key");
+        v.value = Some(format!(
+            "{} (code 0123456789abcdef, engine {})",
+            frostbed::version::VERSION,
+            frostbed::version::ENGINE_CODE
+        ));
+    });
     assert!(!frostbed::stages::is_current(path));
 }

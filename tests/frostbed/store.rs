@@ -510,3 +510,37 @@ fn lammps_scaled_coordinates_walls_and_run_conflicts() {
     );
     assert_eq!(tree_hash(&store), before);
 }
+
+/// A catalog written before a column existed (here: `engine_code`, dropped from the file)
+/// still reads: the column is null, in a store of only such entries as in a mixed one.
+#[test]
+fn catalog_columns_added_since_read_as_null() {
+    let d = TempDir::new("oldcat");
+    let store = d.join("store");
+    let f = d.join("run.csv");
+    std::fs::write(&f, csv_text(&make_data(3, N, 2, 0.0), true)).unwrap();
+    append_ok(&store, &f, &["--run", "old"]);
+    let path = store.join("runs").join("old.parquet");
+    crate::common::rewrite_parquet(&path, |_, batches| {
+        let keep: Vec<usize> = (0..batches[0].num_columns())
+            .filter(|&i| batches[0].schema().field(i).name() != "engine_code")
+            .collect();
+        assert_eq!(keep.len() + 1, batches[0].num_columns());
+        for b in batches.iter_mut() {
+            *b = b.project(&keep).unwrap();
+        }
+    });
+    let rows = query(&store, "SELECT run, engine_code FROM runs");
+    assert_eq!(rows.len(), 1);
+    assert!(rows[0]["engine_code"].is_null(), "{rows:?}");
+    // Beside an entry that has the column.
+    let f2 = d.join("run2.csv");
+    std::fs::write(&f2, csv_text(&make_data(3, N, 3, 0.0), true)).unwrap();
+    append_ok(&store, &f2, &["--run", "new"]);
+    let rows = query(&store, "SELECT run, engine_code FROM runs ORDER BY run");
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(
+        rows.iter().all(|r| r["engine_code"].is_null()),
+        "imported runs: {rows:?}"
+    );
+}
