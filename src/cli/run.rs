@@ -333,6 +333,13 @@ pub fn run(a: RunArgs) -> Result<()> {
     if let Some(line) = other_engine_note(&store, &actions)? {
         diag!("run: {line}");
     }
+    if !a.dry_run && !a.status {
+        for (act, id) in &actions {
+            if matches!(act, SimAction::Resume) {
+                super::simulate::check_resumable(&store, id)?;
+            }
+        }
+    }
     if a.status {
         return super::slurm::status(&p, &store, &scenes, a.format);
     }

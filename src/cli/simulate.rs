@@ -54,6 +54,19 @@ pub struct SimulateCmd {
 
 /// Only the engine that wrote a checkpoint continues its run bit for bit: refuse another.
 fn check_engine_code(path: &Path, saved: Option<&str>) -> Result<()> {
+    refuse_other_engine(path, saved)?;
+    if saved.is_none() {
+        diag!(
+            "warning: {}: the checkpoint does not record its engine build; \
+             resuming it with engine {ENGINE_CODE}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// An error if the checkpoint at `path` was written by another engine build than this one.
+fn refuse_other_engine(path: &Path, saved: Option<&str>) -> Result<()> {
     match saved {
         Some(c) if c != ENGINE_CODE => bail!(
             "{}: field `engine_code`: the checkpoint was written by engine {c}, this frostbed \
@@ -62,16 +75,26 @@ fn check_engine_code(path: &Path, saved: Option<&str>) -> Result<()> {
              (into a new store, or under a new `--run` id)",
             path.display()
         ),
-        Some(_) => Ok(()),
-        None => {
-            diag!(
-                "warning: {}: the checkpoint does not record its engine build; \
-                 resuming it with engine {ENGINE_CODE}",
-                path.display()
-            );
-            Ok(())
-        }
+        _ => Ok(()),
     }
+}
+
+/// Whether run `run`'s checkpoint (if any) can be resumed by this build: an error naming
+/// the run, the checkpoint file and the field if another engine wrote it. `frostbed run`
+/// asks before it starts anything, so that it fails at once and changes nothing.
+pub fn check_resumable(store: &Store, run: &str) -> Result<()> {
+    #[derive(serde::Deserialize)]
+    struct Code {
+        #[serde(default)]
+        engine_code: Option<String>,
+    }
+    let path = checkpoint_dir(store, run).join("checkpoint.json");
+    let Ok(bytes) = std::fs::read(&path) else {
+        return Ok(()); // killed before its first checkpoint: it starts over
+    };
+    let c: Code = serde_json::from_slice(&bytes)
+        .with_context(|| format!("run {run}: {}: checkpoint: not valid JSON", path.display()))?;
+    refuse_other_engine(&path, c.engine_code.as_deref()).with_context(|| format!("run {run}"))
 }
 
 fn checkpoint_dir(store: &Store, run: &str) -> PathBuf {

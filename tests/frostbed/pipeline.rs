@@ -219,6 +219,30 @@ fn run_is_incremental_and_shares_reduced_scenes() {
             && err.contains("another engine build"),
         "{err}"
     );
+
+    // A killed run whose checkpoint another engine wrote cannot be resumed bit for bit:
+    // `run` says so before it starts anything, and changes nothing.
+    e.status = frostbed::store::catalog::RunStatus::Running;
+    store.put_run(&e).unwrap();
+    let cp = dir.join("store").join(".checkpoints").join(&src);
+    std::fs::create_dir_all(&cp).unwrap();
+    std::fs::write(
+        cp.join("checkpoint.json"),
+        r#"{"engine_code": "0123456789abcdef"}"#,
+    )
+    .unwrap();
+    let before = crate::store_support::tree_hash(&dir.join("store"));
+    let out = frostbed(&run_args(&pipe, &st, &rep));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("run {src}"))
+            && err.contains("checkpoint.json")
+            && err.contains("engine_code")
+            && err.contains("0123456789abcdef"),
+        "{err}"
+    );
+    assert_eq!(before, crate::store_support::tree_hash(&dir.join("store")));
     std::fs::remove_dir_all(&dir).ok();
 }
 
