@@ -11,7 +11,7 @@
 //!   rows changed (new runs, appended runs).
 //! - Every finished step is durable, so after Ctrl-C or a crash the next `run` continues.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -174,12 +174,7 @@ fn scales_of(p: &Pipeline, set: &str) -> Scales {
     }
 }
 
-fn plan(store: &Store, scenes: &[PlannedScene]) -> Result<Vec<(SimAction, String)>> {
-    let runs: BTreeMap<String, RunEntry> = store
-        .runs()?
-        .into_iter()
-        .map(|e| (e.run.clone(), e))
-        .collect();
+fn plan(runs: &BTreeMap<String, RunEntry>, scenes: &[PlannedScene]) -> Vec<(SimAction, String)> {
     let mut out = Vec::new();
     // sim hash -> run id that provides it (complete, or to be simulated in this plan).
     let mut provider: BTreeMap<String, String> = BTreeMap::new();
@@ -212,26 +207,27 @@ fn plan(store: &Store, scenes: &[PlannedScene]) -> Result<Vec<(SimAction, String
         };
         out.push((action, id));
     }
-    Ok(out)
+    out
 }
 
 /// A note when simulations kept by the plan were made by another engine build (or by one
 /// that did not record it): they are kept, since a scene's physics is its parameters, but
 /// the user should know.
-fn other_engine_note(store: &Store, actions: &[(SimAction, String)]) -> Result<Option<String>> {
-    let kept: BTreeSet<&str> = actions
+fn other_engine_note(
+    runs: &BTreeMap<String, RunEntry>,
+    actions: &[(SimAction, String)],
+) -> Option<String> {
+    let kept: Vec<&RunEntry> = actions
         .iter()
         .filter(|(a, _)| matches!(a, SimAction::Keep))
-        .map(|(_, id)| id.as_str())
+        .filter_map(|(_, id)| runs.get(id))
         .collect();
-    let other: Vec<String> = store
-        .runs()?
-        .into_iter()
-        .filter(|e| kept.contains(e.run.as_str()))
+    let other: Vec<&str> = kept
+        .iter()
         .filter(|e| e.engine_code.as_deref() != Some(frostbed::version::ENGINE_CODE))
-        .map(|e| e.run)
+        .map(|e| e.run.as_str())
         .collect();
-    Ok(other.first().map(|first| {
+    other.first().map(|first| {
         format!(
             "{} of {} kept simulations ({first}{}) were made by another engine build than this \
              one ({}), or by one that did not record it (catalog column `engine_code`); they \
@@ -242,7 +238,7 @@ fn other_engine_note(store: &Store, actions: &[(SimAction, String)]) -> Result<O
             if other.len() > 1 { ", …" } else { "" },
             frostbed::version::ENGINE_CODE
         )
-    }))
+    })
 }
 
 /// What a simulation child says on stderr: a progress report, or any other line.
@@ -300,7 +296,12 @@ pub fn run(a: RunArgs) -> Result<()> {
     let p = Pipeline::parse(&a.pipeline)?;
     let scenes = p.scenes()?;
     let store = a.store.open()?;
-    let actions = plan(&store, &scenes)?;
+    let runs: BTreeMap<String, RunEntry> = store
+        .runs()?
+        .into_iter()
+        .map(|e| (e.run.clone(), e))
+        .collect();
+    let actions = plan(&runs, &scenes);
     let shared: Vec<String> = actions
         .iter()
         .zip(&scenes)
@@ -330,7 +331,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     for line in &shared {
         diag!("run: {line}");
     }
-    if let Some(line) = other_engine_note(&store, &actions)? {
+    if let Some(line) = other_engine_note(&runs, &actions) {
         diag!("run: {line}");
     }
     if !a.dry_run && !a.status {

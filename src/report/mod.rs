@@ -141,7 +141,7 @@ pub fn write_report(
         std::fs::canonicalize(store.root()).unwrap_or_else(|_| store.root().to_path_buf());
     let page = html::page(
         &store_path.display().to_string(),
-        crate::version::LONG,
+        crate::store::schema::FROSTBED_VERSION,
         &settings,
         &sections,
     );

@@ -172,17 +172,8 @@ pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
 /// `frostbed.version` metadata is [`crate::store::schema::FROSTBED_VERSION`]). A file that
 /// cannot be read counts as not current, so it is recomputed.
 pub fn is_current(path: &std::path::Path) -> bool {
-    written_by(path).is_some_and(|v| v == crate::store::schema::FROSTBED_VERSION)
-}
-
-/// The `frostbed.version` metadata of a Parquet file, if it can be read.
-fn written_by(path: &std::path::Path) -> Option<String> {
-    use parquet::file::reader::{FileReader, SerializedFileReader};
-    let reader = SerializedFileReader::new(std::fs::File::open(path).ok()?).ok()?;
-    let kv = reader.metadata().file_metadata().key_value_metadata()?;
-    kv.iter()
-        .find(|k| k.key == crate::store::schema::keys::VERSION)
-        .and_then(|k| k.value.clone())
+    use crate::store::schema::{keys, metadata_value, FROSTBED_VERSION};
+    metadata_value(path, keys::VERSION).is_ok_and(|v| v.as_deref() == Some(FROSTBED_VERSION))
 }
 
 /// Check that a setting is finite and positive.

@@ -20,12 +20,11 @@ use arrow::array::{
 };
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
-use parquet::file::reader::{FileReader, SerializedFileReader};
 use serde::{Deserialize, Serialize};
 
 use super::atomic::{create_dir_all_synced, AtomicFile};
 use super::error::{Result, StoreError};
-use super::schema::{file_metadata, FROSTBED_VERSION, RUNS};
+use super::schema::{file_metadata, metadata_value, FROSTBED_VERSION, RUNS};
 use super::writer::{writer_properties, WriterOptions};
 
 /// Key under which the full entry is stored as JSON.
@@ -459,19 +458,10 @@ pub fn write_entry(runs_dir: &Path, e: &RunEntry) -> Result<PathBuf> {
 
 /// Read one catalog file.
 pub fn read_entry(path: &Path) -> Result<RunEntry> {
-    let file = std::fs::File::open(path).map_err(|e| StoreError::io(path, e))?;
-    let reader = SerializedFileReader::new(file).map_err(|e| StoreError::ParquetWrite {
-        path: path.to_path_buf(),
-        source: e,
+    let json = metadata_value(path, ENTRY_KEY)?.ok_or_else(|| StoreError::Schema {
+        table: RUNS.into(),
+        reason: format!("{}: no `{ENTRY_KEY}` metadata", path.display()),
     })?;
-    let kv = reader.metadata().file_metadata().key_value_metadata();
-    let json = kv
-        .and_then(|kv| kv.iter().find(|k| k.key == ENTRY_KEY))
-        .and_then(|k| k.value.clone())
-        .ok_or_else(|| StoreError::Schema {
-            table: RUNS.into(),
-            reason: format!("{}: no `{ENTRY_KEY}` metadata", path.display()),
-        })?;
     serde_json::from_str(&json).map_err(|e| StoreError::Schema {
         table: RUNS.into(),
         reason: format!("{}: {e}", path.display()),

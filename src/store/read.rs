@@ -128,14 +128,8 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
         // in a store written before it, instead of being unknown.
         let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
         let mut s = union_schema(&paths)?;
-        if name == RUNS {
-            if let Some(known) = empty_frame(RUNS) {
-                for (n, dt) in known.schema().iter() {
-                    if s.get(n).is_none() {
-                        s.insert(n.clone(), dt.clone());
-                    }
-                }
-            }
+        if let Some(known) = empty_frame(RUNS).filter(|_| name == RUNS) {
+            add_missing(&mut s, known.schema());
         }
         Some(Arc::new(s))
     };
@@ -179,13 +173,18 @@ pub fn union_schema(files: &[PathBuf]) -> Result<Schema> {
             ..Default::default()
         };
         let mut lf = LazyFrame::scan_parquet(PlRefPath::new(utf8(f)?), args)?;
-        for (name, dt) in lf.collect_schema()?.iter() {
-            if out.get(name).is_none() {
-                out.insert(name.clone(), dt.clone());
-            }
-        }
+        add_missing(&mut out, lf.collect_schema()?.as_ref());
     }
     Ok(out)
+}
+
+/// Append to `into` the columns of `from` it lacks, in `from`'s order.
+fn add_missing(into: &mut Schema, from: &Schema) {
+    for (name, dt) in from.iter() {
+        if into.get(name).is_none() {
+            into.insert(name.clone(), dt.clone());
+        }
+    }
 }
 
 /// Table names present under `root` (directories not starting with `.`), plus the

@@ -159,3 +159,21 @@ pub fn file_metadata(
     }
     kv
 }
+
+/// The value of key `key` in the key-value metadata of the Parquet file at `path`:
+/// `Ok(None)` if the file has no such key, an error if it cannot be opened or parsed.
+pub fn metadata_value(path: &std::path::Path, key: &str) -> crate::store::Result<Option<String>> {
+    use crate::store::StoreError;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let file = std::fs::File::open(path).map_err(|e| StoreError::io(path, e))?;
+    let reader = SerializedFileReader::new(file).map_err(|e| StoreError::ParquetWrite {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    Ok(reader
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .and_then(|kv| kv.iter().find(|k| k.key == key))
+        .and_then(|k| k.value.clone()))
+}

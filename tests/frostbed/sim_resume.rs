@@ -168,23 +168,10 @@ fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::pat
     );
     v["engine_code"] = serde_json::Value::from("0123456789abcdef");
     std::fs::write(cp, serde_json::to_vec(&v).unwrap()).unwrap();
-    let listing = |dir: &std::path::Path| {
-        let mut out = Vec::new();
-        for table in ["snapshots", "summary", "runs"] {
-            // Hidden temporaries of the killed process are not part of the dataset (opening
-            // the store sweeps them).
-            for e in walk(&dir.join(table)).into_iter().filter(|e| {
-                !e.file_name()
-                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
-            }) {
-                let len = std::fs::metadata(&e).map(|m| m.len()).unwrap_or(0);
-                out.push(format!("{} {len}", e.display()));
-            }
-        }
-        out.sort();
-        out
-    };
-    let before = listing(store);
+    // Opening the store sweeps the killed process's temporaries, which are not part of
+    // the dataset; then every byte of the store must survive the refused resume.
+    frostbed::store::Store::open(store).unwrap();
+    let before = crate::store_support::tree_hash(store);
     let s = store.to_str().unwrap();
     let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
     let err = String::from_utf8_lossy(&res.stderr);
@@ -198,23 +185,8 @@ fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::pat
     );
     assert_eq!(
         before,
-        listing(store),
+        crate::store_support::tree_hash(store),
         "the refused resume changed the store"
     );
     std::fs::write(cp, &genuine).unwrap();
-}
-
-fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut out = Vec::new();
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                out.extend(walk(&p));
-            } else {
-                out.push(p);
-            }
-        }
-    }
-    out
 }
