@@ -24,7 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::grid::{Grid, BLOCK};
-use super::kernels::{collide, fall_time, fly, pair_time, rise_time};
+use super::kernels::{boundary_spin, collide, fall_time, fly, pair_time, rise_time};
 use super::rng::Rng;
 use super::scene::{Sides, SimParams};
 use super::tree::EventTree;
@@ -158,6 +158,8 @@ pub(crate) struct Setup {
     pub eps_ceil: f64,
     pub tc: f64,
     pub beta: Option<f64>,
+    /// Tangential restitution of floor, walls and lid (rough disks only).
+    pub boundary_beta: Option<f64>,
     pub kick: Option<(f64, f64)>,
     /// Prefetch the next event's data (large beds only, see [`PREFETCH_MIN_N`]).
     pub prefetch: bool,
@@ -187,6 +189,7 @@ impl Setup {
             eps_ceil: p.ceiling.map_or(1.0, |c| c.1),
             tc: p.tc,
             beta: p.beta,
+            boundary_beta: p.boundary_beta,
             kick: p.driving,
             prefetch: p.n >= PREFETCH_MIN_N,
         }
@@ -537,6 +540,20 @@ impl Core {
             }
         };
         if hit {
+            if let (Some(bb), Some(w)) = (self.s.boundary_beta, &mut self.omega) {
+                // Inward normal of the boundary that was hit.
+                let (nx, nz) = match kind {
+                    EventKind::Floor => (0.0, 1.0),
+                    EventKind::Ceiling => (0.0, -1.0),
+                    EventKind::WallLeft => (1.0, 0.0),
+                    _ => (-1.0, 0.0),
+                };
+                let d = &mut self.b[i].d;
+                let (dvx, dvz, dw) = boundary_spin(nx, nz, d.vx, d.vz, w[i], bb);
+                d.vx += dvx;
+                d.vz += dvz;
+                w[i] += dw;
+            }
             self.collided(i, t);
             match kind {
                 EventKind::Floor => self.counters.floor += 1,

@@ -11,7 +11,9 @@
 //! Collision rule (equal masses, disk moment of inertia `I = q m (D/2)^2`, `q = 1/2`), after
 //! S. Luding, Phys. Rev. E 52, 4442 (1995): with unit normal `n` from `j` to `i` and contact
 //! velocity `g = v_i - v_j - (D/2)(w_i + w_j) t`, `t = (-n_z, n_x)`, the normal part of `g`
-//! is multiplied by `-eps` and the tangential part by `-beta`.
+//! is multiplied by `-eps` and the tangential part by `-beta`. A rough boundary (floor, side
+//! wall or lid, with its own `beta_b`) is the same rule against a partner of infinite mass at
+//! rest that does not spin ([`boundary_spin`]).
 
 /// Gravity in reduced units (`g`); kept named so formulas read as physics.
 pub const G: f64 = 1.0;
@@ -154,9 +156,59 @@ pub fn collide(
     Some(imp)
 }
 
+/// Tangential part of a disk's contact with a rough boundary at rest (infinite mass, no
+/// spin): `n = (nx, nz)` is the boundary's unit normal pointing into the bed, `(vx, vz)` and
+/// `w` the disk's velocity and spin (`sqrt(g D)`, `sqrt(g/D)`). Returns the changes
+/// `(dvx, dvz, dw)` that multiply the contact slip `v.t - (D/2) w`, `t = (-nz, nx)`, by
+/// `-beta_b`; the normal velocity is the caller's. `beta_b = 1` (perfectly rough) and
+/// `beta_b = -1` (smooth) conserve the kinetic energy.
+#[inline(always)]
+pub fn boundary_spin(nx: f64, nz: f64, vx: f64, vz: f64, w: f64, beta_b: f64) -> (f64, f64, f64) {
+    let gt = (vx * -nz + vz * nx) - 0.5 * w;
+    // Impulse per unit mass along t on the disk alone (the boundary does not move):
+    // jt = -(1 + beta_b) q/(1 + q) gt, twice the pair value (reduced mass m, not m/2).
+    let jt = -(1.0 + beta_b) * Q_DISK / (1.0 + Q_DISK) * gt;
+    // Torque -(D/2) jt about the centre; I = q (D/2)^2 -> dw = -jt / (q/2).
+    (jt * -nz, jt * nx, -jt / (Q_DISK * 0.5))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Kinetic energy per unit mass of a disk with spin: `v^2/2 + q (1/2)^2 w^2 / 2`.
+    fn ke(vx: f64, vz: f64, w: f64) -> f64 {
+        0.5 * (vx * vx + vz * vz) + 0.5 * Q_DISK * 0.25 * w * w
+    }
+
+    #[test]
+    fn rough_boundary_scales_the_slip_by_minus_beta() {
+        // The four boundaries' inward normals: floor, lid, left wall, right wall.
+        for &(nx, nz) in &[(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0)] {
+            for &(vx, vz, w) in &[(0.3, -1.2, 4.0), (-2.0, 0.7, -1.5), (0.0, 0.0, 2.0)] {
+                let slip = |vx: f64, vz: f64, w: f64| (vx * -nz + vz * nx) - 0.5 * w;
+                for &beta in &[-1.0, -0.4, 0.0, 0.35, 1.0] {
+                    let (dvx, dvz, dw) = boundary_spin(nx, nz, vx, vz, w, beta);
+                    let (ux, uz, u) = (vx + dvx, vz + dvz, w + dw);
+                    let want = -beta * slip(vx, vz, w);
+                    assert!((slip(ux, uz, u) - want).abs() < 1e-14, "{nx} {nz} {beta}");
+                    // The normal velocity is untouched.
+                    assert!(((ux - vx) * nx + (uz - vz) * nz).abs() < 1e-15);
+                    let (e0, e1) = (ke(vx, vz, w), ke(ux, uz, u));
+                    // Energy lost: (1 - beta^2) q/(1+q) slip^2 / 2 per unit mass, none
+                    // for beta = 1 and beta = -1.
+                    let lost = 0.5 * (1.0 - beta * beta) * Q_DISK / (1.0 + Q_DISK)
+                        * slip(vx, vz, w).powi(2);
+                    assert!((e0 - e1 - lost).abs() <= 1e-14 * e0, "{beta}: {e0} -> {e1}");
+                }
+            }
+        }
+        // A spinning disk landing on a rough floor with no horizontal velocity: with
+        // beta = 0 it leaves rolling (contact point at rest), with speed w0 / 6.
+        let (dvx, _, dw) = boundary_spin(0.0, 1.0, 0.0, -1.0, 2.0, 0.0);
+        assert!((dvx - -2.0 / 6.0).abs() < 1e-15);
+        assert!(((-dvx) - 0.5 * (2.0 + dw)).abs() < 1e-15);
+    }
 
     #[test]
     fn folding_stays_in_the_box() {

@@ -123,6 +123,11 @@ pub struct Boundary {
     /// Optional ceiling.
     #[serde(default)]
     pub ceiling: Option<Ceiling>,
+    /// Tangential restitution `beta_b` in `[-1, 1]` of the floor, the side walls and the
+    /// lid, for rough disks (Luding 1995 gives walls their own roughness). Omit for smooth
+    /// boundaries, which act on the normal velocity alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangential_restitution: Option<f64>,
 }
 
 impl Default for Boundary {
@@ -132,6 +137,7 @@ impl Default for Boundary {
             floor_restitution: 1.0,
             wall_restitution: 1.0,
             ceiling: None,
+            tangential_restitution: None,
         }
     }
 }
@@ -299,6 +305,11 @@ pub struct SimParams {
     pub tc: f64,
     /// Tangential restitution (rough disks) or `None` (smooth, no spins).
     pub beta: Option<f64>,
+    /// Tangential restitution of floor, walls and lid (rough disks only) or `None`
+    /// (smooth boundaries). Absent from the serialised form when `None`, so scenes written
+    /// before it keep their hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary_beta: Option<f64>,
     /// Initial placement.
     pub placement: Placement,
     /// Initial burst temperature (`m g D`).
@@ -499,7 +510,25 @@ impl Scene {
                 ))
             }
         };
+        let boundary_beta = match b.tangential_restitution {
+            None => None,
+            Some(_) if beta.is_none() => {
+                return Err(invalid(
+                    "boundary.tangential_restitution",
+                    "rough boundaries need rough disks: set particles.tangential_restitution \
+                     too (smooth disks carry no spin)",
+                ))
+            }
+            Some(bb) if (-1.0..=1.0).contains(&bb) => Some(bb),
+            Some(bb) => {
+                return Err(invalid(
+                    "boundary.tangential_restitution",
+                    format!("must lie in [-1, 1], got {bb}"),
+                ))
+            }
+        };
         let mut inelastic = restitution < 1.0 || floor_restitution < 1.0;
+        inelastic |= boundary_beta.is_some_and(|b| b.abs() < 1.0);
         inelastic |= sides == Sides::Walls && wall_restitution < 1.0;
         inelastic |= ceiling.is_some_and(|c| c.1 < 1.0);
         inelastic |= beta.is_some_and(|b| b.abs() < 1.0);
@@ -559,6 +588,7 @@ impl Scene {
             restitution,
             tc,
             beta,
+            boundary_beta,
             placement: self.initial.placement,
             initial_temperature,
             thermostat,

@@ -90,16 +90,19 @@ checkpoint_interval = 20
 #[test]
 fn rough_elastic_walls_and_ceiling_conserve_energy() {
     // beta = 1 (perfectly rough, elastic) exchanges translational and rotational energy
-    // without loss; walls and a ceiling are elastic too.
-    let sc = scene(
-        r#"
+    // without loss; walls and a ceiling are elastic too, first smooth (normal velocity
+    // only), then perfectly rough as well (beta_b = 1: they reverse the slip too).
+    let text = |boundary_beta: &str| {
+        format!(
+            r#"
 seed = 5
 [system]
 n = 300
 width = 15
 [boundary]
 sides = "walls"
-ceiling = { height = 40.0 }
+ceiling = {{ height = 40.0 }}
+{boundary_beta}
 [particles]
 tangential_restitution = 1.0
 [initial]
@@ -108,23 +111,104 @@ temperature = 3.0
 [run]
 production = 60
 sample_interval = 1
+"#
+        )
+    };
+    let mut last_spins = Vec::new();
+    for boundary in ["", "tangential_restitution = 1.0"] {
+        let (e, rec) = run_recorded(&scene(&text(boundary)));
+        let c = e.counters();
+        assert!(c.walls > 1000 && c.ceiling > 10 && c.floor > 1000, "{c:?}");
+        let e0 = total_energy(&rec.summaries[0]);
+        let worst = rec
+            .summaries
+            .iter()
+            .map(|s| ((total_energy(s) - e0) / e0).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= 1e-10,
+            "{boundary}: relative energy drift {worst:e}"
+        );
+        let rot: Vec<f64> = rec.summaries.iter().map(|s| s.rotational_energy).collect();
+        assert!(rot.iter().any(|&r| (r - rot[0]).abs() > 1e-3 * rot[0]));
+        last_spins.push(rec.snapshots.last().expect("snapshots").omega.clone());
+    }
+    // The rough boundaries act on the spins: the two runs differ.
+    assert_ne!(last_spins[0], last_spins[1]);
+}
+
+#[test]
+fn spinning_disk_lands_rolling_on_a_rough_floor() {
+    // One rough disk with spin w0 and horizontal velocity vx0 falls on a floor with
+    // beta_b = 0: the floor stops the slip -vx - w/2 (contact point at rest) at the first
+    // bounce and removes (1/2) q/(1+q) slip^2 (q = 1/2) of energy per unit mass; from then
+    // on it rolls, and every later bounce (elastic, no slip) changes nothing.
+    let sc = scene(
+        r#"
+seed = 1
+[system]
+n = 1
+width = 3
+[boundary]
+tangential_restitution = 0.0
+[particles]
+tangential_restitution = 1.0
+tc = 1e-3
+[run]
+production = 12
+sample_interval = 0.25
 "#,
     );
-    let (e, rec) = run_recorded(&sc);
-    assert!(
-        e.counters().walls > 1000 && e.counters().ceiling > 10,
-        "{:?}",
-        e.counters()
-    );
+    let mut cp = Engine::new(&sc)
+        .expect("engine builds")
+        .checkpoint()
+        .expect("at sync");
+    let (vx0, w0, z0) = (0.3, 4.0, 2.0);
+    cp.disks[0].z = z0;
+    cp.disks[0].vx = vx0;
+    cp.disks[0].vz = 0.0;
+    cp.omega = Some(vec![w0]);
+    let mut e = Engine::from_checkpoint(cp).expect("restores");
+    let mut rec = Recorder::default();
+    e.run(&mut rec).expect("runs");
+    assert!(e.counters().floor >= 3, "{:?}", e.counters());
+    // First contact at t = sqrt(2 (z0 - 1/2)) (free fall, g = 1).
+    let t_hit = (2.0 * (z0 - 0.5f64)).sqrt();
+    let slip0 = -vx0 - 0.5 * w0;
+    let e_lost = 0.5 * (0.5 / 1.5) * slip0 * slip0;
     let e0 = total_energy(&rec.summaries[0]);
-    let worst = rec
-        .summaries
-        .iter()
-        .map(|s| ((total_energy(s) - e0) / e0).abs())
-        .fold(0.0, f64::max);
-    assert!(worst <= 1e-10, "relative energy drift {worst:e}");
-    let rot: Vec<f64> = rec.summaries.iter().map(|s| s.rotational_energy).collect();
-    assert!(rot.iter().any(|&r| (r - rot[0]).abs() > 1e-3 * rot[0]));
+    let (mut before, mut after) = (0, 0);
+    for (snap, sum) in rec.snapshots.iter().zip(&rec.summaries) {
+        let w = snap.omega.as_ref().expect("spins recorded")[0];
+        let slip = -snap.vx[0] - 0.5 * w;
+        if snap.t < t_hit {
+            before += 1;
+            assert_eq!((snap.vx[0], w), (vx0, w0), "t = {}", snap.t);
+        } else {
+            after += 1;
+            assert!(slip.abs() < 1e-14, "t = {}: slip {slip}", snap.t);
+            let de = e0 - total_energy(sum);
+            assert!(
+                (de - e_lost).abs() < 1e-12 * e0,
+                "t = {}: lost {de}, want {e_lost}",
+                snap.t
+            );
+        }
+    }
+    assert!(before >= 4 && after >= 30, "{before} {after}");
+}
+
+#[test]
+fn rough_boundaries_need_rough_disks() {
+    let err = Scene::from_toml(
+        "seed = 1\n[system]\nn = 10\nmu = 2\n[boundary]\ntangential_restitution = 1.0\n[run]\nproduction = 1\nsample_interval = 1\n",
+    )
+    .and_then(|s| s.to_params())
+    .expect_err("smooth disks with a rough floor");
+    assert!(
+        err.to_string().contains("boundary.tangential_restitution"),
+        "{err}"
+    );
 }
 
 /// Checks every event: the disks involved must not overlap any neighbour by more than
@@ -217,6 +301,7 @@ width = 20
 sides = "walls"
 floor_restitution = 0.9
 wall_restitution = 0.9
+tangential_restitution = 0.6
 [particles]
 restitution = 0.8
 tc = 1e-3
