@@ -59,6 +59,9 @@ pub enum StoreError {
     /// Polars failed to read or query a table.
     #[error("query: {0}")]
     Polars(#[from] polars::error::PolarsError),
+    /// Polars rejected a SQL query: its reason, without the query plan.
+    #[error("query: {0}")]
+    Query(String),
     /// An input file for `append` is invalid.
     #[error("{}: {location}: field `{field}`: {reason}", path.display())]
     Invalid {

@@ -218,12 +218,68 @@ pub fn sql_context(root: &Path) -> Result<SQLContext> {
     Ok(ctx)
 }
 
-/// Run a SQL query over the store and collect the result.
+/// Run a SQL query over the store and collect the result. A query polars rejects is a
+/// [`StoreError::Query`] with polars' reason alone (not its query plan), plus a hint for
+/// the common mistakes.
 pub fn query(root: &Path, sql: &str) -> Result<DataFrame> {
     let mut ctx = sql_context(root)?;
     // The streaming engine keeps memory bounded on full scans of large tables.
-    Ok(ctx
-        .execute(sql)?
-        .collect_with_engine(Engine::Streaming)?
-        .unwrap_single())
+    let run = |ctx: &mut SQLContext| -> PolarsResult<DataFrame> {
+        Ok(ctx
+            .execute(sql)?
+            .collect_with_engine(Engine::Streaming)?
+            .unwrap_single())
+    };
+    run(&mut ctx).map_err(|e| StoreError::Query(query_reason(&e.to_string())))
+}
+
+/// Polars' reason for rejecting a query, without the query plan it appends and without the
+/// repetitions of its error context; with a hint where one helps.
+fn query_reason(text: &str) -> String {
+    let head = text
+        .split("\n\nResolved plan")
+        .next()
+        .unwrap_or(text)
+        .trim();
+    // Polars wraps an error in contexts that repeat it: "A: A" keeps "A".
+    let mut reason = head.to_string();
+    for (k, _) in head.match_indices(": ") {
+        let (a, b) = (&head[..k], &head[k + 2..]);
+        if !a.is_empty() && (b == a || b.strip_prefix(a).is_some_and(|r| r.starts_with(": "))) {
+            reason = a.to_string();
+            break;
+        }
+    }
+    if reason.contains("duplicate output name") {
+        reason.push_str(
+            "\nhint: name every computed column, e.g. \
+             SELECT min(t_ratio) AS lo, max(t_ratio) AS hi FROM fits",
+        );
+    }
+    reason
+}
+
+#[cfg(test)]
+mod tests {
+    use super::query_reason;
+
+    #[test]
+    fn query_errors_keep_the_reason_and_drop_the_plan() {
+        let polars = "duplicate: projections contained duplicate output name 't'. Try alias\n\n\
+                      Resolved plan until failure:\n\n\t---> FAILED HERE\nFROM x";
+        let r = query_reason(polars);
+        assert!(r.starts_with("duplicate: projections contained duplicate output name 't'"));
+        assert!(!r.contains("Resolved plan") && r.contains("hint: name every computed column"));
+        let nested = "not found: unable to find column \"z\"; valid columns: [\"t\"]: \
+                      not found: unable to find column \"z\"; valid columns: [\"t\"]";
+        let r = query_reason(nested);
+        assert_eq!(r.matches("unable to find column").count(), 1, "{r}");
+        assert!(r.contains("valid columns: [\"t\"]"), "{r}");
+        // Anything else passes through, also a reason that merely starts like its context.
+        assert_eq!(query_reason("sql parser error: x"), "sql parser error: x");
+        assert_eq!(
+            query_reason("column: column x is missing"),
+            "column: column x is missing"
+        );
+    }
 }

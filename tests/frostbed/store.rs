@@ -443,6 +443,15 @@ fn query_output_formats_and_rough_disks_with_smooth_ones() {
     assert_eq!(r.metadata().file_metadata().num_rows(), 100);
     let no_out = run(&store, &["query", "SELECT 1", "--format", "parquet"]);
     assert!(!no_out.status.success());
+    // A query polars rejects: its reason and a hint, not its query plan.
+    let dup = run(&store, &["query", "SELECT min(x), max(x) FROM snapshots"]);
+    let err = String::from_utf8_lossy(&dup.stderr);
+    assert!(!dup.status.success());
+    assert!(
+        err.contains("duplicate output name") && err.contains("hint: name every"),
+        "{err}"
+    );
+    assert!(!err.contains("Resolved plan"), "{err}");
 }
 
 #[test]
