@@ -128,8 +128,10 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
         // in a store written before it, instead of being unknown.
         let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
         let mut s = union_schema(&paths)?;
-        if let Some(known) = empty_frame(RUNS).filter(|_| name == RUNS) {
-            add_missing(&mut s, known.schema());
+        if name == RUNS {
+            if let Some(known) = empty_frame(RUNS) {
+                add_missing(&mut s, known.schema());
+            }
         }
         Some(Arc::new(s))
     };
@@ -224,13 +226,10 @@ pub fn sql_context(root: &Path) -> Result<SQLContext> {
 pub fn query(root: &Path, sql: &str) -> Result<DataFrame> {
     let mut ctx = sql_context(root)?;
     // The streaming engine keeps memory bounded on full scans of large tables.
-    let run = |ctx: &mut SQLContext| -> PolarsResult<DataFrame> {
-        Ok(ctx
-            .execute(sql)?
-            .collect_with_engine(Engine::Streaming)?
-            .unwrap_single())
-    };
-    run(&mut ctx).map_err(|e| StoreError::Query(query_reason(&e.to_string())))
+    ctx.execute(sql)
+        .and_then(|lf| lf.collect_with_engine(Engine::Streaming))
+        .map(|r| r.unwrap_single())
+        .map_err(|e| StoreError::Query(query_reason(&e.to_string())))
 }
 
 /// Polars' reason for rejecting a query, without the query plan it appends and without the

@@ -13,6 +13,15 @@ fn scene(text: &str) -> Scene {
     Scene::from_toml(text).expect("test scene parses")
 }
 
+/// A scene of one disk in a periodic bed 3 D wide, with these `[boundary]`, `[particles]`
+/// and `[run]` lines.
+fn one_disk(boundary: &str, particles: &str, run: &str) -> Scene {
+    scene(&format!(
+        "seed = 1\n[system]\nn = 1\nwidth = 3\n[boundary]\n{boundary}\n[particles]\n{particles}\n\
+         [run]\n{run}\n"
+    ))
+}
+
 fn run_recorded(sc: &Scene) -> (Engine, Recorder) {
     let mut e = Engine::new(sc).expect("engine builds");
     let mut rec = Recorder::default();
@@ -143,21 +152,10 @@ fn spinning_disk_lands_rolling_on_a_rough_floor() {
     // beta_b = 0: the floor stops the slip -vx - w/2 (contact point at rest) at the first
     // bounce and removes (1/2) q/(1+q) slip^2 (q = 1/2) of energy per unit mass; from then
     // on it rolls, and every later bounce (elastic, no slip) changes nothing.
-    let sc = scene(
-        r#"
-seed = 1
-[system]
-n = 1
-width = 3
-[boundary]
-tangential_restitution = 0.0
-[particles]
-tangential_restitution = 1.0
-tc = 1e-3
-[run]
-production = 12
-sample_interval = 0.25
-"#,
+    let sc = one_disk(
+        "tangential_restitution = 0.0",
+        "tangential_restitution = 1.0\ntc = 1e-3",
+        "production = 12\nsample_interval = 0.25",
     );
     let mut cp = Engine::new(&sc)
         .expect("engine builds")
@@ -335,20 +333,10 @@ fn inelastic_floor_does_not_collapse() {
     // One disk dropped on a floor with restitution 0.5: without the TC model the bounces
     // would accumulate infinitely many events before t = 2 sqrt(2 h/g)/(1-e). With t_c the
     // bounces freeze at a height of order g t_c^2 and the event count stays finite.
-    let sc = scene(
-        r#"
-seed = 1
-[system]
-n = 1
-width = 3
-[boundary]
-floor_restitution = 0.5
-[particles]
-tc = 0.01
-[run]
-production = 50
-sample_interval = 1
-"#,
+    let sc = one_disk(
+        "floor_restitution = 0.5",
+        "tc = 0.01",
+        "production = 50\nsample_interval = 1",
     );
     let (e, rec) = run_recorded(&sc);
     let floor = e.counters().floor;
