@@ -6,7 +6,7 @@
 //! round-robin between threads, each with its own dense accumulator, merged at the
 //! end. Memory is one batch per thread plus the `blocks × bins` sums, whatever the
 //! number of snapshots. `frostbed bench stages` compares it with the equivalent
-//! polars lazy group-by ([`super::bin::estimate_polars`]) and with DuckDB.
+//! polars lazy group-by (`bin`'s `polars_histogram`, the `--engine polars` path) and with DuckDB.
 
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //!
 //! For each profile (one run × one binning) and each model (default: the global EOS
 //! `luding`, the P4-only `enskog` and the `ideal` gas), fit `T` by Nelder–Mead on
-//! `log T` ([`crate::analysis::fit`]) to the bins of the fit window, weighted by their
+//! `log T` ([`crate::analysis::fit()`]) to the bins of the fit window, weighted by their
 //! block errors.
 //!
 //! ## The fit window and the model's mass

@@ -46,6 +46,13 @@ pub enum StoreError {
         #[source]
         source: std::io::Error,
     },
+    /// Reading a Parquet file failed (not Parquet, or corrupt).
+    #[error("reading {path}: {source}")]
+    ParquetRead {
+        path: PathBuf,
+        #[source]
+        source: parquet::errors::ParquetError,
+    },
     /// Writing Parquet failed.
     #[error("writing {path}: {source}")]
     ParquetWrite {

@@ -102,7 +102,7 @@ pub fn snapshot_stats(files: &[impl AsRef<Path>], with_omega: bool) -> Result<su
         let file = std::fs::File::open(path).map_err(|e| StoreError::io(path, e))?;
         let reader = ParquetRecordBatchReaderBuilder::try_new(file)
             .and_then(|b| b.with_batch_size(65_536).build())
-            .map_err(|e| StoreError::ParquetWrite {
+            .map_err(|e| StoreError::ParquetRead {
                 path: path.to_path_buf(),
                 source: e,
             })?;

@@ -166,7 +166,7 @@ pub fn metadata_value(path: &std::path::Path, key: &str) -> crate::store::Result
     use crate::store::StoreError;
     use parquet::file::reader::{FileReader, SerializedFileReader};
     let file = std::fs::File::open(path).map_err(|e| StoreError::io(path, e))?;
-    let reader = SerializedFileReader::new(file).map_err(|e| StoreError::ParquetWrite {
+    let reader = SerializedFileReader::new(file).map_err(|e| StoreError::ParquetRead {
         path: path.to_path_buf(),
         source: e,
     })?;
@@ -176,4 +176,28 @@ pub fn metadata_value(path: &std::path::Path, key: &str) -> crate::store::Result
         .key_value_metadata()
         .and_then(|kv| kv.iter().find(|k| k.key == key))
         .and_then(|k| k.value.clone()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_that_is_not_parquet_is_a_read_error_naming_it() {
+        let dir = std::env::temp_dir().join(format!("frostbed-schema-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bogus.parquet");
+        std::fs::write(&path, b"not parquet at all").unwrap();
+        let e = metadata_value(&path, keys::VERSION).unwrap_err();
+        assert!(
+            matches!(e, crate::store::StoreError::ParquetRead { .. }),
+            "{e:?}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("reading ") && msg.contains("bogus.parquet"),
+            "{msg}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
