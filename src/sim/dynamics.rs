@@ -23,91 +23,12 @@
 
 use serde::{Deserialize, Serialize};
 
+pub(crate) use super::body::{Body, Disk, EventKind, Meta};
 use super::grid::{Grid, BLOCK};
-use super::kernels::{boundary_spin, collide, fall_time, fly, pair_time, rise_time};
+use super::kernels::{boundary_spin, collide, fall_time, pair_time, rise_time};
 use super::rng::Rng;
 use super::scene::{Sides, SimParams};
 use super::tree::EventTree;
-
-/// State of one disk at its local time: position (`D`), velocity (`sqrt(g D)`), time
-/// (`sqrt(D/g)`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Disk {
-    /// Horizontal position of the centre (`D`), in `[0, L]` up to round-off.
-    pub x: f64,
-    /// Height of the centre above the floor (`D`), at least `1/2`.
-    pub z: f64,
-    /// Horizontal velocity (`sqrt(g D)`).
-    pub vx: f64,
-    /// Vertical velocity (`sqrt(g D)`).
-    pub vz: f64,
-    /// Local time at which this state holds (`sqrt(D/g)`).
-    pub t: f64,
-}
-
-impl Disk {
-    /// Position and velocity at time `t` (`sqrt(D/g)`), without changing the disk.
-    #[inline(always)]
-    pub fn at(&self, t: f64) -> (f64, f64, f64, f64) {
-        fly(self.x, self.z, self.vx, self.vz, t - self.t)
-    }
-}
-
-/// Kind of a per-disk event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[repr(u8)]
-pub enum EventKind {
-    /// Nothing scheduled.
-    None,
-    /// Disk–disk collision.
-    Pair,
-    /// Bounce on the floor.
-    Floor,
-    /// Bounce on the ceiling.
-    Ceiling,
-    /// Bounce on the left wall.
-    WallLeft,
-    /// Bounce on the right wall.
-    WallRight,
-    /// Crossing into the cell on the left.
-    CellLeft,
-    /// Crossing into the cell on the right.
-    CellRight,
-    /// Crossing into the cell below.
-    CellDown,
-    /// Crossing into the cell above.
-    CellUp,
-    /// White-noise kick.
-    Kick,
-    /// A stale pair event (partner changed since prediction); the owner was re-predicted.
-    Stale,
-}
-
-/// Per-disk bookkeeping (24 bytes): the pending event (kind, partner and the partner's
-/// counter at prediction), the collision counter and the cell.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Meta {
-    pub partner: u32,
-    pub pcount: u32,
-    pub count: u32,
-    pub col: u32,
-    pub row: u32,
-    pub kind: EventKind,
-}
-
-/// A disk's state and bookkeeping in one aligned 64-byte cache line: an event on a disk,
-/// and a neighbour scan that finds it as partner (its counter), each load one line. At
-/// N = 1e5, where the arrays leave the cache, every line saved is a miss saved.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(64))]
-pub(crate) struct Body {
-    /// State at the disk's local time.
-    pub d: Disk,
-    /// Pending event, counter and cell.
-    pub m: Meta,
-}
-
-const _: () = assert!(std::mem::size_of::<Body>() == 64);
 
 /// What one processed event was (for observers that watch every event).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -279,7 +200,7 @@ impl Core {
         let s = &self.s;
         let (x, z, vx, vz) = self.b[i].d.at(now);
         let grid = &self.grid;
-        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
+        let (col, row) = grid.col_row(self.b[i].m.cell);
 
         // Down: from row 0 the floor, from higher rows the crossing into the row below,
         // which always comes first (the floor lies inside row 0). Gravity guarantees it.
@@ -427,10 +348,10 @@ impl Core {
         }
         let te = now + best;
         let m = &mut self.b[i].m;
-        m.partner = partner;
+        m.te = te;
+        m.set_event(kind, partner);
         m.pcount = pcount;
-        m.kind = kind;
-        self.tree.update(i, te, self.grid.hint(col, row));
+        self.tree.update(&self.b[..], i);
     }
 
     /// TC rule: restitution `e`, or 1 if disk `i` collided less than `t_c` ago.
@@ -564,7 +485,7 @@ impl Core {
     }
 
     fn cross(&mut self, i: usize, kind: EventKind) {
-        let from = (self.b[i].m.col, self.b[i].m.row);
+        let from = self.grid.col_row(self.b[i].m.cell);
         let (mut col, mut row) = from;
         let ncols = self.grid.ncols;
         match kind {
@@ -588,8 +509,7 @@ impl Core {
             _ => row -= 1,
         }
         self.grid.relocate(i, from, (col, row));
-        self.b[i].m.col = col;
-        self.b[i].m.row = row;
+        self.b[i].m.cell = self.grid.cell_id(col, row);
         self.counters.cell_crossings += 1;
     }
 
@@ -618,11 +538,12 @@ impl Core {
     pub fn step(&mut self) -> EventInfo {
         let (t, i) = self.tree.min();
         let ev = self.b[i].m;
+        let kind = ev.kind();
         if self.s.prefetch {
-            if ev.kind == EventKind::Pair {
+            if kind == EventKind::Pair {
                 // The partner's counter decides whether the event is stale: ask for it
                 // first, with the slots around it (its neighbours, in strip order).
-                self.prefetch_around(ev.partner as usize);
+                self.prefetch_around(ev.partner());
             }
             self.prefetch_runner_up();
         }
@@ -630,13 +551,13 @@ impl Core {
         self.counters.events += 1;
         let mut info = EventInfo {
             t,
-            kind: ev.kind,
+            kind,
             i,
             j: None,
         };
-        match ev.kind {
+        match kind {
             EventKind::Pair => {
-                let j = ev.partner as usize;
+                let j = ev.partner();
                 if self.b[j].m.count != ev.pcount {
                     self.counters.stale += 1;
                     info.kind = EventKind::Stale;
@@ -644,9 +565,7 @@ impl Core {
                 } else {
                     if self.s.prefetch {
                         // The partner is predicted after this disk: ask for its cells now.
-                        let mj = &self.b[j].m;
-                        let hint = self.grid.hint(mj.col, mj.row);
-                        self.grid.prefetch_block(hint, self.s.periodic);
+                        self.grid.prefetch_block(self.b[j].m.cell, self.s.periodic);
                     }
                     if self.pair_collision(i, j, t) {
                         self.counters.collisions += 1;
@@ -657,14 +576,14 @@ impl Core {
                 }
             }
             EventKind::Floor | EventKind::Ceiling | EventKind::WallLeft | EventKind::WallRight => {
-                self.bounce(i, t, ev.kind);
+                self.bounce(i, t, kind);
                 self.predict(i);
             }
             EventKind::CellLeft
             | EventKind::CellRight
             | EventKind::CellDown
             | EventKind::CellUp => {
-                self.cross(i, ev.kind);
+                self.cross(i, kind);
                 self.predict(i);
             }
             EventKind::Kick => {

@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::dynamics::{Body, Core, Counters, Disk, EventKind, Meta, Setup};
+use super::dynamics::{Body, Core, Counters, Disk, Meta, Setup};
 use super::grid::Grid;
 use super::init;
 use super::kernels::{fold_periodic, Q_DISK};
@@ -185,7 +185,7 @@ impl Engine {
         if !cp.disks.iter().all(|d| d.t.to_bits() == cp.t.to_bits()) {
             return bad("disks are not synchronised to the checkpoint time");
         }
-        let grid = Grid::new(n, p.width, init::grid_height(&p));
+        let grid = Grid::new(n, p.width, init::grid_height(&p)).map_err(SimError::Init)?;
         // Disks must be finite, inside the box and not crowd a cell (which only overlapping
         // disks can): a corrupt checkpoint is an error here, not a panic later.
         let z_top = p.ceiling.map_or(f64::INFINITY, |c| c.0 - 0.5);
@@ -219,14 +219,7 @@ impl Engine {
                 .zip(&cp.count)
                 .map(|(&d, &count)| Body {
                     d,
-                    m: Meta {
-                        partner: 0,
-                        pcount: 0,
-                        count,
-                        col: 0,
-                        row: 0,
-                        kind: EventKind::None,
-                    },
+                    m: Meta::idle(count),
                 })
                 .collect(),
             t_last: Setup::tc_active(&p).then_some(cp.t_last),
@@ -545,7 +538,7 @@ impl Engine {
         let g = &self.core.grid;
         format!(
             "cell {:?} w {} h {} ncols {} nrows {}",
-            (self.core.b[i].m.col, self.core.b[i].m.row),
+            g.col_row(self.core.b[i].m.cell),
             g.w,
             g.h,
             g.ncols,

@@ -38,27 +38,34 @@ pub struct Grid {
     pub h: f64,
     cells: Vec<Cell>,
     sky: Vec<u32>,
-    /// Bits of a prefetch hint that hold the row (rows `0..=nrows` fit).
+    /// Bits of a cell number ([`Self::cell_id`]) that hold the row (rows `0..=nrows` fit).
     row_bits: u32,
 }
 
 impl Grid {
-    /// A grid of width `width` (`D`) and at least `height` (`D`) of rows, for `n` disks.
-    pub fn new(n: usize, width: f64, height: f64) -> Self {
+    /// A grid of width `width` (`D`) and at least `height` (`D`) of rows, for `n` disks;
+    /// an error if its cells cannot be numbered in 32 bits ([`Self::cell_id`]).
+    pub fn new(n: usize, width: f64, height: f64) -> Result<Self, String> {
         let _ = n;
         let ncols = ((width / MIN_CELL).floor() as u32).max(1);
         let w = width / ncols as f64;
         let h = MIN_CELL;
         let nrows = ((height / h).ceil() as u32).max(1);
-        Grid {
+        let Some(row_bits) = row_bits(ncols, nrows) else {
+            return Err(format!(
+                "the bed is too large for the cell grid: {ncols} columns of {nrows} cells \
+                 (width {width} D, height {height:.0} D) do not fit 32-bit cell numbers"
+            ));
+        };
+        Ok(Grid {
             ncols,
             nrows,
-            row_bits: (nrows + 1).next_power_of_two().trailing_zeros(),
+            row_bits,
             w,
             h,
             cells: vec![Cell::default(); ncols as usize * nrows as usize],
             sky: Vec::with_capacity(n.min(64)),
-        }
+        })
     }
 
     #[inline(always)]
@@ -166,19 +173,25 @@ impl Grid {
         k
     }
 
-    /// A disk's cell as one number (for the event tree's prefetch hint; see [`Self::prefetch_block`]).
+    /// A cell `(col, row)` (row `nrows`: the sky above column `col`) as one number, the
+    /// row in the low bits so that [`Self::col_row`] is a shift and a mask. Exact: `new`
+    /// refuses grids whose cells do not fit.
     #[inline(always)]
-    pub fn hint(&self, col: u32, row: u32) -> u32 {
-        // Row in the low bits, so decoding is a shift and a mask (no division per event).
-        // A grid too large for 32 bits only gets useless hints, never wrong results.
-        col.wrapping_shl(self.row_bits) | row
+    pub fn cell_id(&self, col: u32, row: u32) -> u32 {
+        (col << self.row_bits) | row
     }
 
-    /// Start loading the cells of the 3 x 3 block around the cell named by `hint` (a
-    /// hint only: no effect on results).
+    /// The cell `(col, row)` of a [`Self::cell_id`].
     #[inline(always)]
-    pub fn prefetch_block(&self, hint: u32, periodic: bool) {
-        if let Some((cols, r0, r1)) = self.block(hint, periodic) {
+    pub fn col_row(&self, id: u32) -> (u32, u32) {
+        (id >> self.row_bits, id & ((1 << self.row_bits) - 1))
+    }
+
+    /// Start loading the cells of the 3 x 3 block around the cell `id` ([`Self::cell_id`];
+    /// a hint only: no effect on results).
+    #[inline(always)]
+    pub fn prefetch_block(&self, id: u32, periodic: bool) {
+        if let Some((cols, r0, r1)) = self.block(id, periodic) {
             for c in cols {
                 super::prefetch::prefetch(&self.cells[self.index(c, r0)]);
                 super::prefetch::prefetch(&self.cells[self.index(c, r1)]);
@@ -186,12 +199,11 @@ impl Grid {
         }
     }
 
-    /// The columns and the row range of the 3 x 3 block around a hint's cell (columns may
-    /// repeat at a wall); `None` for the sky or an invalid hint.
+    /// The columns and the row range of the 3 x 3 block around the cell `id` (columns may
+    /// repeat at a wall); `None` for the sky or an id outside the grid (a stale hint).
     #[inline(always)]
-    fn block(&self, hint: u32, periodic: bool) -> Option<([u32; 3], u32, u32)> {
-        let bits = self.row_bits;
-        let (col, row) = (hint >> bits, hint & ((1 << bits) - 1));
+    fn block(&self, id: u32, periodic: bool) -> Option<([u32; 3], u32, u32)> {
+        let (col, row) = self.col_row(id);
         if col >= self.ncols || row >= self.nrows {
             return None;
         }
@@ -231,13 +243,20 @@ impl Grid {
     }
 }
 
+/// Bits of a cell number that hold the row for a grid of `ncols x nrows` cells (rows
+/// `0..=nrows`, the sky included), or `None` if its cell numbers do not fit 32 bits.
+fn row_bits(ncols: u32, nrows: u32) -> Option<u32> {
+    let bits = (nrows + 1).next_power_of_two().trailing_zeros();
+    (u64::from(ncols) << bits <= 1 << 32).then_some(bits)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn gather_finds_block_members() {
-        let mut g = Grid::new(4, 10.0, 5.0);
+        let mut g = Grid::new(4, 10.0, 5.0).unwrap();
         g.insert(0, 0, 0);
         let last = g.ncols - 1;
         g.insert(1, last, 1);
@@ -254,5 +273,19 @@ mod tests {
         g.relocate(3, (1, g.nrows), (1, 0));
         assert!(g.sky_near(g.nrows - 1).is_empty());
         assert_eq!(g.gather(0, 0, false, &mut out), 2);
+    }
+
+    #[test]
+    fn cell_numbers_round_trip_and_grids_that_cannot_be_numbered_are_refused() {
+        let g = Grid::new(1000, 2500.0, 90.0).unwrap();
+        for (c, r) in [(0, 0), (g.ncols - 1, g.nrows), (1234, 17), (7, g.nrows - 1)] {
+            assert_eq!(g.col_row(g.cell_id(c, r)), (c, r));
+        }
+        // 2^25 columns of 127 rows (7 row bits with the sky) fit 32 bits; one more does not.
+        assert_eq!(row_bits(1 << 25, 127), Some(7));
+        assert_eq!(row_bits((1 << 25) + 1, 127), None);
+        assert_eq!(row_bits(1 << 24, 128), Some(8));
+        let e = Grid::new(1, ((1u64 << 25) + 1) as f64 * MIN_CELL, 126.5).unwrap_err();
+        assert!(e.contains("too large for the cell grid"), "{e}");
     }
 }

@@ -91,7 +91,7 @@ fn random(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
     let periodic = p.sides == Sides::Periodic;
     let h = random_height(p);
     let (xa, xw) = if periodic { (0.0, l) } else { (0.5, l - 1.0) };
-    let mut grid = Grid::new(p.n, l, h + 2.0);
+    let mut grid = Grid::new(p.n, l, h + 2.0)?;
     let mut out: Vec<(f64, f64)> = Vec::with_capacity(p.n);
     let max_tries = 1000 * p.n as u64 + 10_000;
     let mut tries = 0u64;

@@ -14,7 +14,8 @@
 //! - [`Engine`]: construction, [`Engine::run`], observables, exact [`Checkpoint`]s;
 //! - [`observer`]: the [`Observer`] trait through which all output leaves the engine;
 //! - [`mod@bench`]: the collisions-per-second benchmark;
-//! - internal: `kernels` (free flight, stable roots, collision rules), `dynamics`
+//! - internal: `kernels` (free flight, stable roots, collision rules), `body` (a disk's
+//!   state and bookkeeping line), `dynamics`
 //!   (prediction and processing), `sync` (synchronisation points, self-checks), `tree` (event queue), `grid` (cell lists), `prefetch` (cache hints for large beds),
 //!   `init`, `rng`.
 //!
@@ -28,6 +29,7 @@
 //! - D. R. M. Williams and F. C. MacKintosh, Phys. Rev. E 54, R9 (1996): white-noise driving.
 
 pub mod bench;
+mod body;
 mod dynamics;
 mod engine;
 mod grid;
@@ -40,7 +42,8 @@ pub mod scene;
 mod sync;
 mod tree;
 
-pub use dynamics::{Counters, Disk, EventInfo, EventKind};
+pub use body::{Disk, EventKind};
+pub use dynamics::{Counters, EventInfo};
 pub use engine::{Checkpoint, Engine, Schedule, SimError, CHECKPOINT_FORMAT};
 pub use observer::{
     NullObserver, Observer, OwnedSnapshot, Phase, Progress, Recorder, SinkError, Snapshot, Summary,

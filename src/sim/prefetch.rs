@@ -18,10 +18,11 @@ impl Core {
     /// only: no effect on results.
     #[inline(always)]
     pub(crate) fn prefetch_runner_up(&self) {
-        let (r, cell) = self.tree.second_guess(6);
+        let (r, cell) = self.tree.second_guess(&self.b[..], 6);
         self.prefetch_around(r);
         self.grid.prefetch_block(cell, self.s.periodic);
-        for up in 0..7 {
+        // The leaf is the disk's own line (above); then the 6 inner levels above it.
+        for up in 1..7 {
             prefetch(self.tree.path_node(r, up));
         }
     }

@@ -447,8 +447,14 @@ impl Scene {
         if n == 0 {
             return Err(invalid("system.n", "must be at least 1"));
         }
-        if n > u32::MAX as usize / 2 {
-            return Err(invalid("system.n", "is too large"));
+        if n >= 1 << super::body::PARTNER_BITS {
+            return Err(invalid(
+                "system.n",
+                format!(
+                    "is too large (at most {})",
+                    (1u32 << super::body::PARTNER_BITS) - 1
+                ),
+            ));
         }
         let width = match (self.system.mu, self.system.width) {
             (Some(mu), None) => n as f64 / finite_pos("system.mu", mu)?,
@@ -638,6 +644,13 @@ sample_interval = 1
         assert!(e.to_string().contains("particles.tc"), "{e}");
         let text = MIN.replace("n = 100", "n = 100\nbogus = 3");
         assert!(Scene::from_toml(&text).is_err());
+        // The engine packs a partner's index in 28 bits.
+        let text = MIN.replace("n = 100", "n = 268435456");
+        let e = Scene::from_toml(&text).unwrap().to_params().unwrap_err();
+        assert!(
+            e.to_string().contains("system.n") && e.to_string().contains("268435455"),
+            "{e}"
+        );
     }
 
     #[test]

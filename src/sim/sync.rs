@@ -32,8 +32,7 @@ impl Core {
             .map(|b| self.grid.locate(b.d.x, b.d.z))
             .collect();
         for (b, &(c, r)) in self.b.iter_mut().zip(&cells) {
-            b.m.col = c;
-            b.m.row = r;
+            b.m.cell = self.grid.cell_id(c, r);
         }
         self.grid.rebuild(&cells);
         for i in 0..self.b.len() {
@@ -80,7 +79,7 @@ impl Core {
     /// Distance (`D`) of disk `i` outside its assigned cell at time `self.t`.
     pub fn cell_error(&self, i: usize) -> f64 {
         let (x, z, _, _) = self.b[i].d.at(self.t);
-        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
+        let (col, row) = self.grid.col_row(self.b[i].m.cell);
         let g = &self.grid;
         let (x0, x1) = (col as f64 * g.w, (col + 1) as f64 * g.w);
         let z0 = row as f64 * g.h;
@@ -97,7 +96,7 @@ impl Core {
     /// (0 if none overlaps).
     pub fn overlap_near(&self, i: usize) -> f64 {
         let (x, z, _, _) = self.b[i].d.at(self.t);
-        let (col, row) = (self.b[i].m.col, self.b[i].m.row);
+        let (col, row) = self.grid.col_row(self.b[i].m.cell);
         let mut cand = [0u32; BLOCK];
         let k = self.grid.gather(col, row, self.s.periodic, &mut cand);
         let mut worst = 0.0f64;
