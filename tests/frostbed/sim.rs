@@ -33,6 +33,14 @@ fn total_energy(s: &Summary) -> f64 {
     s.kinetic_energy + s.rotational_energy + s.potential_energy
 }
 
+/// Largest relative drift of the total energy from the first sample.
+fn max_energy_drift(sums: &[Summary]) -> f64 {
+    let e0 = total_energy(&sums[0]);
+    sums.iter()
+        .map(|s| ((total_energy(s) - e0) / e0).abs())
+        .fold(0.0, f64::max)
+}
+
 /// FNV-1a over the bits of every sampled number.
 fn digest(snaps: &[OwnedSnapshot], sums: &[Summary]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -81,12 +89,7 @@ checkpoint_interval = 20
         "only {} collisions",
         e.counters().collisions
     );
-    let e0 = total_energy(&rec.summaries[0]);
-    let worst = rec
-        .summaries
-        .iter()
-        .map(|s| ((total_energy(s) - e0) / e0).abs())
-        .fold(0.0, f64::max);
+    let worst = max_energy_drift(&rec.summaries);
     assert!(worst <= 1e-10, "relative energy drift {worst:e}");
     // Kinetic energy really moved between samples (the test is not vacuous).
     let ke: Vec<f64> = rec.summaries.iter().map(|s| s.kinetic_energy).collect();
@@ -128,12 +131,7 @@ sample_interval = 1
         let (e, rec) = run_recorded(&scene(&text(boundary)));
         let c = e.counters();
         assert!(c.walls > 1000 && c.ceiling > 10 && c.floor > 1000, "{c:?}");
-        let e0 = total_energy(&rec.summaries[0]);
-        let worst = rec
-            .summaries
-            .iter()
-            .map(|s| ((total_energy(s) - e0) / e0).abs())
-            .fold(0.0, f64::max);
+        let worst = max_energy_drift(&rec.summaries);
         assert!(
             worst <= 1e-10,
             "{boundary}: relative energy drift {worst:e}"
