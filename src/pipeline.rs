@@ -111,6 +111,23 @@ pub struct SweepSpec {
     /// Driven inelastic runs.
     #[serde(default)]
     pub driven: Vec<DrivenSpec>,
+    /// Production times other than the scene's for some elastic points.
+    #[serde(default)]
+    pub production: Vec<ProductionSpec>,
+}
+
+/// Another production time for some elastic points of the sweep (`[[sweep.production]]`):
+/// where the fluid above the crystal is thin, `T_fit` needs far longer runs for the same
+/// accuracy (docs/convergence.md).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProductionSpec {
+    /// Sets it applies to (labels of `[[set]]`).
+    pub sets: Vec<String>,
+    /// The points it applies to: values of `sweep.t_over_tc`.
+    pub t_over_tc: Vec<f64>,
+    /// Production time of those runs (`sqrt(D/g)`), > 0.
+    pub production: f64,
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -361,6 +378,41 @@ impl Pipeline {
                 return Err(bad(&k("kick_widths"), "give widths > 0".into()));
             }
         }
+        let mut covered: Vec<(&str, f64)> = Vec::new();
+        for (i, p) in raw.sweep.production.iter().enumerate() {
+            let k = |f: &str| format!("sweep.production[{i}].{f}");
+            if !(p.production.is_finite() && p.production > 0.0) {
+                return Err(bad(
+                    &k("production"),
+                    format!("must be > 0, got {}", p.production),
+                ));
+            }
+            if p.sets.is_empty() || p.t_over_tc.is_empty() {
+                return Err(bad(&k("sets"), "give sets and t_over_tc".into()));
+            }
+            for s in &p.sets {
+                if !raw.sets.iter().any(|x| &x.label == s) {
+                    return Err(bad(&k("sets"), format!("no [[set]] with label `{s}`")));
+                }
+            }
+            for (j, f) in p.t_over_tc.iter().enumerate() {
+                if !raw.sweep.t_over_tc.contains(f) {
+                    return Err(bad(
+                        &format!("sweep.production[{i}].t_over_tc[{j}]"),
+                        format!("{f} is not one of sweep.t_over_tc"),
+                    ));
+                }
+                for s in &p.sets {
+                    if covered.contains(&(s.as_str(), *f)) {
+                        return Err(bad(
+                            &k("t_over_tc"),
+                            format!("set `{s}` at {f} T_c is given a production twice"),
+                        ));
+                    }
+                    covered.push((s.as_str(), *f));
+                }
+            }
+        }
         if raw.sweep.t_over_tc.is_empty() && raw.sweep.driven.is_empty() {
             return Err(bad("sweep", "no runs: give t_over_tc or driven".into()));
         }
@@ -466,6 +518,9 @@ impl Pipeline {
                         th.insert("temperature".into(), toml::Value::Float(f * tc));
                     }
                     t.remove("driving");
+                    if let Some(p) = self.production_for(&s.label, f) {
+                        set(&mut t, &["run", "production"], toml::Value::Float(p));
+                    }
                     let label = format!("T{f:.2}-s{seed}");
                     out.push(self.planned(s, &label, t, Some(f))?);
                 }
@@ -533,6 +588,15 @@ impl Pipeline {
             }
         }
         v
+    }
+
+    /// The production time `[[sweep.production]]` gives set `label` at `f T_c`, if any.
+    fn production_for(&self, label: &str, f: f64) -> Option<f64> {
+        self.sweep
+            .production
+            .iter()
+            .find(|p| p.t_over_tc.contains(&f) && p.sets.iter().any(|s| s == label))
+            .map(|p| p.production)
     }
 
     /// The base scene for set `s` and `seed`: its `N`, `mu` (the width follows) and seed.

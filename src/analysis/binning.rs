@@ -100,6 +100,11 @@ pub struct BinEstimate {
     pub nu_area: Option<f64>,
     /// Its block standard error (1).
     pub nu_area_err: Option<f64>,
+    /// `nu` of each block (1): the time blocks of the error, for the jackknife of a fit
+    /// (`0` in a block without snapshots).
+    pub nu_blocks: Vec<f64>,
+    /// Slice-area `nu` of each block (1), when requested.
+    pub nu_area_blocks: Option<Vec<f64>>,
     /// Mean number of centres in the bin per snapshot (1).
     pub count_mean: f64,
     /// Total number of centre samples in the bin over all snapshots (1).
@@ -117,6 +122,8 @@ pub struct ProfileEstimate {
     pub bins: Vec<BinEstimate>,
     /// Snapshots used (1).
     pub snapshots: u64,
+    /// Snapshots in each time block (1).
+    pub block_snapshots: Vec<u64>,
     /// Kinetic temperature of the run, `<v^2>/2` over all disks and snapshots (`m g D`).
     pub t_kin: f64,
     /// Its block standard error (`m g D`).
@@ -242,12 +249,18 @@ impl Accumulator {
             };
             per_snap(&self.counts[k], &mut xb);
             let (c_mean, c_se) = block_mean_se(&xb, &snaps_f);
-            let (nu_area, nu_area_err) = if spec.area {
+            let nu_blocks = xb.iter().map(|x| x * scale).collect();
+            let (nu_area, nu_area_err, nu_area_blocks) = if spec.area {
                 per_snap(&self.areas[k], &mut xb);
                 let (a, se) = block_mean_se(&xb, &snaps_f);
-                (Some(a * area_scale), se.map(|s| s * area_scale))
+                let blocks = xb.iter().map(|x| x * area_scale).collect();
+                (
+                    Some(a * area_scale),
+                    se.map(|s| s * area_scale),
+                    Some(blocks),
+                )
             } else {
-                (None, None)
+                (None, None, None)
             };
             let samples: f64 = self.counts[k].iter().sum();
             let (t_kin, t_kin_err) = if samples > 0.0 {
@@ -272,6 +285,8 @@ impl Accumulator {
                 nu_err: c_se.unwrap_or(f64::NAN) * scale,
                 nu_area,
                 nu_area_err,
+                nu_blocks,
+                nu_area_blocks,
                 count_mean: c_mean,
                 samples: samples.round() as u64,
                 t_kin,
@@ -299,6 +314,7 @@ impl Accumulator {
         ProfileEstimate {
             bins,
             snapshots: n_snap,
+            block_snapshots: self.snaps.clone(),
             t_kin,
             t_kin_err: t_se.unwrap_or(f64::NAN),
             disks_mean: if n_snap > 0 {

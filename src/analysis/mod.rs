@@ -9,6 +9,7 @@
 //! - [`objective`]: that fit's `χ²` in transformed parameters, finite everywhere;
 //! - [`mod@report`]: an lmfit-style text report of a fit;
 //! - [`frozen`]: frozen layers by mobility (cage test) and by density;
+//! - [`jackknife`]: the jackknife over time blocks, the blocking check of a fit's error;
 //! - [`ols`]: straight-line least squares with standard errors (frozen layers against T).
 //!
 //! Units as everywhere in frostbed: lengths in `D`, temperatures in `m g D`.
@@ -24,6 +25,7 @@ pub mod binning;
 pub mod covariance;
 pub mod fit;
 pub mod frozen;
+pub mod jackknife;
 pub mod objective;
 pub mod ols;
 pub mod report;

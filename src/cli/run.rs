@@ -544,10 +544,12 @@ pub fn run(a: RunArgs) -> Result<()> {
             };
         let what = format!("{} ({} model(s))", e.run, rows.len());
         prog.item(i + 1, (!rows.is_empty()).then_some(what.as_str()));
-        for w in rows
-            .iter()
-            .flat_map(|r| r.not_converged().into_iter().chain(r.thin_window()))
-        {
+        for w in rows.iter().flat_map(|r| {
+            r.not_converged()
+                .into_iter()
+                .chain(r.thin_window())
+                .chain(r.error_too_small())
+        }) {
             prog.note(&w);
         }
         f_done += rows.len();

@@ -220,6 +220,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
         "window",
         "t_fit",
         "t_fit_err",
+        "t_fit_err_jk4",
         "t_kin",
         "t_ratio",
         "chi2",
@@ -252,7 +253,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
                 failed += 1;
                 diag!("{w}");
             }
-            if let Some(w) = f.thin_window() {
+            for w in f.thin_window().into_iter().chain(f.error_too_small()) {
                 diag!("{w}");
             }
             t.push(vec![
@@ -261,6 +262,7 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
                 Value::from(s.window.name()),
                 num(r.temperature),
                 r.temperature_err.map_or(Value::Null, num),
+                f.t_err_jk.quarters.map_or(Value::Null, num),
                 num(f.t_kin.0),
                 num(r.temperature / f.t_kin.0),
                 num(r.chi_square),

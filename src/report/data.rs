@@ -62,6 +62,8 @@ pub struct FitRec {
     pub t_fit: f64,
     /// Standard error of `t_fit` (`m g D`; NaN if none).
     pub t_fit_err: f64,
+    /// Jackknife error of `t_fit` over quarters of the run (`m g D`; NaN if none).
+    pub t_fit_err_jk4: f64,
     /// Kinetic temperature of the run and its error (`m g D`).
     pub t_kin: f64,
     /// Standard error of `t_kin` (`m g D`).
@@ -286,6 +288,7 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
     let model = str_col(df, "model")?;
     let t_fit = f64_col(df, "t_fit")?;
     let t_fit_err = f64_or_nan(df, "t_fit_err")?;
+    let t_fit_err_jk4 = f64_or_nan(df, "t_fit_err_jk4")?;
     let t_kin = f64_col(df, "t_kin")?;
     let t_kin_err = f64_or_nan(df, "t_kin_err")?;
     let z0 = f64_col(df, "z0")?;
@@ -305,6 +308,7 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             model: model[i].clone(),
             t_fit: t_fit[i],
             t_fit_err: t_fit_err[i],
+            t_fit_err_jk4: t_fit_err_jk4[i],
             t_kin: t_kin[i],
             t_kin_err: t_kin_err[i],
             z0: z0[i],

@@ -132,8 +132,13 @@ bin means over the fit window (shaded)."
                 let models: Vec<String> = fits
                     .iter()
                     .map(|f| {
+                        let jk = if f.t_fit_err_jk4.is_finite() {
+                            format!(", jackknife over quarters ±{}", sig(f.t_fit_err_jk4, 2))
+                        } else {
+                            String::new()
+                        };
                         format!(
-                            "{} T_fit = {} (χ²/dof {}, {} bins)",
+                            "{} T_fit = {}{jk} (χ²/dof {}, {} bins)",
                             model_label(&f.model),
                             pm(f.t_fit, f.t_fit_err, 5),
                             sig(f.redchi, 3),
@@ -702,6 +707,7 @@ mod tests {
             model: model.into(),
             t_fit: 0.38,
             t_fit_err: 0.005,
+            t_fit_err_jk4: 0.004,
             t_kin: 0.40,
             t_kin_err: 0.001,
             z0: 21.5,

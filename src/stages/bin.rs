@@ -421,6 +421,18 @@ fn write_profile(
             "1",
             bins.iter().map(|x| x.nu_area_err).collect(),
         )
+        .f64_list(
+            "nu_area_blocks",
+            "1",
+            bins.iter()
+                .map(|x| x.nu_area_blocks.clone().unwrap_or_default())
+                .collect(),
+        )
+        .f64_list(
+            "nu_blocks",
+            "1",
+            bins.iter().map(|x| x.nu_blocks.clone()).collect(),
+        )
         .f64(
             "count_mean",
             "1",
@@ -440,6 +452,11 @@ fn write_profile(
         .f64("t_kin", "m g D", rep_f(est.t_kin))
         .f64_opt("t_kin_err", "m g D", vec![Some(est.t_kin_err); n])
         .i64("n_snapshots", "1", vec![est.snapshots as i64; n])
+        .f64_list(
+            "block_snapshots",
+            "1",
+            vec![est.block_snapshots.iter().map(|&b| b as f64).collect(); n],
+        )
         .f64("disks_mean", "1", rep_f(est.disks_mean))
         .i64("n_particles", "1", vec![entry.n_particles as i64; n])
         .f64("mu", "1", rep_f(entry.mu))

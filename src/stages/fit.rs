@@ -41,12 +41,13 @@
 //! `w = 4 D`. The bed window's `T` is biased by the crystal's structure, so `frozen`
 //! never uses it.
 
-use std::f64::consts::FRAC_PI_4;
-
 use serde_json::json;
 
+pub use super::fit_input::{
+    jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
+};
 use super::table::{write, TableBuilder};
-use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
+use super::{positive, settings_key, Result, StageError};
 use crate::analysis::fit::{fit, BinnedProfile, FitOptions, FitResult, ModelSpec};
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
@@ -204,169 +205,6 @@ impl FitSettings {
     }
 }
 
-/// A profile as read back from the `profiles` table.
-#[derive(Debug, Clone)]
-pub struct StoredProfile {
-    /// Its key.
-    pub key: String,
-    /// Its settings id.
-    pub settings_id: String,
-    /// Bin edges (`D`), `n + 1`.
-    pub edges: Vec<f64>,
-    /// `nu` per bin.
-    pub nu: Vec<f64>,
-    /// Errors per bin.
-    pub nu_err: Vec<f64>,
-    /// Mean centres per snapshot per bin.
-    pub count_mean: Vec<f64>,
-    /// Snapshots and blocks.
-    pub snapshots: f64,
-    /// Blocks of the errors.
-    pub blocks: f64,
-    /// Run kinetic temperature and error (`m g D`).
-    pub t_kin: (f64, f64),
-    /// Whether it was binned with slice-area fractions (`bin --area`).
-    pub area: bool,
-}
-
-/// The profiles of a run, one per binning key.
-pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredProfile>> {
-    let df = run_rows(store, super::bin::TABLE, run)?;
-    if df.height() == 0 {
-        return Err(StageError::run(
-            run,
-            "profiles",
-            "no profile yet; run `frostbed bin` first",
-        ));
-    }
-    let keys = str_col(&df, "key")?;
-    let sids = str_col(&df, "settings_id")?;
-    let bin = f64_col(&df, "bin")?;
-    let (lo, hi) = (f64_col(&df, "z_lo")?, f64_col(&df, "z_hi")?);
-    let areas = f64_col(&df, "nu_area")?;
-    let (nu, err) = if area {
-        let a = areas.clone();
-        if a.iter().all(|v| v.is_nan()) {
-            return Err(StageError::run(
-                run,
-                "profiles",
-                "no slice-area fractions: bin with `frostbed bin --area` to fit them",
-            ));
-        }
-        (a, f64_col(&df, "nu_area_err")?)
-    } else {
-        (f64_col(&df, "nu")?, f64_col(&df, "nu_err")?)
-    };
-    let cm = f64_col(&df, "count_mean")?;
-    let (ns, nb) = (f64_col(&df, "n_snapshots")?, f64_col(&df, "blocks")?);
-    let (tk, tke) = (f64_col(&df, "t_kin")?, f64_col(&df, "t_kin_err")?);
-    let mut uniq: Vec<String> = keys.clone();
-    uniq.sort();
-    uniq.dedup();
-    let mut out = Vec::new();
-    for k in uniq {
-        let mut idx: Vec<usize> = (0..df.height()).filter(|&i| keys[i] == k).collect();
-        idx.sort_by(|&a, &b| bin[a].total_cmp(&bin[b]));
-        let i0 = idx[0];
-        let mut edges: Vec<f64> = idx.iter().map(|&i| lo[i]).collect();
-        edges.push(hi[*idx.last().expect("non-empty")]);
-        out.push(StoredProfile {
-            key: k,
-            settings_id: sids[i0].clone(),
-            edges,
-            nu: idx.iter().map(|&i| nu[i]).collect(),
-            nu_err: idx.iter().map(|&i| err[i]).collect(),
-            count_mean: idx.iter().map(|&i| cm[i]).collect(),
-            snapshots: ns[i0],
-            blocks: nb[i0],
-            t_kin: (tk[i0], tke[i0]),
-            area: idx.iter().any(|&i| !areas[i].is_nan()),
-        });
-    }
-    Ok(out)
-}
-
-/// The fit window of a profile: bin index range `[a, b)`, the model's base `z_b` (`D`)
-/// and mass above it `mu_w` (layers).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Window {
-    /// First bin.
-    pub first: usize,
-    /// One past the last bin.
-    pub end: usize,
-    /// Base of the model profile (`D`).
-    pub z_base: f64,
-    /// Mass above the base (layers).
-    pub mu: f64,
-}
-
-/// Choose the fit window of a profile (see the module docs).
-pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
-    let n = p.nu.len();
-    let lo = |i: usize| p.edges[i];
-    let hi = |i: usize| p.edges[i + 1];
-    let mut first = match s.z_lo {
-        Some(z) => (0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n),
-        None => {
-            let mut f = (0..n)
-                .find(|&i| lo(i) >= s.floor_exclusion - 1e-12)
-                .unwrap_or(n);
-            if s.window == FitWindow::Fluid && s.ordered_nu < 1.0 {
-                let mid: Vec<f64> = (0..n).map(|i| 0.5 * (lo(i) + hi(i))).collect();
-                let smooth = |i: usize| {
-                    let (mut a, mut w) = (0.0, 0.0);
-                    for j in 0..n {
-                        if (mid[j] - mid[i]).abs() <= 1.0 + 1e-12 {
-                            a += p.nu[j] * (hi(j) - lo(j));
-                            w += hi(j) - lo(j);
-                        }
-                    }
-                    a / w
-                };
-                if let Some(k) = (0..n).rev().find(|&i| smooth(i) >= s.ordered_nu) {
-                    let z = hi(k) + s.interface_exclusion;
-                    f = f.max((0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n));
-                }
-            }
-            f
-        }
-    };
-    let min_mean = s.min_count * p.blocks / p.snapshots.max(1.0);
-    let mut end = first;
-    while end < n {
-        let past_hi = s.z_hi.is_some_and(|z| hi(end) > z + 1e-12);
-        let thin = s.z_hi.is_none() && p.count_mean[end] < min_mean;
-        let bad = !(p.nu_err[end].is_finite() && p.nu_err[end] > 0.0);
-        if past_hi || thin || bad {
-            break;
-        }
-        end += 1;
-    }
-    // Skip leading bins without a usable error (e.g. an empty bin at the floor).
-    while first < end && !(p.nu_err[first].is_finite() && p.nu_err[first] > 0.0) {
-        first += 1;
-    }
-    if end < first + 3 {
-        return Err(StageError::run(
-            run,
-            "fit window",
-            format!(
-                "only {} usable bin(s) between z = {} and the top of the data; lower --floor-exclusion/--ordered-nu or set --z-lo/--z-hi",
-                end.saturating_sub(first),
-                p.edges[first.min(n)]
-            ),
-        ));
-    }
-    let z_base = lo(first).max(0.5);
-    let mass: f64 = (first..n).map(|i| p.nu[i] * (hi(i) - lo(i))).sum();
-    Ok(Window {
-        first,
-        end,
-        z_base,
-        mu: mass / FRAC_PI_4,
-    })
-}
-
 /// Fit an in-memory profile estimate (nothing is read or written): the window and
 /// model as [`fit_run`], for one model.
 pub fn fit_estimate(
@@ -389,6 +227,8 @@ pub fn fit_estimate(
         nu: bins.iter().map(|b| b.nu).collect(),
         nu_err: bins.iter().map(|b| b.nu_err).collect(),
         count_mean: bins.iter().map(|b| b.count_mean).collect(),
+        nu_blocks: bins.iter().map(|b| b.nu_blocks.clone()).collect(),
+        block_snapshots: est.block_snapshots.iter().map(|&b| b as f64).collect(),
         snapshots: est.snapshots as f64,
         blocks: blocks as f64,
         t_kin: (est.t_kin, est.t_kin_err),
@@ -428,6 +268,37 @@ pub struct FitRow {
     pub result: FitResult,
     /// Run kinetic temperature and its error (`m g D`).
     pub t_kin: (f64, f64),
+    /// Jackknife errors of `T_fit` (`m g D`), see [`jackknife_t`].
+    pub t_err_jk: JackknifeErrors,
+}
+
+/// The jackknife error over quarters must exceed the reported error by this factor before
+/// `fit` and `run` warn that the error bar is too small.
+pub const JACKKNIFE_WARN_RATIO: f64 = 2.0;
+
+/// The warning for a fit whose larger jackknife error (over blocks or over quarters of the
+/// run) exceeds its reported error `err` (`m g D`) by more than [`JACKKNIFE_WARN_RATIO`]:
+/// the profile fluctuates on times longer than a block, and `t_fit_err` is too small.
+pub fn jackknife_warning(
+    run: &str,
+    model: Model,
+    err: Option<f64>,
+    jk: &JackknifeErrors,
+) -> Option<String> {
+    let e = err.filter(|e| *e > 0.0)?;
+    let (name, q) = [("t_fit_err_jk", jk.blocks), ("t_fit_err_jk4", jk.quarters)]
+        .into_iter()
+        .filter_map(|(n, q)| Some((n, q?)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (q > JACKKNIFE_WARN_RATIO * e).then(|| {
+        format!(
+            "warning: run {run}: the {} fit's jackknife error over time blocks, {name} = {q:.2e}, \
+             is {:.1}x its reported error {e:.2e}: the profile fluctuates on times longer than \
+             a block, so read T_fit as good to {name}",
+            model.name(),
+            q / e
+        )
+    })
 }
 
 /// Below this mass in the fit window (layers of `L/D` disks) a fit rests on a handful of
@@ -467,6 +338,16 @@ impl FitRow {
                 r.status
             )
         })
+    }
+
+    /// See [`jackknife_warning`].
+    pub fn error_too_small(&self) -> Option<String> {
+        jackknife_warning(
+            &self.run,
+            self.result.eos_model,
+            self.result.temperature_err,
+            &self.t_err_jk,
+        )
     }
 
     /// See [`thin_window_warning`].
@@ -590,7 +471,8 @@ pub fn fit_run_incremental(
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
-            write_row(store, entry, &key, &settings_id, &p, &w, &r, s)?;
+            let jk = jackknife_t(&p, &w, s, &eos);
+            write_row(store, entry, &key, &settings_id, &p, &w, (&r, &jk), s)?;
             out.push(FitRow {
                 run: run.to_string(),
                 key,
@@ -600,6 +482,7 @@ pub fn fit_run_incremental(
                 z_window: (p.edges[w.first], p.edges[w.end]),
                 result: r,
                 t_kin: p.t_kin,
+                t_err_jk: jk,
             });
         }
     }
@@ -614,7 +497,7 @@ fn write_row(
     settings_id: &str,
     p: &StoredProfile,
     w: &Window,
-    r: &FitResult,
+    (r, jk): (&FitResult, &JackknifeErrors),
     s: &FitSettings,
 ) -> Result<()> {
     let energy = entry.scales.energy_j();
@@ -629,6 +512,8 @@ fn write_row(
         .f64("mu", "1", vec![entry.mu])
         .f64("t_fit", "m g D", vec![r.temperature])
         .f64_opt("t_fit_err", "m g D", vec![r.temperature_err])
+        .f64_opt("t_fit_err_jk", "m g D", vec![jk.blocks])
+        .f64_opt("t_fit_err_jk4", "m g D", vec![jk.quarters])
         .f64_opt("t_fit_j", "J", vec![energy.map(|e| e * r.temperature)])
         .f64("t_kin", "m g D", vec![p.t_kin.0])
         .f64_opt("t_kin_err", "m g D", vec![Some(p.t_kin.1)])
@@ -665,6 +550,7 @@ fn write_row(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::FRAC_PI_4;
 
     /// A bed of 1 D bins: a crystal (`nu = 0.78`) up to 20 D, then a fluid thinning out.
     fn bed_profile() -> StoredProfile {
@@ -685,11 +571,33 @@ mod tests {
             count_mean: nu.iter().map(|v| 25.0 * v / FRAC_PI_4).collect(),
             nu_err: vec![0.01; n],
             nu,
+            nu_blocks: Vec::new(),
+            block_snapshots: Vec::new(),
             snapshots: 160.0,
             blocks: 16.0,
             t_kin: (1.0, 0.01),
             area: true,
         }
+    }
+
+    #[test]
+    fn a_jackknife_error_over_twice_the_reported_one_warns() {
+        let jk = |b, q| JackknifeErrors {
+            blocks: b,
+            quarters: q,
+        };
+        let w = |e, j: JackknifeErrors| jackknife_warning("r", Model::Luding, e, &j);
+        assert!(w(Some(1.0), jk(Some(1.9), Some(2.0))).is_none());
+        let m = w(Some(1.0), jk(Some(2.5), Some(2.1))).unwrap();
+        assert!(
+            m.contains("run r") && m.contains("t_fit_err_jk = 2.50e0"),
+            "{m}"
+        );
+        assert!(m.contains("2.5x"), "{m}");
+        let m = w(Some(1.0), jk(None, Some(3.0))).unwrap();
+        assert!(m.contains("t_fit_err_jk4 = 3.00e0"), "{m}");
+        assert!(w(None, jk(Some(5.0), Some(5.0))).is_none());
+        assert!(w(Some(1.0), jk(None, None)).is_none());
     }
 
     #[test]

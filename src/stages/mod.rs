@@ -23,6 +23,7 @@
 pub mod bin;
 pub mod bin_kernel;
 pub mod fit;
+pub mod fit_input;
 pub mod frozen;
 pub mod regress;
 pub mod synthetic;
@@ -243,6 +244,24 @@ pub fn run_rows(store: &Store, table: &str, run: &str) -> Result<polars::prelude
 pub fn f64_col(df: &polars::prelude::DataFrame, name: &str) -> Result<Vec<f64>> {
     let c = df.column(name)?.cast(&polars::prelude::DataType::Float64)?;
     Ok(c.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+}
+
+/// A column of float lists as vectors, `None` when the table has no such column (files
+/// written before it existed); null lists and elements are empty and NaN.
+pub fn f64_list_col(df: &polars::prelude::DataFrame, name: &str) -> Result<Option<Vec<Vec<f64>>>> {
+    use polars::prelude::DataType;
+    let Ok(c) = df.column(name) else {
+        return Ok(None);
+    };
+    let c = c.cast(&DataType::List(Box::new(DataType::Float64)))?;
+    let mut out = Vec::with_capacity(c.len());
+    for v in c.list()?.series_iter() {
+        out.push(match v {
+            Some(s) => s.f64()?.iter().map(|x| x.unwrap_or(f64::NAN)).collect(),
+            None => Vec::new(),
+        });
+    }
+    Ok(Some(out))
 }
 
 /// A string column as a vector (nulls as empty strings).

@@ -5,8 +5,10 @@
 
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray};
-use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
+use arrow::array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+};
+use arrow::datatypes::{DataType, Field, Float64Type, Schema, SchemaRef};
 
 /// Column data.
 #[derive(Debug, Clone)]
@@ -19,6 +21,8 @@ pub enum Col {
     Str(Vec<Option<String>>),
     /// `Boolean`, nullable.
     Bool(Vec<Option<bool>>),
+    /// `List<Float64>`, one list per row.
+    F64List(Vec<Vec<f64>>),
 }
 
 /// A finished table: schema, one batch, and `(column, unit)` pairs.
@@ -86,6 +90,11 @@ impl TableBuilder {
         )
     }
 
+    /// A non-null column of float lists (one list per row; every element in `unit`).
+    pub fn f64_list(&mut self, name: &str, unit: &str, v: Vec<Vec<f64>>) -> &mut Self {
+        self.push(name, Col::F64List(v), unit, false)
+    }
+
     /// The schema, the batch and the units (`column → unit`, for columns with one).
     pub fn finish(&self) -> Result<Built, arrow::error::ArrowError> {
         let mut fields = Vec::new();
@@ -97,6 +106,12 @@ impl TableBuilder {
                 Col::I64(v) => (DataType::Int64, Arc::new(Int64Array::from(v.clone()))),
                 Col::Str(v) => (DataType::Utf8, Arc::new(StringArray::from(v.clone()))),
                 Col::Bool(v) => (DataType::Boolean, Arc::new(BooleanArray::from(v.clone()))),
+                Col::F64List(v) => {
+                    let a = ListArray::from_iter_primitive::<Float64Type, _, _>(
+                        v.iter().map(|l| Some(l.iter().map(|&x| Some(x)))),
+                    );
+                    (a.data_type().clone(), Arc::new(a))
+                }
             };
             fields.push(Field::new(name, dt, *nullable));
             arrays.push(a);

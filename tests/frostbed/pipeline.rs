@@ -313,6 +313,26 @@ fn pipeline_errors_name_the_line_or_key() {
             "missing.toml",
         ),
         (PIPELINE.replace("[sweep]", "[sweep\n"), "line"),
+        (
+            PIPELINE.replace("[bin]", &production("[\"a\"]", "[0.6]", "-1.0")),
+            "sweep.production[0].production",
+        ),
+        (
+            PIPELINE.replace("[bin]", &production("[\"c\"]", "[0.6]", "50.0")),
+            "sweep.production[0].sets",
+        ),
+        (
+            PIPELINE.replace("[bin]", &production("[\"a\"]", "[0.6, 0.7]", "50.0")),
+            "sweep.production[0].t_over_tc[1]",
+        ),
+        (
+            PIPELINE.replace(
+                "[bin]",
+                &(production("[\"a\"]", "[0.6]", "50.0").replace("[bin]", "")
+                    + &production("[\"b\", \"a\"]", "[0.6]", "60.0")),
+            ),
+            "sweep.production[1].t_over_tc",
+        ),
     ];
     for (i, (text, needle)) in cases.iter().enumerate() {
         let p = write(&dir, &format!("bad{i}.toml"), text);
@@ -326,6 +346,59 @@ fn pipeline_errors_name_the_line_or_key() {
         );
     }
     assert!(!st.join("runs").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A `[[sweep.production]]` table, placed before `[bin]`.
+fn production(sets: &str, t: &str, production: &str) -> String {
+    format!(
+        "[[sweep.production]]\nsets = {sets}\nt_over_tc = {t}\nproduction = {production}\n\n[bin]"
+    )
+}
+
+/// `[[sweep.production]]` gives its points, and only those, another production time; sets
+/// given the same one still share their simulations, a set left out no longer does.
+#[test]
+fn sweep_production_lengthens_only_its_points() {
+    let dir = std::env::temp_dir().join(format!("frostbed-pipeline-prod-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    write(&dir, "base.toml", BASE);
+    let plan = |text: &str| {
+        let p = write(&dir, "p.toml", text);
+        frostbed::pipeline::Pipeline::parse(Path::new(&p))
+            .unwrap()
+            .scenes()
+            .unwrap()
+    };
+    let plain = plan(PIPELINE);
+    let both = plan(&PIPELINE.replace("[bin]", &production("[\"a\", \"b\"]", "[0.6]", "123.0")));
+    let only_a = plan(&PIPELINE.replace("[bin]", &production("[\"a\"]", "[0.6]", "123.0")));
+    assert_eq!(plain.len(), 8);
+    for (p, (b, a)) in plain.iter().zip(both.iter().zip(&only_a)) {
+        let at = p.t_over_tc == Some(0.6);
+        for (s, long) in [(b, at), (a, at && p.set == "a")] {
+            assert_eq!((&s.set, &s.label), (&p.set, &p.label));
+            if long {
+                assert_eq!(s.scene.run.production.to_bits(), 123f64.to_bits());
+                assert_ne!(s.sim_hash, p.sim_hash, "{}", s.run_id());
+            } else {
+                let prod = |x: &frostbed::pipeline::PlannedScene| x.scene.run.production.to_bits();
+                assert_eq!(prod(s), prod(p), "{}", s.run_id());
+                assert_eq!(s.sim_hash, p.sim_hash, "{}", s.run_id());
+            }
+        }
+    }
+    // Sets a and b are one reduced system: with the same production they still share.
+    let hash = |v: &[frostbed::pipeline::PlannedScene], set: &str| {
+        v.iter()
+            .find(|s| s.set == set && s.t_over_tc == Some(0.6))
+            .unwrap()
+            .sim_hash
+            .clone()
+    };
+    assert_eq!(hash(&both, "a"), hash(&both, "b"));
+    assert_ne!(hash(&only_a, "a"), hash(&only_a, "b"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use frostbed::eos::{Eos, Model};
 use frostbed::stages::bin::{bin_run, BinSettings};
-use frostbed::stages::fit::{fit_run, FitSettings};
+use frostbed::stages::fit::{fit_run, profiles_of, FitSettings};
 use frostbed::stages::synthetic::{write_run, SyntheticSpec};
 use frostbed::stages::table::{write, TableBuilder};
 use frostbed::stages::{regress, Selection};
@@ -68,6 +68,22 @@ fn bin_conserves_mass_and_area() {
             .map(|x| x.nu_area.unwrap() * (x.z_hi - x.z_lo))
             .sum();
         assert!((area - FRAC_PI_4 * 40.0).abs() < 1e-9, "w={w}: {area}");
+        // The blocks pool back into the profile, weighted by their snapshots.
+        let snaps: Vec<f64> = p.block_snapshots.iter().map(|&b| b as f64).collect();
+        assert_eq!(p.block_snapshots.iter().sum::<u64>(), p.snapshots);
+        let pool = |v: &[f64]| v.iter().zip(&snaps).map(|(x, w)| x * w).sum::<f64>() / 32.0;
+        for x in &p.bins {
+            assert!((pool(&x.nu_blocks) - x.nu).abs() <= 1e-14 * x.nu.max(1e-3));
+            let a = x.nu_area.unwrap();
+            assert!((pool(x.nu_area_blocks.as_ref().unwrap()) - a).abs() <= 1e-14 * a.max(1e-3));
+        }
+        // And they are stored as written.
+        let stored = profiles_of(&store, "syn-mass", true).unwrap();
+        let sp = stored.iter().find(|q| q.key == b.key).unwrap();
+        assert_eq!(sp.block_snapshots, snaps);
+        for (x, v) in p.bins.iter().zip(&sp.nu_blocks) {
+            assert_eq!(x.nu_area_blocks.as_ref().unwrap(), v);
+        }
         // The kinetic temperature of Gaussian velocities of variance T: within 5 SE.
         assert!(
             (p.t_kin - tc40()).abs() < 5.0 * p.t_kin_err,
@@ -146,6 +162,7 @@ fn fit_error_bars_are_calibrated() {
         ..Default::default()
     };
     let mut pulls = Vec::new();
+    let (mut jk, mut jk4) = (Vec::new(), Vec::new());
     for k in 0..trials {
         let t = temps[k % temps.len()];
         let run = format!("syn-cal-{k}");
@@ -158,6 +175,10 @@ fn fit_error_bars_are_calibrated() {
         let sd = r.temperature_err.expect("an error bar");
         let pull = (r.temperature - t) / sd;
         pulls.push(pull);
+        // Snapshots are independent: the jackknife over blocks agrees with the error bar.
+        let e = f[0].t_err_jk;
+        jk.push(e.blocks.expect("a jackknife error") / sd);
+        jk4.push(e.quarters.expect("a jackknife error over quarters") / sd);
         in1 += usize::from(pull.abs() <= 1.0);
         in2 += usize::from(pull.abs() <= 2.0);
     }
@@ -167,6 +188,14 @@ fn fit_error_bars_are_calibrated() {
     eprintln!("calibration over {trials} trials: within 1σ {f1:.3}, within 2σ {f2:.3}; pulls mean {mean:+.3}, sd {sd:.3}");
     assert!(f2 >= 0.90, "within 2σ: {f2}");
     assert!((0.55..=0.80).contains(&f1), "within 1σ: {f1}");
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (m16, m4) = (median(&mut jk), median(&mut jk4));
+    eprintln!("jackknife / reported error, median: 16 blocks {m16:.3}, quarters {m4:.3}");
+    assert!((0.8..=1.25).contains(&m16), "jackknife over blocks: {m16}");
+    assert!((0.6..=1.4).contains(&m4), "jackknife over quarters: {m4}");
     std::fs::remove_dir_all(dir).ok();
 }
 
