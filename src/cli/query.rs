@@ -71,7 +71,20 @@ fn json_value(v: &AnyValue) -> serde_json::Value {
         AnyValue::UInt32(i) => Value::from(*i),
         AnyValue::UInt16(i) => Value::from(*i),
         AnyValue::UInt8(i) => Value::from(*i),
+        AnyValue::List(l) => Value::Array(
+            (0..l.len())
+                .map(|i| l.get(i).map_or(Value::Null, |x| json_value(&x)))
+                .collect(),
+        ),
         other => Value::String(cell(other)),
+    }
+}
+
+/// A CSV cell: lists in full, as JSON arrays (polars' display elides their middle).
+fn csv_cell(v: &AnyValue) -> String {
+    match v {
+        AnyValue::List(_) => json_value(v).to_string(),
+        other => cell(other),
     }
 }
 
@@ -100,7 +113,7 @@ pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::
             for r in 0..rows {
                 let mut line = Vec::with_capacity(names.len());
                 for c in 0..names.len() {
-                    line.push(csv_field(&cell(&get(c, r)?)));
+                    line.push(csv_field(&csv_cell(&get(c, r)?)));
                 }
                 writeln!(w, "{}", line.join(","))?;
             }

@@ -108,6 +108,45 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         .expect("the comparison's count");
     assert!(count.ends_with(" of 6"), "{count}");
 
+    // The per-block profiles come out of `query` in full, as JSON arrays in JSON and CSV,
+    // and pool back into `nu`; every global-EOS fit has its jackknife errors.
+    let sql = "SELECT key, bin, nu, nu_blocks, block_snapshots FROM profiles WHERE NOT area ORDER BY key, bin";
+    let prof = frostbed_json(&["query", sql, "--store", &st, "--format", "json"]);
+    let csv = frostbed(&["query", sql, "--store", &st, "--format", "csv"]);
+    let csv = String::from_utf8(csv.stdout).unwrap();
+    let prof = prof.as_array().unwrap();
+    assert!(!prof.is_empty());
+    let nums = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    for (row, line) in prof.iter().zip(csv.lines().skip(1)) {
+        let (nb, w) = (nums(&row["nu_blocks"]), nums(&row["block_snapshots"]));
+        assert_eq!((nb.len(), w.len()), (8, 8), "{row}");
+        let pooled = nb.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / w.iter().sum::<f64>();
+        let nu = row["nu"].as_f64().unwrap();
+        assert!((pooled - nu).abs() <= 1e-12 * nu.max(1e-6), "{row}");
+        let cell = line.split("\"").nth(1).expect("a quoted list cell");
+        let parsed: serde_json::Value = serde_json::from_str(cell).unwrap();
+        assert_eq!(parsed, row["nu_blocks"], "{line}");
+    }
+    let jk = frostbed_json(&[
+        "query",
+        "SELECT t_fit_err, t_fit_err_jk, t_fit_err_jk4 FROM fits WHERE model = 'luding' AND window = 'fluid'",
+        "--store",
+        &st,
+        "--format",
+        "json",
+    ]);
+    for r in jk.as_array().unwrap() {
+        for c in ["t_fit_err_jk", "t_fit_err_jk4"] {
+            assert!(r[c].as_f64().is_some_and(|e| e > 0.0), "{r}");
+        }
+    }
+
     // Sets a and b are one reduced system: identical reduced results, and T_c in SI in the
     // ratio of m g D (4 exactly).
     let reg = frostbed_json(&[
