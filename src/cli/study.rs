@@ -8,8 +8,10 @@
 //! `T_fit(tau)/T_kin - 1`, with `T_kin` the kinetic temperature of the whole run (exact for
 //! elastic runs, whose kinetic energy is conserved after equilibration). Wall time is the
 //! simulation's measured wall time scaled to `equilibration + tau`, plus the stages' own
-//! time. The `tau` for 1% follows from `err ∝ tau^(-1/2)` fitted through the longest
-//! prefixes. `--svg FILE` writes the log-log plot.
+//! time. `mean_sigma` is the mean error the fit reports, `mean_sigma_jk` and `mean_sigma_jk4`
+//! the mean jackknife errors over blocks and quarters ([`frostbed::stages::fit::jackknife_t`]). The `tau` for 1% follows
+//! from `err ∝ tau^(-1/2)` fitted through the longest prefixes. `--svg FILE` writes the
+//! log-log plot.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -164,6 +166,8 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         "snapshots",
         "rms_error",
         "mean_sigma",
+        "mean_sigma_jk",
+        "mean_sigma_jk4",
         "wall_s",
         "stage_s",
         "n",
@@ -173,6 +177,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let tau = t_prod / 2f64.powi(level as i32);
         let mut errs = Vec::new();
         let mut sig = Vec::new();
+        let (mut sig_jk, mut sig_jk4) = (Vec::new(), Vec::new());
         let mut stage_s = 0.0;
         let mut snaps = 0;
         for (e, t_kin) in &t_full {
@@ -190,16 +195,26 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
                 }
             };
             snaps = est.snapshots;
-            let r = frostbed::stages::fit::fit_estimate(&est, s.blocks, &fit, Model::Luding, id)?;
+            let (r, jk) =
+                frostbed::stages::fit::fit_estimate(&est, s.blocks, &fit, Model::Luding, id)?;
             stage_s += t0.elapsed().as_secs_f64();
             errs.push(r.temperature / t_kin - 1.0);
             sig.push(r.temperature_err.unwrap_or(f64::NAN) / r.temperature);
+            sig_jk.extend(jk.blocks.map(|e| e / r.temperature));
+            sig_jk4.extend(jk.quarters.map(|e| e / r.temperature));
         }
         if errs.len() < 2 {
             continue;
         }
         let rms = (errs.iter().map(|x| x * x).sum::<f64>() / errs.len() as f64).sqrt();
-        let ms = sig.iter().sum::<f64>() / sig.len() as f64;
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        let ms = mean(&sig);
         let w = sim_wall * (t_eq + tau) / (t_eq + t_prod) + stage_s / errs.len() as f64;
         pts.push((tau, rms, w));
         table.push(vec![
@@ -207,6 +222,8 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             Value::from(snaps),
             num(rms),
             num(ms),
+            num(mean(&sig_jk)),
+            num(mean(&sig_jk4)),
             num(w),
             num(stage_s / errs.len() as f64),
             Value::from(errs.len()),

@@ -206,14 +206,14 @@ impl FitSettings {
 }
 
 /// Fit an in-memory profile estimate (nothing is read or written): the window and
-/// model as [`fit_run`], for one model.
+/// model as [`fit_run`], for one model, with its jackknife errors ([`jackknife_t`]).
 pub fn fit_estimate(
     est: &crate::analysis::binning::ProfileEstimate,
     blocks: usize,
     s: &FitSettings,
     model: Model,
     run: &str,
-) -> Result<FitResult> {
+) -> Result<(FitResult, JackknifeErrors)> {
     let bins = &est.bins;
     if bins.is_empty() {
         return Err(StageError::run(run, "profile", "no bins"));
@@ -245,8 +245,9 @@ pub fn fit_estimate(
     if s.free_z0 {
         spec = spec.with_free_z0(s.z0_range);
     }
-    fit(&data, &spec, &s.options)
-        .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))
+    let r = fit(&data, &spec, &s.options)
+        .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))?;
+    Ok((r, jackknife_t(&p, &w, s, &eos)))
 }
 
 /// One fit, as written.
