@@ -8,10 +8,11 @@
 //! `T_fit(tau)/T_kin - 1`, with `T_kin` the kinetic temperature of the whole run (exact for
 //! elastic runs, whose kinetic energy is conserved after equilibration). Wall time is the
 //! simulation's measured wall time scaled to `equilibration + tau`, plus the stages' own
-//! time. `mean_sigma` is the mean error the fit reports, `mean_sigma_jk` and `mean_sigma_jk4`
-//! the mean jackknife errors over blocks and quarters ([`frostbed::stages::fit::jackknife_t`]). The `tau` for 1% follows
-//! from `err ∝ tau^(-1/2)` fitted through the longest prefixes. `--svg FILE` writes the
-//! log-log plot.
+//! time. `mean_sigma` is the mean error the fit reports; `mean_sigma_jk` and
+//! `mean_sigma_jk4` are the mean jackknife errors over blocks and over quarters
+//! ([`frostbed::stages::fit::jackknife_t`]). The `tau` for 1% follows from
+//! `err ∝ tau^(-1/2)` fitted through the longest prefixes. `--svg FILE` writes the log-log
+//! plot.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -195,8 +196,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
                 }
             };
             snaps = est.snapshots;
-            let (r, jk) =
-                frostbed::stages::fit::fit_estimate(&est, s.blocks, &fit, Model::Luding, id)?;
+            let (r, jk) = frostbed::stages::fit::fit_estimate(&est, &fit, Model::Luding, id)?;
             stage_s += t0.elapsed().as_secs_f64();
             errs.push(r.temperature / t_kin - 1.0);
             sig.push(r.temperature_err.unwrap_or(f64::NAN) / r.temperature);

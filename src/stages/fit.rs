@@ -44,11 +44,11 @@
 use serde_json::json;
 
 pub use super::fit_input::{
-    jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
+    fit_window, jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
 };
 use super::table::{write, TableBuilder};
 use super::{positive, settings_key, Result, StageError};
-use crate::analysis::fit::{fit, BinnedProfile, FitOptions, FitResult, ModelSpec};
+use crate::analysis::fit::{FitOptions, FitResult};
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
 
@@ -209,7 +209,6 @@ impl FitSettings {
 /// model as [`fit_run`], for one model, with its jackknife errors ([`jackknife_t`]).
 pub fn fit_estimate(
     est: &crate::analysis::binning::ProfileEstimate,
-    blocks: usize,
     s: &FitSettings,
     model: Model,
     run: &str,
@@ -230,22 +229,13 @@ pub fn fit_estimate(
         nu_blocks: bins.iter().map(|b| b.nu_blocks.clone()).collect(),
         block_snapshots: est.block_snapshots.iter().map(|&b| b as f64).collect(),
         snapshots: est.snapshots as f64,
-        blocks: blocks as f64,
+        blocks: est.block_snapshots.len() as f64,
         t_kin: (est.t_kin, est.t_kin_err),
         area: false,
     };
     let w = window(&p, s, run)?;
-    let data = BinnedProfile {
-        edges: &p.edges[w.first..=w.end],
-        nu: &p.nu[w.first..w.end],
-        nu_err: &p.nu_err[w.first..w.end],
-    };
     let eos = Eos::with_model(model);
-    let mut spec = ModelSpec::new(&eos, w.mu, w.z_base);
-    if s.free_z0 {
-        spec = spec.with_free_z0(s.z0_range);
-    }
-    let r = fit(&data, &spec, &s.options)
+    let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos)
         .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))?;
     Ok((r, jackknife_t(&p, &w, s, &eos)))
 }
@@ -452,18 +442,9 @@ pub fn fit_run_incremental(
             continue;
         }
         let w = window(&p, s, run)?;
-        let data = BinnedProfile {
-            edges: &p.edges[w.first..=w.end],
-            nu: &p.nu[w.first..w.end],
-            nu_err: &p.nu_err[w.first..w.end],
-        };
         for &model in &todo {
             let eos = Eos::with_model(model);
-            let mut spec = ModelSpec::new(&eos, w.mu, w.z_base);
-            if s.free_z0 {
-                spec = spec.with_free_z0(s.z0_range);
-            }
-            let r = fit(&data, &spec, &s.options).map_err(|e| {
+            let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos).map_err(|e| {
                 StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
             })?;
             let settings = s.to_json(model);

@@ -10,7 +10,7 @@ use std::f64::consts::FRAC_PI_4;
 
 use super::fit::{FitSettings, FitWindow};
 use super::{f64_col, f64_list_col, run_rows, str_col, Result, StageError};
-use crate::analysis::fit::{fit, BinnedProfile, ModelSpec};
+use crate::analysis::fit::{fit, BinnedProfile, FitError, FitResult, ModelSpec};
 use crate::analysis::jackknife::{groups, jackknife_se};
 use crate::eos::Eos;
 use crate::store::Store;
@@ -183,14 +183,43 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
             ),
         ));
     }
-    let z_base = lo(first).max(0.5);
-    let mass: f64 = (first..n).map(|i| p.nu[i] * (hi(i) - lo(i))).sum();
     Ok(Window {
         first,
         end,
-        z_base,
-        mu: mass / FRAC_PI_4,
+        z_base: lo(first).max(0.5),
+        mu: layers_above(&p.edges, &p.nu, first),
     })
+}
+
+/// The mass (layers) of the profile `nu` on `edges` from bin `first` up:
+/// `(4/pi) Σ nu_i w_i`.
+fn layers_above(edges: &[f64], nu: &[f64], first: usize) -> f64 {
+    let mass: f64 = (first..nu.len())
+        .map(|i| nu[i] * (edges[i + 1] - edges[i]))
+        .sum();
+    mass / FRAC_PI_4
+}
+
+/// Fit the densities `nu` (the profile's own, or a leave-out pooling of its blocks) on the
+/// bins of window `w`, with `p`'s errors and the model's mass `mu` (layers) above the base.
+pub fn fit_window(
+    p: &StoredProfile,
+    nu: &[f64],
+    w: &Window,
+    mu: f64,
+    s: &FitSettings,
+    eos: &Eos,
+) -> std::result::Result<FitResult, FitError> {
+    let data = BinnedProfile {
+        edges: &p.edges[w.first..=w.end],
+        nu: &nu[w.first..w.end],
+        nu_err: &p.nu_err[w.first..w.end],
+    };
+    let mut spec = ModelSpec::new(eos, mu, w.z_base);
+    if s.free_z0 {
+        spec = spec.with_free_z0(s.z0_range);
+    }
+    fit(&data, &spec, &s.options)
 }
 
 /// Jackknife errors of `T_fit` over the profile's time blocks (`m g D`); `None` where a
@@ -211,19 +240,8 @@ pub fn jackknife_t(p: &StoredProfile, w: &Window, s: &FitSettings, eos: &Eos) ->
     if p.nu_blocks.len() != p.nu.len() || b < 4 {
         return JackknifeErrors::default();
     }
-    let widths: Vec<f64> = p.edges.windows(2).map(|e| e[1] - e[0]).collect();
     let est = |nu: &[f64]| {
-        let mass: f64 = (w.first..nu.len()).map(|i| nu[i] * widths[i]).sum();
-        let data = BinnedProfile {
-            edges: &p.edges[w.first..=w.end],
-            nu: &nu[w.first..w.end],
-            nu_err: &p.nu_err[w.first..w.end],
-        };
-        let mut spec = ModelSpec::new(eos, mass / FRAC_PI_4, w.z_base);
-        if s.free_z0 {
-            spec = spec.with_free_z0(s.z0_range);
-        }
-        let r = fit(&data, &spec, &s.options).ok()?;
+        let r = fit_window(p, nu, w, layers_above(&p.edges, nu, w.first), s, eos).ok()?;
         r.converged.then_some(r.temperature)
     };
     let jk = |g: usize| {
