@@ -629,20 +629,24 @@ fn summary_section(
         _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     let e_seed = m * g * d;
-    let measured = inp.regressions.rows().iter().find(|r| {
-        r.measure == "mobility"
-            && r.t_source == "fit"
-            && (r.mu - mu).abs() < 1e-9 * mu
-            && (r.energy_unit_j / e_seed - 1.0).abs() < 1e-6
-    });
-    let meas = match measured {
-        Some(r) => format!(
-            "{} /J ({}% from our theory; set {})",
-            pm(r.slope_si.0, r.slope_si.1, 4),
-            sig(r.pct_diff, 3),
-            esc(&r.set)
-        ),
-        None => "no set at the seed's scales (μ = 40, m g D = 1.644e-11 J) in this store".into(),
+    let at_seed_scales = |measure: &str, src: &str| {
+        let r = inp.regressions.rows().iter().find(|r| {
+            r.measure == measure
+                && r.t_source == src
+                && (r.mu - mu).abs() < 1e-9 * mu
+                && (r.energy_unit_j / e_seed - 1.0).abs() < 1e-6
+        });
+        match r {
+            Some(r) => format!(
+                "{} /J ({}% from our theory; set {})",
+                pm(r.slope_si.0, r.slope_si.1, 4),
+                sig(r.pct_diff, 3),
+                esc(&r.set)
+            ),
+            None => {
+                "no set at the seed's scales (μ = 40, m g D = 1.644e-11 J) in this store".into()
+            }
+        }
     };
     let fig8 = match &zeta_seen {
         Some((run, z, tr)) => format!(
@@ -667,10 +671,17 @@ fn summary_section(
             "–".into(),
         ],
         vec![
-            "measured slope".into(),
+            "measured slope: frozen layers counted by mobility, against T_fit".into(),
+            "–".into(),
+            "–".into(),
+            at_seed_scales("mobility", "fit"),
+        ],
+        vec![
+            "measured slope by the seed's procedure: Eq. 16 at T_fit, against T_kin (measure eq16)"
+                .into(),
             format!("{} /J ({SEED_PCT}%)", sig(SEED_SLOPE_MEASURED, 4)),
             "–".into(),
-            meas,
+            at_seed_scales("eq16", "kin"),
         ],
         vec![
             "frozen layers in Fig. 8".into(),
@@ -686,7 +697,9 @@ fn summary_section(
         &rows,
     ));
     s.extra.push_str(&format!(
-        "<p>Why our h0 and slope differ from the seed's (its h0 integrates over density instead of height; its printed slope is ten times \
+        "<p>The seed's measured slope comes from its Eq. 16 evaluated at a temperature \"calculated numerically in the simulation\" (its Sec. 4; we read it as T_fit, \
+the fitted one, plotted against T_kin): it tests one temperature against the other, not where the bed freezes. The counted layers (mobility, density) are the test of ζ_f = μ (1 − T/T_c); see the regressions above.</p>\n\
+<p>Why our h0 and slope differ from the seed's (its h0 integrates over density instead of height; its printed slope is ten times \
 smaller than its own formula): <a href=\"{0}/theory.md\">docs/theory.md</a>, section “The seed's figures beside ours”.</p>\n\
 <p>Accuracy against run time of the profile and EOS solvers: <a href=\"{0}/work-precision.md\">docs/work-precision.md</a> \
 (in the frostbed repository).</p>\n",

@@ -1,13 +1,24 @@
 //! # `regress`: frozen layers against temperature, per parameter set (`regressions`)
 //!
-//! For each parameter set, each frozen-layer measure (`mobility`, `density`) and each
-//! temperature source (`fit`: `T_fit`; `kin`: `T_kin`), an OLS line
+//! For each parameter set, each frozen-layer measure (`mobility`, `density`, `eq16`) and
+//! each temperature source (`fit`: `T_fit`; `kin`: `T_kin`), an OLS line
 //! `zeta_f = a + b T` over the set's runs below `T_c` ([`crate::analysis::ols`]), in
 //! reduced units (`T` in `m g D`) and, when the set's SI scales are known and shared, in
 //! SI (`T` in J). It records slope ± SE, intercept ± SE, `R^2`, `n`, the critical
 //! temperature estimated from the intercept on the `T` axis (`-a/b`, delta-method
 //! error), the theory slope `-mu/T_c` and the percent difference
 //! `100 (b - b_theory)/|b_theory|`.
+//!
+//! The measures: `mobility` and `density` count the frozen layers in the bed
+//! ([`super::frozen`]). `eq16` is the seed's own procedure (A. E. Koser and P. V. Quinn,
+//! its Sec. 4 and Fig. 7: "To calculate the number of frozen layers for each
+//! simulation, we use Eq. (16), where T is calculated numerically"): `zeta_f` is
+//! `mu (1 - T'/T_c)` evaluated at the *other* temperature `T'` (`T_kin` for
+//! `t_source = fit`, `T_fit` for `kin`; the `frozen` columns `zeta_theory_kin` and
+//! `zeta_theory_fit`). Its slope is exactly `-mu/T_c` times the slope of `T'` against
+//! `T`, so it tests the fitted temperature against the kinetic one through Eq. 16, and
+//! says nothing about where the bed freezes. It is there to put the seed's 2.45% beside
+//! the same number from our runs; the counted measures are the test of the theory.
 //!
 //! A set's regression uses every run of the set that has `frozen` rows with the same
 //! settings (`settings_id`, which chains the bin, fit and frozen settings); the
@@ -36,7 +47,7 @@ pub const UNLABELLED: &str = "unlabelled";
 pub struct Regression {
     /// Parameter set.
     pub set: String,
-    /// `mobility` or `density`.
+    /// `mobility`, `density` or `eq16` (the seed's procedure; module docs).
     pub measure: String,
     /// `fit` or `kin`.
     pub t_source: String,
@@ -169,6 +180,8 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
     let t_kin = f64_col(&df, "t_kin")?;
     let z_mob = f64_col(&df, "zeta_mobility")?;
     let z_den = f64_col(&df, "zeta_density")?;
+    let z_th_fit = f64_col(&df, "zeta_theory_fit")?;
+    let z_th_kin = f64_col(&df, "zeta_theory_kin")?;
     // Group row indices by (set, settings id).
     let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..df.height() {
@@ -222,32 +235,39 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
         let mut keys: Vec<String> = idx.iter().map(|&j| fkeys[j].clone()).collect();
         let inputs = inputs_hash(&mut keys);
         let mut group_out = Vec::new();
-        for (measure, zs) in [("mobility", &z_mob), ("density", &z_den)] {
-            for (src, ts) in [("fit", &t_fit), ("kin", &t_kin)] {
-                let below: Vec<usize> = idx.iter().copied().filter(|&j| ts[j] < tc0).collect();
-                let x: Vec<f64> = below.iter().map(|&j| ts[j]).collect();
-                let y: Vec<f64> = below.iter().map(|&j| zs[j]).collect();
-                let line = if x.len() >= 2 {
-                    fit_line(&x, &y).ok()
-                } else {
-                    None
-                };
-                let mut runs: Vec<String> = below.iter().map(|&j| run[j].clone()).collect();
-                runs.sort();
-                group_out.push(Regression {
-                    set: label.clone(),
-                    measure: measure.into(),
-                    t_source: src.into(),
-                    line,
-                    mu: mu0,
-                    tc: tc0,
-                    slope_theory: -mu0 / tc0,
-                    energy_j,
-                    runs,
-                    settings_id: settings_id.clone(),
-                    inputs: inputs.clone(),
-                });
-            }
+        // (measure, temperature source, its temperatures, the layers regressed on them).
+        let series = [
+            ("mobility", "fit", &t_fit, &z_mob),
+            ("mobility", "kin", &t_kin, &z_mob),
+            ("density", "fit", &t_fit, &z_den),
+            ("density", "kin", &t_kin, &z_den),
+            ("eq16", "fit", &t_fit, &z_th_kin),
+            ("eq16", "kin", &t_kin, &z_th_fit),
+        ];
+        for (measure, src, ts, zs) in series {
+            let below: Vec<usize> = idx.iter().copied().filter(|&j| ts[j] < tc0).collect();
+            let x: Vec<f64> = below.iter().map(|&j| ts[j]).collect();
+            let y: Vec<f64> = below.iter().map(|&j| zs[j]).collect();
+            let line = if x.len() >= 2 {
+                fit_line(&x, &y).ok()
+            } else {
+                None
+            };
+            let mut runs: Vec<String> = below.iter().map(|&j| run[j].clone()).collect();
+            runs.sort();
+            group_out.push(Regression {
+                set: label.clone(),
+                measure: measure.into(),
+                t_source: src.into(),
+                line,
+                mu: mu0,
+                tc: tc0,
+                slope_theory: -mu0 / tc0,
+                energy_j,
+                runs,
+                settings_id: settings_id.clone(),
+                inputs: inputs.clone(),
+            });
         }
         let key = settings_key("regress", &json!({"set": label, "inputs": settings_id}));
         write_set(store, &label, &key, &group_out)?;

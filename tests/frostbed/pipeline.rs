@@ -158,7 +158,8 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         "json",
     ]);
     let rows = reg.as_array().unwrap();
-    assert_eq!(rows.len(), 8);
+    // Three measures (mobility, density, eq16) × two temperature sources × two sets.
+    assert_eq!(rows.len(), 12);
     for pair in rows.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);
         assert_eq!(

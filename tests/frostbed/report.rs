@@ -192,6 +192,8 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
         "-1.668e11",
         "2.45",
         "30.95",
+        "by the seed's procedure",
+        "<td class=\"l\">eq16</td>",
         "work-precision.md",
         "image-check",
     ] {

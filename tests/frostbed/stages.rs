@@ -223,7 +223,9 @@ fn fake_run(store: &Store, run: &str, set: &str, energy: Option<f64>) -> RunEntr
     e
 }
 
+/// A `frozen` row with `T_kin = 1.01 T_fit` and the theory columns `40 (1 - T/T_c)^+`.
 fn frozen_row(store: &Store, run: &str, set: &str, t: f64, zeta: f64, tc: f64) {
+    let theory = |t: f64| 40.0 * (1.0 - t / tc).max(0.0);
     let mut b = TableBuilder::new();
     b.str("key", vec![format!("k-{run}")])
         .str("settings_id", vec!["s-test".into()])
@@ -233,7 +235,9 @@ fn frozen_row(store: &Store, run: &str, set: &str, t: f64, zeta: f64, tc: f64) {
         .f64("t_fit", "m g D", vec![t])
         .f64("t_kin", "m g D", vec![t * 1.01])
         .f64("zeta_mobility", "layers", vec![zeta])
-        .f64("zeta_density", "layers", vec![zeta + 0.5]);
+        .f64("zeta_density", "layers", vec![zeta + 0.5])
+        .f64("zeta_theory_fit", "layers", vec![theory(t)])
+        .f64("zeta_theory_kin", "layers", vec![theory(t * 1.01)]);
     write(store, "frozen", &[("run", run)], &format!("k-{run}"), &b).unwrap();
 }
 
@@ -266,6 +270,29 @@ fn regress_recovers_a_known_line() {
         .unwrap();
     let l = den.line.as_ref().unwrap();
     assert!((l.slope + 16.0).abs() < 1e-10 && (l.intercept - 40.5).abs() < 1e-10);
+    // The seed's procedure: Eq. 16 at the other temperature. With T_kin = 1.01 T_fit,
+    // against T_fit the slope is -40 (1.01)/T_c, i.e. 1% steeper than theory, and against
+    // T_kin it is -40/(1.01 T_c): exactly, whatever the counted layers do.
+    let eq16 = |src: &str| {
+        rs.iter()
+            .find(|r| r.measure == "eq16" && r.t_source == src)
+            .unwrap()
+    };
+    let (fit, kin) = (eq16("fit"), eq16("kin"));
+    let (lf, lk) = (fit.line.as_ref().unwrap(), kin.line.as_ref().unwrap());
+    assert_eq!((lf.n, lk.n), (5, 5));
+    assert!(
+        (lf.slope / (-16.0 * 1.01) - 1.0).abs() < 1e-12,
+        "{}",
+        lf.slope
+    );
+    assert!((fit.pct_diff().unwrap() + 1.0).abs() < 1e-9);
+    assert!(
+        (lk.slope / (-16.0 / 1.01) - 1.0).abs() < 1e-12,
+        "{}",
+        lk.slope
+    );
+    assert!((lk.intercept - 40.0).abs() < 1e-10 && (lk.root - 2.5 * 1.01).abs() < 1e-10);
     // The table holds the SI slope: per J = per (m g D) / (m g D in J).
     let df = store
         .query("SELECT slope, slope_si, tc_est_j FROM regressions WHERE measure = 'mobility' AND t_source = 'fit'")
