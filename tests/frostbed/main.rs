@@ -1,5 +1,6 @@
 //! The one integration-test binary (one link, shared helpers). Topic modules below.
 
+mod cli_help;
 mod common;
 mod pipeline;
 mod report;
