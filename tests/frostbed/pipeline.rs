@@ -177,6 +177,27 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("nothing to do"));
     assert!(!err.contains("another engine build"), "{err}");
+    // Even with nothing to do, it ends with the study's result per set, from the
+    // `regressions` table: the mobility slope against T_fit, and the seed's procedure.
+    assert!(
+        err.contains("slopes of frozen layers against T_fit"),
+        "{err}"
+    );
+    assert!(err.contains("seed's eq16 vs T_kin"), "{err}");
+    let slope_of = |m: &str, t: &str| {
+        let r = rows
+            .iter()
+            .find(|r| r["set"] == "a" && r["measure"] == m && r["t_source"] == t)
+            .unwrap();
+        format!("{:.3}", r["slope"].as_f64().unwrap())
+    };
+    let line_a = err
+        .lines()
+        .find(|l| l.split_whitespace().nth(1) == Some("a"))
+        .unwrap_or_else(|| panic!("no result line for set a: {err}"));
+    for (m, t) in [("mobility", "fit"), ("eq16", "kin")] {
+        assert!(line_a.contains(&slope_of(m, t)), "{m}/{t}: {line_a}");
+    }
     let second: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(second["work_done"].as_u64(), Some(0));
 
