@@ -644,7 +644,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         prog.item(0, None);
     }
     prog.finish();
-    for line in result_lines(&store, &labels, &frozen_id) {
+    for line in super::run_result::result_lines(&store, &labels, &frozen_id) {
         diag!("run: {line}");
     }
     let work: usize = counts.values().map(|c| c.0).sum();
@@ -688,92 +688,4 @@ pub fn run(a: RunArgs) -> Result<()> {
     ];
     emit(a.format, &summary, Some(("stages", &ct)));
     Ok(())
-}
-
-/// The study's result per parameter set, from the `regressions` rows of the pipeline's
-/// settings: the slope of the frozen layers against `T_fit` counted by mobility and by
-/// density, and by the seed's procedure (`eq16` against `T_kin`), beside the theory
-/// `-mu/T_c` (all in 1/(m g D)), and the mobility line's `T_c` estimate. Nothing when
-/// the table cannot be read or has no such rows (no set below `T_c`).
-fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<String> {
-    let sql = format!(
-        "SELECT set, measure, t_source, n, slope, slope_err, slope_theory, pct_diff, tc, tc_est, \
-         tc_est_err FROM regressions WHERE settings_id = '{frozen_id}'"
-    );
-    let Ok(df) = store.query(&sql) else {
-        return Vec::new();
-    };
-    let cols = (|| {
-        Some((
-            stages::str_col(&df, "set").ok()?,
-            stages::str_col(&df, "measure").ok()?,
-            stages::str_col(&df, "t_source").ok()?,
-            [
-                "n",
-                "slope",
-                "slope_err",
-                "slope_theory",
-                "pct_diff",
-                "tc",
-                "tc_est",
-                "tc_est_err",
-            ]
-            .map(|c| stages::f64_col(&df, c).ok()),
-        ))
-    })();
-    let Some((
-        set,
-        measure,
-        src,
-        [Some(n), Some(b), Some(be), Some(bt), Some(pct), Some(tc), Some(est), Some(este)],
-    )) = cols
-    else {
-        return Vec::new();
-    };
-    let find = |label: &str, m: &str, t: &str| {
-        (0..set.len())
-            .find(|&i| set[i] == label && measure[i] == m && src[i] == t && b[i].is_finite())
-    };
-    let slope = |i: Option<usize>| match i {
-        Some(i) if be[i].is_finite() => format!("{:.3} ± {:.2} ({:+.1}%)", b[i], be[i], pct[i]),
-        Some(i) => format!("{:.3} ({:+.1}%)", b[i], pct[i]),
-        None => "–".into(),
-    };
-    let mut t = Table::new(&[
-        "set",
-        "n (T_fit < T_c)",
-        "mobility",
-        "density",
-        "seed's eq16 vs T_kin",
-        "theory",
-        "T_c",
-        "T_c est (mobility)",
-    ]);
-    for label in labels {
-        let mob = find(label, "mobility", "fit");
-        let (den, seed) = (find(label, "density", "fit"), find(label, "eq16", "kin"));
-        let Some(any) = mob.or(den).or(seed) else {
-            continue;
-        };
-        let tc_est = mob.map_or("–".into(), |i| format!("{:.4} ± {:.3}", est[i], este[i]));
-        t.push(vec![
-            Value::from(label.clone()),
-            Value::from(mob.map_or(0.0, |i| n[i])),
-            Value::from(slope(mob)),
-            Value::from(slope(den)),
-            Value::from(slope(seed)),
-            Value::from(format!("{:.4}", bt[any])),
-            Value::from(format!("{:.4}", tc[any])),
-            Value::from(tc_est),
-        ]);
-    }
-    if t.rows.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![
-        "slopes of frozen layers against T_fit, 1/(m g D) (% from theory -mu/T_c); T_c in m g D:"
-            .to_string(),
-    ];
-    out.extend(t.to_text().lines().map(|l| format!("  {l}")));
-    out
 }
