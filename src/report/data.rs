@@ -133,6 +133,9 @@ pub struct FrozenRec {
     pub zeta_mobility: (f64, f64),
     /// Frozen layers by density (layers).
     pub zeta_density: f64,
+    /// The seed's Eq. 16 at `T_kin`, `mu (1 - T_kin/T_c)` (layers; the `frozen` column
+    /// `zeta_theory_kin`, NaN if absent).
+    pub zeta_eq16_kin: f64,
     /// Cage-test window (`sqrt(D/g)`) and threshold (`D`).
     pub window: f64,
     /// Cage threshold (`D`).
@@ -369,10 +372,11 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
     let g = |n: &str| f64_or_nan(df, n);
     let (mu, tc) = (g("mu")?, g("tc")?);
     let (tf, tfe, tk, tke) = (g("t_fit")?, g("t_fit_err")?, g("t_kin")?, g("t_kin_err")?);
-    let (zm, zme, zd) = (
+    let (zm, zme, zd, zq) = (
         g("zeta_mobility")?,
         g("zeta_mobility_err")?,
         g("zeta_density")?,
+        g("zeta_theory_kin")?,
     );
     let (w, th, nuth, nuf) = (
         g("window")?,
@@ -393,6 +397,7 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
             t_kin: (tk[i], tke[i]),
             zeta_mobility: (zm[i], zme[i]),
             zeta_density: zd[i],
+            zeta_eq16_kin: zq[i],
             window: w[i],
             threshold: th[i],
             nu_th: nuth[i],

@@ -114,6 +114,7 @@ mod tests {
             t_kin: (t, 0.01),
             zeta_mobility: (zeta, 0.1),
             zeta_density: zeta,
+            zeta_eq16_kin: 40.0 * (1.0 - t / tc).max(0.0),
             window: 50.0,
             threshold: 0.5,
             nu_th: NU_TH_DEFAULT,

@@ -146,6 +146,7 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
                 "frozen layers ζ_f (layers)",
                 "theory μ (1 − T/T_c)",
                 "OLS mobility",
+                "procedure: Eq. 16 at T_kin (not a count)",
             ],
             "bed" => &[
                 "horizontal position x (D)",
