@@ -1,5 +1,8 @@
 //! The `frostbed` binary: parse, run, map errors to exit codes.
 //! All command code lives in `cli/` (binary-only, so `anyhow` stays out of the library).
+// The doc comments of `cli/`'s argument structs are the `--help` text (docs/cli-help.txt),
+// where `<...>` is a placeholder for the user to fill in, not an HTML tag.
+#![allow(rustdoc::invalid_html_tags)]
 use clap::Parser;
 
 /// `eprintln!` that never panics. A diagnostic must not stop a computation when stderr is a

@@ -10,7 +10,7 @@ use super::output::Table;
 
 /// The study's result per parameter set, from the `regressions` rows of the pipeline's
 /// settings: the slope of the frozen layers against `T_fit` counted by mobility and by
-/// density, and by the seed's procedure (`eq16` against `T_kin`), beside the theory
+/// density, and of the seed's procedure (`eq16` against `T_kin`), beside the theory
 /// `-mu/T_c` (all in 1/(m g D)), and the mobility line's `T_c` estimate. Nothing when
 /// the table cannot be read or has no such rows (no set below `T_c`).
 pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<String> {
@@ -52,16 +52,18 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
         (0..set.len())
             .find(|&i| set[i] == label && measure[i] == m && src[i] == t && b[i].is_finite())
     };
+    let pm = |v: f64, e: f64, d: usize| match e.is_finite() {
+        true => format!("{v:.d$} ± {e:.2}"),
+        false => format!("{v:.d$}"),
+    };
     let slope = |i: Option<usize>| match i {
-        Some(i) if be[i].is_finite() => format!("{:.3} ± {:.2} ({:+.1}%)", b[i], be[i], pct[i]),
-        Some(i) => format!("{:.3} ({:+.1}%)", b[i], pct[i]),
+        Some(i) => format!("{} ({:+.1}%, n {})", pm(b[i], be[i], 3), pct[i], n[i]),
         None => "–".into(),
     };
     let mut t = Table::new(&[
         "set",
-        "n (T_fit < T_c)",
-        "mobility",
-        "density",
+        "mobility vs T_fit",
+        "density vs T_fit",
         "seed's eq16 vs T_kin",
         "theory",
         "T_c",
@@ -73,10 +75,11 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
         let Some(any) = mob.or(den).or(seed) else {
             continue;
         };
-        let tc_est = mob.map_or("–".into(), |i| format!("{:.4} ± {:.3}", est[i], este[i]));
+        let tc_est = mob
+            .filter(|&i| est[i].is_finite())
+            .map_or("–".into(), |i| pm(est[i], este[i], 4));
         t.push(vec![
             Value::from(label.clone()),
-            Value::from(mob.map_or(0.0, |i| n[i])),
             Value::from(slope(mob)),
             Value::from(slope(den)),
             Value::from(slope(seed)),
@@ -89,7 +92,11 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
         return Vec::new();
     }
     let mut out = vec![
-        "slopes of frozen layers against T_fit, 1/(m g D) (% from theory -mu/T_c); T_c in m g D:"
+        "slopes of zeta_f against T in 1/(m g D), % from theory -mu/T_c (+ shallower), n runs \
+         below T_c; T_c in m g D."
+            .to_string(),
+        "mobility and density count the frozen layers; eq16 is the seed's procedure, Eq. 16 \
+         at T_fit against T_kin (not a count):"
             .to_string(),
     ];
     out.extend(t.to_text().lines().map(|l| format!("  {l}")));

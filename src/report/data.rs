@@ -133,8 +133,9 @@ pub struct FrozenRec {
     pub zeta_mobility: (f64, f64),
     /// Frozen layers by density (layers).
     pub zeta_density: f64,
-    /// The seed's Eq. 16 at `T_kin`, `mu (1 - T_kin/T_c)` (layers; the `frozen` column
-    /// `zeta_theory_kin`, NaN if absent).
+    /// The seed's Eq. 16 at `T_kin`: `mu (1 - T_kin/T_c)` below `T_c`, 0 above (layers;
+    /// the `frozen` column `zeta_theory_kin`; NaN if the column is absent or `T_kin` is
+    /// not finite).
     pub zeta_eq16_kin: f64,
     /// Cage-test window (`sqrt(D/g)`) and threshold (`D`).
     pub window: f64,

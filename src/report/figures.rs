@@ -189,8 +189,8 @@ pub fn profile_fit(
 }
 
 /// The seed's Fig. 7 for one parameter set: `zeta_f` (mobility ± SE, density) against
-/// `T_fit`, the theory `mu (1 - T/T_c)` and the regressions' lines, and the layers of the
-/// seed's own procedure (its Eq. 16 at `T_kin`; `regress` measure `eq16`).
+/// `T_fit`, the theory `mu (1 - T/T_c)` and the regressions' lines, and Eq. 16 at `T_kin`
+/// (one reading of the seed's own procedure; `regress` measure `eq16`, `t_source = fit`).
 pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<String> {
     let mu = rows.first().map_or(f64::NAN, |r| r.mu);
     let tc = rows.first().map_or(f64::NAN, |r| r.tc);
@@ -296,7 +296,7 @@ pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<
                 .filter(|r| r.zeta_eq16_kin.is_finite())
                 .map(|r| Cross::new((r.t_fit.0, r.zeta_eq16_kin), 4, seed)),
         )?
-        .label("the seed's procedure: Eq. 16 at T_kin (not a count)")
+        .label("Eq. 16 at T_kin (measure eq16, t_source fit: not a count)")
         .legend(move |(x, y)| Cross::new((x + 11, y), 4, seed));
         legend(&mut c, SeriesLabelPosition::UpperRight)
     })

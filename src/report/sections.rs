@@ -629,24 +629,27 @@ fn summary_section(
         _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     let e_seed = m * g * d;
-    let at_seed_scales = |measure: &str, src: &str| {
-        let r = inp.regressions.rows().iter().find(|r| {
+    // A set at the seed's scales; the seed's procedure from the same settings as the count.
+    let at_seed_scales = |measure: &str, src: &str, sid: Option<&str>| {
+        inp.regressions.rows().iter().find(|r| {
             r.measure == measure
                 && r.t_source == src
+                && r.slope_si.0.is_finite()
+                && sid.is_none_or(|s| r.settings_id == s)
                 && (r.mu - mu).abs() < 1e-9 * mu
                 && (r.energy_unit_j / e_seed - 1.0).abs() < 1e-6
-        });
-        match r {
-            Some(r) => format!(
-                "{} /J ({}% from our theory; set {})",
-                pm(r.slope_si.0, r.slope_si.1, 4),
-                sig(r.pct_diff, 3),
-                esc(&r.set)
-            ),
-            None => {
-                "no set at the seed's scales (μ = 40, m g D = 1.644e-11 J) in this store".into()
-            }
-        }
+        })
+    };
+    let mob = at_seed_scales("mobility", "fit", None);
+    let seed_way = at_seed_scales("eq16", "kin", mob.map(|r| r.settings_id.as_str()));
+    let cell = |r: Option<&RegRec>| match r {
+        Some(r) => format!(
+            "{} /J ({}% from our theory, + shallower, − steeper; set {})",
+            pm(r.slope_si.0, r.slope_si.1, 4),
+            sig(r.pct_diff, 3),
+            esc(&r.set)
+        ),
+        None => "no set at the seed's scales (μ = 40, m g D = 1.644e-11 J) in this store".into(),
     };
     let fig8 = match &zeta_seen {
         Some((run, z, tr)) => format!(
@@ -674,14 +677,18 @@ fn summary_section(
             "measured slope: frozen layers counted by mobility, against T_fit".into(),
             "–".into(),
             "–".into(),
-            at_seed_scales("mobility", "fit"),
+            cell(mob),
         ],
         vec![
             "measured slope by the seed's procedure: Eq. 16 at T_fit, against T_kin (measure eq16)"
                 .into(),
-            format!("{} /J ({SEED_PCT}%)", sig(SEED_SLOPE_MEASURED, 4)),
+            format!(
+                "{} /J ({SEED_PCT}% as printed, steeper than its theory; its two slopes give {}%)",
+                sig(SEED_SLOPE_MEASURED, 4),
+                sig(100.0 * (SEED_SLOPE_MEASURED / SEED_SLOPE_THEORY - 1.0), 3)
+            ),
             "–".into(),
-            at_seed_scales("eq16", "kin"),
+            cell(seed_way),
         ],
         vec![
             "frozen layers in Fig. 8".into(),

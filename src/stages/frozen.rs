@@ -191,8 +191,12 @@ pub struct FrozenRow {
     pub t_fit: f64,
 }
 
+/// Eq. 16 at `t` and its error: 0 at and above `T_c`, NaN for a temperature that is not
+/// finite (never 0 layers by default).
 fn theory(c: &Critical, mu: f64, t: f64, t_err: f64) -> (f64, f64) {
-    if t < c.tc_reduced {
+    if !t.is_finite() {
+        (f64::NAN, f64::NAN)
+    } else if t < c.tc_reduced {
         (c.zeta_f(t), mu * t_err / c.tc_reduced)
     } else {
         (0.0, 0.0)
@@ -385,4 +389,28 @@ pub fn frozen_run_incremental(
 
 fn write_row(store: &Store, run: &str, key: &str, b: &TableBuilder) -> Result<PathBuf> {
     write(store, TABLE, &[("run", run)], key, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::{Eos, Model};
+
+    #[test]
+    fn eq16_is_zero_above_tc_and_nan_without_a_temperature() {
+        let c = Critical::new(
+            &Eos::with_model(Model::Luding),
+            40.0,
+            std::f64::consts::FRAC_PI_4,
+        )
+        .unwrap();
+        let tc = c.tc_reduced;
+        let (z, e) = theory(&c, 40.0, 0.25 * tc, 0.01);
+        assert!((z - 30.0).abs() < 1e-12 && (e - 40.0 * 0.01 / tc).abs() < 1e-15);
+        assert_eq!(theory(&c, 40.0, 1.5 * tc, 0.01), (0.0, 0.0));
+        for t in [f64::NAN, f64::INFINITY] {
+            let (z, e) = theory(&c, 40.0, t, 0.01);
+            assert!(z.is_nan() && e.is_nan(), "T = {t}: {z} {e}");
+        }
+    }
 }

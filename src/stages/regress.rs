@@ -15,9 +15,10 @@
 //! simulation, we use Eq. (16), where T is calculated numerically"): `zeta_f` is
 //! `mu (1 - T'/T_c)` evaluated at the *other* temperature `T'` (`T_kin` for
 //! `t_source = fit`, `T_fit` for `kin`; the `frozen` columns `zeta_theory_kin` and
-//! `zeta_theory_fit`). Its slope is exactly `-mu/T_c` times the slope of `T'` against
-//! `T`, so it tests the fitted temperature against the kinetic one through Eq. 16, and
-//! says nothing about where the bed freezes. It is there to put the seed's 2.45% beside
+//! `zeta_theory_fit`). While `T'` is below `T_c` too, its slope is exactly `-mu/T_c`
+//! times the slope of `T'` against `T` (a run with `T < T_c <= T'` enters with 0 layers,
+//! as Eq. 16 gives). So it tests the fitted temperature against the kinetic one through
+//! Eq. 16, and says nothing about where the bed freezes. It is there to put the seed's 2.45% beside
 //! the same number from our runs; the counted measures are the test of the theory.
 //!
 //! A set's regression uses every run of the set that has `frozen` rows with the same
@@ -245,7 +246,11 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
             ("eq16", "kin", &t_kin, &z_th_fit),
         ];
         for (measure, src, ts, zs) in series {
-            let below: Vec<usize> = idx.iter().copied().filter(|&j| ts[j] < tc0).collect();
+            let below: Vec<usize> = idx
+                .iter()
+                .copied()
+                .filter(|&j| ts[j] < tc0 && zs[j].is_finite())
+                .collect();
             let x: Vec<f64> = below.iter().map(|&j| ts[j]).collect();
             let y: Vec<f64> = below.iter().map(|&j| zs[j]).collect();
             let line = if x.len() >= 2 {

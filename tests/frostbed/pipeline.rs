@@ -179,10 +179,7 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert!(!err.contains("another engine build"), "{err}");
     // Even with nothing to do, it ends with the study's result per set, from the
     // `regressions` table: the mobility slope against T_fit, and the seed's procedure.
-    assert!(
-        err.contains("slopes of frozen layers against T_fit"),
-        "{err}"
-    );
+    assert!(err.contains("slopes of zeta_f against T"), "{err}");
     assert!(err.contains("seed's eq16 vs T_kin"), "{err}");
     let slope_of = |m: &str, t: &str| {
         let r = rows

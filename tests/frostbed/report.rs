@@ -146,7 +146,7 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
                 "frozen layers ζ_f (layers)",
                 "theory μ (1 − T/T_c)",
                 "OLS mobility",
-                "procedure: Eq. 16 at T_kin (not a count)",
+                "Eq. 16 at T_kin (measure eq16, t_source fit: not a count)",
             ],
             "bed" => &[
                 "horizontal position x (D)",
@@ -199,6 +199,22 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
         "image-check",
     ] {
         assert!(html.contains(t), "page lacks {t}");
+    }
+    // Set a is at the seed's scales: both measured-slope rows show its values, from the
+    // same settings (the count, and the seed's procedure).
+    for label in [
+        "counted by mobility, against T_fit",
+        "by the seed's procedure",
+    ] {
+        let row = html
+            .split(label)
+            .nth(1)
+            .and_then(|r| r.split("</tr>").next())
+            .unwrap_or_else(|| panic!("no row {label}"));
+        assert!(
+            row.contains("set set-a") && row.contains(" /J ("),
+            "{label}: {row}"
+        );
     }
     // The regressions table has every set, in reduced and SI units.
     assert!(html.contains("set-a") && html.contains("set-b") && html.contains("(1/J)"));
