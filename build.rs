@@ -2,8 +2,14 @@
 //! that made them (`frostbed::version`).
 //!
 //! - `FROSTBED_CODE`: every file under `src/` and `Cargo.lock` (the dependencies' exact
-//!   versions). Stage files record it, and a file of other code is recomputed: a change
-//!   anywhere in the code recomputes the analysis (it is cheap), and none can be missed.
+//!   versions). Files record it (`frostbed.version`), and the report is redrawn when it
+//!   changes.
+//! - `FROSTBED_ANALYSIS_CODE`: the same without the code no stage result can depend on: the
+//!   binary (`src/main.rs`, `src/cli/`, which the library cannot call) and the report
+//!   (`src/report/`, which no other library module calls). Stage files record it, and a
+//!   file of other analysis code is recomputed: a change to the library's analysis
+//!   recomputes the analysis (it is cheap), and none can be missed; a change to the command
+//!   line or the report alone recomputes nothing.
 //! - `FROSTBED_ENGINE_CODE`: the files under `src/sim/`, the engine. Simulations are not
 //!   re-run when it changes (they are expensive, and a scene's physics is its parameters);
 //!   the catalog records it, and `simulate --resume` refuses a checkpoint of another engine.
@@ -59,6 +65,19 @@ fn main() {
         .filter(|p| p.starts_with("src/sim"))
         .cloned()
         .collect();
+    let analysis: Vec<PathBuf> = all
+        .iter()
+        .filter(|p| {
+            !(p.starts_with("src/cli")
+                || p.starts_with("src/report")
+                || *p == Path::new("src/main.rs"))
+        })
+        .cloned()
+        .collect();
     println!("cargo:rustc-env=FROSTBED_CODE={}", digest(&all));
+    println!(
+        "cargo:rustc-env=FROSTBED_ANALYSIS_CODE={}",
+        digest(&analysis)
+    );
     println!("cargo:rustc-env=FROSTBED_ENGINE_CODE={}", digest(&engine));
 }

@@ -155,10 +155,10 @@ impl Selection {
 /// version and `parts` (the inputs' identities and the settings, as canonical JSON).
 ///
 /// The code that computed a file is recorded in its metadata instead
-/// (`frostbed.version`, [`crate::store::schema::FROSTBED_VERSION`], which carries the
-/// digest [`crate::version::CODE`]); [`is_current`] treats a file of other code as missing,
-/// so a new build recomputes it and replaces it under the same name, instead of leaving
-/// rows of two builds side by side.
+/// (`frostbed.analysis_code`, the digest [`crate::version::ANALYSIS_CODE`]; and
+/// `frostbed.version`, the whole build); [`is_current`] treats a file of other analysis
+/// code as missing, so a new build of the analysis recomputes it and replaces it under the
+/// same name, instead of leaving rows of two builds side by side.
 pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
     let mut h = Sha256::new();
     h.update(crate::version::VERSION.as_bytes());
@@ -169,12 +169,15 @@ pub fn settings_key(prefix: &str, parts: &serde_json::Value) -> String {
     format!("{prefix}-{hex}")
 }
 
-/// Whether a stage output file exists and was written by this build of the code (its
-/// `frostbed.version` metadata is [`crate::store::schema::FROSTBED_VERSION`]). A file that
-/// cannot be read counts as not current, so it is recomputed.
+/// Whether a stage output file exists and was written by this analysis code (its
+/// `frostbed.analysis_code` metadata is [`crate::version::ANALYSIS_CODE`]; builds that
+/// differ only in the command line or the report share it). A file that cannot be read,
+/// or that has no such record (written before it existed), counts as not current, so it
+/// is recomputed.
 pub fn is_current(path: &std::path::Path) -> bool {
-    use crate::store::schema::{keys, metadata_value, FROSTBED_VERSION};
-    metadata_value(path, keys::VERSION).is_ok_and(|v| v.as_deref() == Some(FROSTBED_VERSION))
+    use crate::store::schema::{keys, metadata_value};
+    metadata_value(path, keys::ANALYSIS_CODE)
+        .is_ok_and(|v| v.as_deref() == Some(crate::version::ANALYSIS_CODE))
 }
 
 /// Check that a setting is finite and positive.
@@ -303,8 +306,9 @@ mod tests {
         assert_ne!(k, settings_key("fit", &other));
     }
 
-    /// A one-row Parquet file whose `frostbed.version` metadata is `version`.
-    fn file_by(path: &std::path::Path, version: Option<&str>) {
+    /// A one-row Parquet file whose `frostbed.version` and `frostbed.analysis_code`
+    /// metadata are `version` and `analysis` (each left out when `None`).
+    fn file_by(path: &std::path::Path, version: Option<&str>, analysis: Option<&str>) {
         use arrow::array::Float64Array;
         use arrow::datatypes::{DataType, Field, Schema};
         use parquet::file::metadata::KeyValue;
@@ -316,12 +320,12 @@ mod tests {
             vec![std::sync::Arc::new(Float64Array::from(vec![1.0]))],
         )
         .unwrap();
-        let kv = version.map(|v| {
-            vec![KeyValue::new(
-                crate::store::schema::keys::VERSION.into(),
-                v.to_string(),
-            )]
-        });
+        use crate::store::schema::keys;
+        let kv: Vec<KeyValue> = [(keys::VERSION, version), (keys::ANALYSIS_CODE, analysis)]
+            .into_iter()
+            .filter_map(|(k, v)| v.map(|v| KeyValue::new(k.into(), v.to_string())))
+            .collect();
+        let kv = (!kv.is_empty()).then_some(kv);
         let props = WriterProperties::builder()
             .set_key_value_metadata(kv)
             .build();
@@ -332,23 +336,36 @@ mod tests {
     }
 
     #[test]
-    fn only_files_of_this_build_are_current() {
+    fn only_files_of_this_analysis_code_are_current() {
+        use crate::version::ANALYSIS_CODE;
         let dir = std::env::temp_dir().join(format!("frostbed-current-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let this = dir.join("this.parquet");
-        file_by(&this, Some(crate::store::schema::FROSTBED_VERSION));
+        file_by(
+            &this,
+            Some(crate::store::schema::FROSTBED_VERSION),
+            Some(ANALYSIS_CODE),
+        );
         assert!(is_current(&this));
-        // Another build of the same version (other code digest), no record, no file, not
-        // Parquet: all recomputed.
-        let other = dir.join("other.parquet");
-        let older = format!(
-            "{} (code 0123456789abcdef, engine 0123456789abcdef)",
+        // A build that differs only in the command line or the report: same analysis.
+        let other_cli = format!(
+            "{} (code 0123456789abcdef, analysis {ANALYSIS_CODE}, engine 0123456789abcdef)",
             crate::version::VERSION
         );
-        file_by(&other, Some(&older));
+        let sibling = dir.join("sibling.parquet");
+        file_by(&sibling, Some(&other_cli), Some(ANALYSIS_CODE));
+        assert!(is_current(&sibling));
+        // Other analysis code, a file of a build before the record existed (this build's
+        // version string but no analysis digest), no record, no file, not Parquet: all
+        // recomputed.
+        let other = dir.join("other.parquet");
+        file_by(&other, Some(&other_cli), Some("0123456789abcdef"));
         assert!(!is_current(&other));
+        let old = dir.join("old.parquet");
+        file_by(&old, Some(crate::store::schema::FROSTBED_VERSION), None);
+        assert!(!is_current(&old));
         let bare = dir.join("bare.parquet");
-        file_by(&bare, None);
+        file_by(&bare, None, None);
         assert!(!is_current(&bare));
         assert!(!is_current(&dir.join("missing.parquet")));
         let junk = dir.join("junk.parquet");

@@ -80,14 +80,14 @@ fn set_labels(df: &polars::prelude::DataFrame) -> Result<Vec<String>> {
         .collect())
 }
 
-/// Hash of a sorted list of `frozen` keys and of the code digest (the identity of a
-/// regression's inputs: a new build regresses again, as it recomputes the `frozen` rows
-/// under the same keys).
+/// Hash of a sorted list of `frozen` keys and of the analysis code digest (the identity
+/// of a regression's inputs: a new build of the analysis regresses again, as it recomputes
+/// the `frozen` rows under the same keys).
 pub fn inputs_hash(keys: &mut [String]) -> String {
     keys.sort();
     settings_key(
         "inputs",
-        &json!({"frozen": keys, "code": crate::version::CODE}),
+        &json!({"frozen": keys, "code": crate::version::ANALYSIS_CODE}),
     )
 }
 

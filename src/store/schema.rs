@@ -34,6 +34,8 @@ pub mod keys {
     pub const SCENE: &str = "frostbed.scene";
     /// frostbed version that wrote the file.
     pub const VERSION: &str = "frostbed.version";
+    /// Digest of the analysis code that wrote the file ([`crate::version::ANALYSIS_CODE`]).
+    pub const ANALYSIS_CODE: &str = "frostbed.analysis_code";
 }
 
 /// The frostbed build writing files: `VERSION (code …, engine …)` ([`crate::version::LONG`]).
@@ -150,6 +152,10 @@ pub fn file_metadata(
         (keys::TABLE.to_string(), table.to_string()),
         (keys::UNITS.to_string(), units_json(&pairs)),
         (keys::VERSION.to_string(), FROSTBED_VERSION.to_string()),
+        (
+            keys::ANALYSIS_CODE.to_string(),
+            crate::version::ANALYSIS_CODE.to_string(),
+        ),
     ];
     if let Some(r) = run {
         kv.push((keys::RUN.to_string(), r.to_string()));

@@ -236,8 +236,10 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     assert_eq!(c["regress"], (1, 1), "only set a is regressed again");
     assert_eq!(c["report"], (1, 0), "the report follows its inputs");
 
-    // A stage file written by another build of the code counts as missing: it alone is
-    // recomputed, under the same name (here: one fit; a new build makes every file stale).
+    // A stage file written by a build that differs only in the command line or the
+    // report is current: nothing is recomputed. One written by another build of the
+    // analysis counts as missing: it alone is recomputed, under the same name (here: one
+    // fit; a new build of the analysis makes every file stale).
     let fit_file = frostbed_json(&[
         "query",
         &format!(
@@ -256,7 +258,10 @@ fn run_is_incremental_and_shares_reduced_scenes() {
                 .join(format!("{k}.parquet"))
         })
         .unwrap();
-    rewrite_as_another_build(&fit_file);
+    rewrite_as_another_build(&fit_file, false);
+    let c = counts(&frostbed_json(&run_args(&pipe, &st, &rep)));
+    assert_eq!(c["fit"], (0, 27), "same analysis code: nothing to refit");
+    rewrite_as_another_build(&fit_file, true);
     let c = counts(&frostbed_json(&run_args(&pipe, &st, &rep)));
     assert_eq!(c["fit"], (1, 26), "only the other build's fit");
     assert!(frostbed::stages::is_current(&fit_file));
@@ -640,21 +645,34 @@ fn shipped_pipelines_parse_and_plan() {
     assert_eq!(names, ["koser-quinn", "quickstart", "wide-bed"]);
 }
 
-/// Rewrite a Parquet file as if another build of frostbed had written it (its
-/// `frostbed.version` metadata names another code digest); the rows stay the same.
-fn rewrite_as_another_build(path: &Path) {
+/// Rewrite a Parquet file as if another build of frostbed had written it: its
+/// `frostbed.version` metadata names another code digest and, if `analysis`, its
+/// `frostbed.analysis_code` another analysis digest too; the rows stay the same.
+fn rewrite_as_another_build(path: &Path, analysis: bool) {
+    use frostbed::version::{ANALYSIS_CODE, ENGINE_CODE, VERSION};
+    let digest = if analysis {
+        "0123456789abcdef"
+    } else {
+        ANALYSIS_CODE
+    };
     super::common::rewrite_parquet(path, |kv, _| {
-        let v = kv
-            .iter_mut()
-            .find(|k| k.key == "frostbed.version")
-            .expect("a frostbed.version key");
-        v.value = Some(format!(
-            "{} (code 0123456789abcdef, engine {})",
-            frostbed::version::VERSION,
-            frostbed::version::ENGINE_CODE
-        ));
+        for (key, value) in [
+            (
+                "frostbed.version",
+                format!(
+                    "{VERSION} (code fedcba9876543210, analysis {digest}, engine {ENGINE_CODE})"
+                ),
+            ),
+            ("frostbed.analysis_code", digest.to_string()),
+        ] {
+            let v = kv
+                .iter_mut()
+                .find(|k| k.key == key)
+                .unwrap_or_else(|| panic!("a {key} key"));
+            v.value = Some(value);
+        }
     });
-    assert!(!frostbed::stages::is_current(path));
+    assert_eq!(frostbed::stages::is_current(path), !analysis);
 }
 
 /// `frostbed study convergence`: one row per prefix, `tau` halving; the fit's and the
