@@ -5,6 +5,7 @@ mod common;
 mod pipeline;
 mod report;
 mod sim;
+mod sim_determinism;
 mod sim_profile;
 mod sim_resume;
 mod stages;
