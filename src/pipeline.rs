@@ -164,6 +164,7 @@ struct CompareToml {
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct FrozenToml {
+    model: Option<String>,
     window: Option<f64>,
     threshold: Option<f64>,
     nu_th: Option<f64>,
@@ -480,6 +481,26 @@ impl Pipeline {
         frozen.nu_th = z.nu_th.unwrap_or(frozen.nu_th);
         frozen.smooth = z.smooth.unwrap_or(frozen.smooth);
         frozen.check().map_err(|e| bad("frozen", e.to_string()))?;
+        if let Some(m) = &z.model {
+            frozen.model = models("frozen.model", std::slice::from_ref(m))?[0];
+        }
+        if !fit.models.contains(&frozen.model) {
+            let (key, names) = if z.model.is_some() {
+                ("frozen.model", "is not among `fit.models`")
+            } else {
+                (
+                    "fit.models",
+                    "leaves out `luding`, the default `frozen.model`",
+                )
+            };
+            return Err(bad(
+                key,
+                format!(
+                    "{names}: `frozen` and `regress` use the fits of model `{}`",
+                    frozen.model.name()
+                ),
+            ));
+        }
         let p = Pipeline {
             path: path.into(),
             name: raw.name,

@@ -44,6 +44,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
         settings: a.settings.clone(),
         snapshot_run: a.snapshot_run.clone(),
         docs_href: a.docs_href.clone(),
+        runs: Vec::new(),
     };
     let s = write_report(&store, &a.out, &opts)?;
     for n in &s.notes {

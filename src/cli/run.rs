@@ -11,7 +11,7 @@
 //!   rows changed (new runs, appended runs).
 //! - Every finished step is durable, so after Ctrl-C or a crash the next `run` continues.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -22,7 +22,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use frostbed::pipeline::{Pipeline, PlannedScene};
 use frostbed::stages::{self, Selection};
-use frostbed::store::{RunEntry, RunStatus, Scales, Store};
+use frostbed::store::{RunEntry, RunStatus, Scales, SourceKind, Store};
 use serde_json::{json, Value};
 
 use super::output::{emit, Format, Table};
@@ -62,8 +62,9 @@ pub struct RunArgs {
     pub store: StoreArgs,
 }
 
-/// Identity of the report's inputs: every stage-table file name and the settings shown.
-fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
+/// Identity of the report's inputs: every stage-table file name, the settings shown and the
+/// runs it covers.
+fn report_stamp(store: &Store, settings: &[String], runs: &BTreeSet<String>) -> Result<String> {
     let mut names = Vec::new();
     for t in ["profiles", "fits", "frozen", "regressions"] {
         for (f, _) in frostbed::store::read::table_files(&store.table_dir(t))? {
@@ -78,7 +79,8 @@ fn report_stamp(store: &Store, settings: &[String]) -> Result<String> {
     names.sort();
     Ok(stages::settings_key(
         "report",
-        &json!({"files": names, "settings": settings, "code": frostbed::version::CODE}),
+        &json!({"files": names, "settings": settings, "runs": runs,
+                "code": frostbed::version::CODE}),
     ))
 }
 
@@ -503,13 +505,29 @@ pub fn run(a: RunArgs) -> Result<()> {
             store.put_run(&e)?;
         }
     }
-    // 2. Stages over every complete run of the pipeline's sets (appended runs included).
+    // 2. Stages over the pipeline's runs: its planned scenes, and the runs appended to its
+    // sets (`frostbed append`). Other simulations labelled with its sets are scenes it no
+    // longer plans (another production, a temperature dropped): left out, and said.
     let labels = p.labels();
-    let runs = Selection {
+    let planned: BTreeSet<&str> = actions.iter().map(|(_, id)| id.as_str()).collect();
+    let (runs, superseded): (Vec<RunEntry>, Vec<RunEntry>) = Selection {
         runs: vec![],
         sets: labels.clone(),
     }
-    .resolve(&store)?;
+    .resolve(&store)?
+    .into_iter()
+    .partition(|e| planned.contains(e.run.as_str()) || e.source_kind == SourceKind::Imported);
+    if let Some(first) = superseded.first() {
+        diag!(
+            "run: {} simulation(s) labelled with this pipeline's sets are not in its plan ({}{}: \
+             scenes it no longer has, e.g. another production or a dropped temperature); they \
+             are left out of its analysis and report",
+            superseded.len(),
+            first.run,
+            if superseded.len() > 1 { ", …" } else { "" }
+        );
+    }
+    let run_ids: BTreeSet<String> = runs.iter().map(|e| e.run.clone()).collect();
     let (mut b_done, mut b_skip) = (0, 0);
     let mut profile_keys = Vec::new();
     let n_runs = runs.len();
@@ -570,7 +588,16 @@ pub fn run(a: RunArgs) -> Result<()> {
             continue;
         };
         let (rows, skipped) =
-            stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true)?;
+            match stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true) {
+                Ok(x) => x,
+                Err(err) => {
+                    // As for fits: one run's failure is a warning, the others go on.
+                    prog.note(&format!("warning: {err}"));
+                    *failed.entry("frozen").or_default() += 1;
+                    prog.item(i + 1, None);
+                    continue;
+                }
+            };
         prog.item(i + 1, (!rows.is_empty()).then_some(e.run.as_str()));
         z_done += rows.len();
         z_skip += skipped;
@@ -583,7 +610,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (mut r_done, mut r_skip) = (0, 0);
     prog.begin(6, "regress", labels.len(), "sets");
     for (i, label) in labels.iter().enumerate() {
-        let (now, stored) = stages::regress::staleness(&store, label, &frozen_id)?;
+        let (now, stored) = stages::regress::staleness(&store, label, &frozen_id, &run_ids)?;
         if now.is_none() {
             prog.item(i + 1, None);
             continue;
@@ -594,13 +621,16 @@ pub fn run(a: RunArgs) -> Result<()> {
             continue;
         }
         prog.starting(i + 1, label);
-        stages::regress::regress(
-            &store,
-            &Selection {
-                runs: vec![],
-                sets: vec![label.clone()],
-            },
-        )?;
+        let sel = Selection {
+            runs: vec![],
+            sets: vec![label.clone()],
+        };
+        if let Err(err) = stages::regress::regress_runs(&store, &sel, &run_ids) {
+            prog.note(&format!("warning: set {label}: {err}"));
+            *failed.entry("regress").or_default() += 1;
+            prog.item(i + 1, None);
+            continue;
+        }
         r_done += 1;
         prog.item(i + 1, None);
     }
@@ -617,7 +647,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                     .map(|&m| stages::fit::fit_settings_id(&cb, &c.fit, m)),
             );
         }
-        let stamp = report_stamp(&store, &shown)?;
+        let stamp = report_stamp(&store, &shown, &run_ids)?;
         let stamp_file = a.report_dir.join(".frostbed-stamp");
         let index = a.report_dir.join("index.html");
         let fresh =
@@ -629,6 +659,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             prog.starting(1, &index.display().to_string());
             let opts = frostbed::report::ReportOptions {
                 settings: shown,
+                runs: run_ids.iter().cloned().collect(),
                 ..Default::default()
             };
             let r = frostbed::report::write_report(&store, &a.report_dir, &opts)?;

@@ -366,8 +366,19 @@ impl Observer for Sink<'_> {
         match self.show {
             Show::Quiet => return Ok(()),
             Show::Lines => {
-                diag!("{} {} {}", super::progress::REPORT_PREFIX, p.t, p.t_end);
-                return Ok(());
+                // `frostbed run` reads these lines. When it is gone (killed), the pipe is
+                // broken: stop here, resumable from the last checkpoint, rather than write
+                // on as an orphan beside the next `run`'s writers.
+                let line = format!("{} {} {}", super::progress::REPORT_PREFIX, p.t, p.t_end);
+                return match writeln!(std::io::stderr(), "{line}") {
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(format!(
+                        "the reader of --progress-lines is gone (broken pipe); stopped at t = {}, \
+                         resumable with `frostbed simulate --resume`",
+                        p.t
+                    )
+                    .into()),
+                    _ => Ok(()),
+                };
             }
             Show::Bar => {}
         }

@@ -491,11 +491,14 @@ fn loaded<T>(r: Result<Vec<T>, String>) -> Loaded<T> {
 }
 
 /// Read every table the report uses; `preferred` settings ids win where present.
-pub fn load(store: &Store, preferred: &[String]) -> Inputs {
+pub fn load(store: &Store, preferred: &[String], runs: &[String]) -> Inputs {
+    // The rows of the runs shown (all when `runs` is empty).
+    let shown_run = |run: &str| runs.is_empty() || runs.iter().any(|r| r == run);
     let mut shown = Vec::new();
     let mut bed_fits = Vec::new();
     let fits = loaded(read_table(store, "fits", "fit").and_then(|df| {
-        let rows = fits_of(&df).map_err(|e| format!("table `fits`: {e}"))?;
+        let mut rows = fits_of(&df).map_err(|e| format!("table `fits`: {e}"))?;
+        rows.retain(|r| shown_run(&r.run));
         let (bed, rows): (Vec<FitRec>, Vec<FitRec>) =
             rows.into_iter().partition(|r| r.region == "bed");
         bed_fits = choose(
@@ -544,7 +547,8 @@ pub fn load(store: &Store, preferred: &[String]) -> Inputs {
         Ok(rows)
     }));
     let frozen = loaded(read_table(store, "frozen", "frozen").and_then(|df| {
-        let rows = frozen_of(&df).map_err(|e| format!("table `frozen`: {e}"))?;
+        let mut rows = frozen_of(&df).map_err(|e| format!("table `frozen`: {e}"))?;
+        rows.retain(|r| shown_run(&r.run));
         let mut rows = choose(
             rows,
             "frozen",

@@ -46,6 +46,9 @@ pub struct ReportOptions {
     pub settings: Vec<String>,
     /// The run of the bed figure (default: the coldest run below `T_c`).
     pub snapshot_run: Option<String>,
+    /// The runs whose fits and frozen layers are shown (empty: every run in the store;
+    /// `frostbed run` gives its pipeline's runs).
+    pub runs: Vec<String>,
     /// Where the repository's `docs/` is, as a link from the page (default `../docs`,
     /// right for a report written to `report/` at the repository root).
     pub docs_href: String,
@@ -57,6 +60,7 @@ impl Default for ReportOptions {
             max_profile_runs: 12,
             settings: Vec::new(),
             snapshot_run: None,
+            runs: Vec::new(),
             docs_href: "../docs".into(),
         }
     }

@@ -28,7 +28,7 @@ pub(crate) fn build(
     store: &Store,
     opts: &ReportOptions,
 ) -> (Vec<Section>, Vec<Rendered>, Vec<SettingsShown>) {
-    let inp = load(store, &opts.settings);
+    let inp = load(store, &opts.settings, &opts.runs);
     let (runs, catalog_note) = match store.runs() {
         Ok(r) => (r, None),
         Err(e) => (

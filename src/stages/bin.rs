@@ -368,12 +368,15 @@ fn area_pass(store: &Store, run: &str, blk: &Blocks, acc: &mut Accumulator) -> R
     Ok(())
 }
 
-/// The file key of a run's profile: hash of the run's content, the settings and the
-/// frostbed version.
+/// The file key of a run's profile: hash of the run's content, the catalog labels every
+/// downstream row carries (parameter set and SI scales: `fits` and `frozen` have SI
+/// columns, `regress` groups by set), the settings and the frostbed version. A change to
+/// any of them gives the run new keys from `bin` on, so nothing downstream stays stale.
 pub fn key_for(entry: &RunEntry, s: &BinSettings) -> String {
     settings_key(
         "bin",
         &json!({"run": entry.run, "content": entry.content_hash, "rows": entry.n_rows,
+                "param_set": entry.param_set, "scales": entry.scales,
                 "settings": s.to_json()}),
     )
 }

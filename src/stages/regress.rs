@@ -21,14 +21,16 @@
 //! Eq. 16, and says nothing about where the bed freezes. It is there to put the seed's 2.45% beside
 //! the same number from our runs; the counted measures are the test of the theory.
 //!
-//! A set's regression uses every run of the set that has `frozen` rows with the same
-//! settings (`settings_id`, which chains the bin, fit and frozen settings); the
-//! selection only chooses which sets to recompute. Output:
+//! A set's regression uses every complete run of the set in the catalog (or, from
+//! [`regress_runs`], every run of a given list: `frostbed run` gives its pipeline's runs)
+//! that has `frozen` rows with the same settings (`settings_id`, which chains the bin,
+//! fit and frozen settings); rows of runs no longer in the catalog or the list are left
+//! out. The selection only chooses which sets to recompute. Output:
 //! `regressions/set=<label>/<key>.parquet`, keyed by the settings, so re-running after
 //! new runs arrive replaces the set's earlier regression. Runs without a parameter set
 //! are grouped under `unlabelled`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use serde_json::json;
 
@@ -93,10 +95,13 @@ pub fn inputs_hash(keys: &mut [String]) -> String {
 
 /// The inputs hash of set `label`'s `frozen` rows with settings id `settings_id` as
 /// they are now, and the one recorded in its `regressions` rows (if any).
+///
+/// Only rows of the runs in `runs` count (see [`regress_runs`]).
 pub fn staleness(
     store: &Store,
     label: &str,
     settings_id: &str,
+    runs: &BTreeSet<String>,
 ) -> Result<(Option<String>, Option<String>)> {
     let now = match store.scan(super::frozen::TABLE)? {
         None => None,
@@ -106,10 +111,11 @@ pub fn staleness(
                 None
             } else {
                 let keys = str_col(&df, "key")?;
+                let run = str_col(&df, "run")?;
                 let sid = str_col(&df, "settings_id")?;
                 let set = set_labels(&df)?;
                 let mut k: Vec<String> = (0..df.height())
-                    .filter(|&i| set[i] == label && sid[i] == settings_id)
+                    .filter(|&i| set[i] == label && sid[i] == settings_id && runs.contains(&run[i]))
                     .map(|i| keys[i].clone())
                     .collect();
                 (!k.is_empty()).then(|| inputs_hash(&mut k))
@@ -147,8 +153,28 @@ impl Regression {
     }
 }
 
-/// Regress the frozen layers of the selected sets and write the `regressions` rows.
+/// Regress the frozen layers of the selected sets over the complete runs of the catalog,
+/// and write the `regressions` rows.
 pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
+    regress_runs(store, sel, &complete_runs(store)?)
+}
+
+/// The ids of the catalog's complete runs.
+pub fn complete_runs(store: &Store) -> Result<BTreeSet<String>> {
+    Ok(store
+        .runs()?
+        .into_iter()
+        .filter(|e| e.status == crate::store::catalog::RunStatus::Complete)
+        .map(|e| e.run)
+        .collect())
+}
+
+/// Like [`regress`], over the `frozen` rows of the runs in `runs` only.
+pub fn regress_runs(
+    store: &Store,
+    sel: &Selection,
+    runs: &BTreeSet<String>,
+) -> Result<Vec<Regression>> {
     let entries = store.runs()?;
     let wanted: Vec<String> = {
         let picked = sel.resolve(store)?;
@@ -186,7 +212,7 @@ pub fn regress(store: &Store, sel: &Selection) -> Result<Vec<Regression>> {
     // Group row indices by (set, settings id).
     let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..df.height() {
-        if wanted.contains(&set[i]) {
+        if wanted.contains(&set[i]) && runs.contains(&run[i]) {
             groups
                 .entry((set[i].clone(), sid[i].clone()))
                 .or_default()

@@ -95,6 +95,17 @@ impl TableBuilder {
         self.push(name, Col::F64List(v), unit, false)
     }
 
+    /// The first value of string column `name`, if there is one.
+    pub fn first_str(&self, name: &str) -> Option<&str> {
+        self.cols
+            .iter()
+            .find(|c| c.0 == name)
+            .and_then(|c| match &c.1 {
+                Col::Str(v) => v.first()?.as_deref(),
+                _ => None,
+            })
+    }
+
     /// The schema, the batch and the units (`column → unit`, for columns with one).
     pub fn finish(&self) -> Result<Built, arrow::error::ArrowError> {
         let mut fields = Vec::new();
@@ -126,6 +137,12 @@ impl TableBuilder {
 }
 
 /// Write a built table with [`crate::store::Store::replace_rows`].
+///
+/// In a run's partition (`partition` = `[("run", id)]`) the new file supersedes the
+/// partition's other files with the same `settings_id`: they hold the same stage and
+/// settings for an earlier state of the run's inputs (its data replaced under the same
+/// id, its set's label or SI scales changed), and are removed once the new file is in
+/// place, so a table holds at most one current file per run and settings.
 pub fn write(
     store: &crate::store::Store,
     table: &str,
@@ -138,5 +155,28 @@ pub fn write(
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
-    Ok(store.replace_rows(table, partition, key, schema, &[batch], &u)?)
+    let path = store.replace_rows(table, partition, key, schema, &[batch], &u)?;
+    if let ([("run", _)], Some(sid)) = (partition, b.first_str("settings_id")) {
+        remove_superseded(&path, sid)?;
+    }
+    Ok(path)
+}
+
+/// Remove the Parquet files beside `kept` whose rows have settings id `sid`.
+fn remove_superseded(kept: &std::path::Path, sid: &str) -> super::Result<()> {
+    let Some(dir) = kept.parent() else {
+        return Ok(());
+    };
+    let io = |e| crate::store::StoreError::io(dir, e);
+    for f in std::fs::read_dir(dir).map_err(io)? {
+        let f = f.map_err(io)?.path();
+        if f == kept || f.extension().is_none_or(|x| x != "parquet") {
+            continue;
+        }
+        let df = super::read_file(&f)?;
+        if super::str_col(&df, "settings_id").is_ok_and(|ids| ids.iter().any(|i| i == sid)) {
+            std::fs::remove_file(&f).map_err(|e| crate::store::StoreError::io(&f, e))?;
+        }
+    }
+    Ok(())
 }

@@ -225,7 +225,7 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
     }
 
     // The model curves are the fitted models: their χ² over the window is the stored one.
-    let inp = load(&store, &[]);
+    let inp = load(&store, &[], &[]);
     let df = store.query("SELECT run, model, chi2 FROM fits").unwrap();
     let runs = str_col(&df, "run").unwrap();
     let models = str_col(&df, "model").unwrap();
@@ -396,7 +396,7 @@ fn the_page_names_the_settings_it_shows_and_one_figure_shows_one_binning() {
         .map(|i| ids[i].clone())
         .unwrap();
     for pick in [luding.id.clone(), other.clone()] {
-        let inp = load(&store, std::slice::from_ref(&pick));
+        let inp = load(&store, std::slice::from_ref(&pick), &[]);
         let rows = inp.fits.rows();
         assert_eq!(rows.len(), 3, "one fit per model");
         assert!(rows

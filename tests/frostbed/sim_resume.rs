@@ -190,3 +190,63 @@ fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::pat
     );
     std::fs::write(cp, &genuine).unwrap();
 }
+
+/// A `simulate --progress-lines` child whose reader is gone (its `frostbed run` killed)
+/// stops at its next progress line, with the reason, instead of writing on as an orphan;
+/// the run resumes from its checkpoint to the uninterrupted run's content.
+#[test]
+fn simulate_stops_when_its_progress_reader_is_gone() {
+    use std::io::{BufRead, BufReader};
+    let dir = std::env::temp_dir().join(format!("frostbed-orphan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    // Long enough that it cannot end before the pipe is closed.
+    std::fs::write(
+        &scene,
+        SCENE.replace("production = 600.0", "production = 1500.0"),
+    )
+    .unwrap();
+    let store = dir.join("store");
+    let (s, sc) = (store.to_str().unwrap(), scene.to_str().unwrap());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_frostbed"))
+        .args([
+            "simulate",
+            sc,
+            "--store",
+            s,
+            "--run",
+            "orphan",
+            "--progress-lines",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let first = lines.next().expect("a progress line").unwrap();
+    assert!(first.starts_with("frostbed-progress "), "{first}");
+    drop(lines); // the reader is gone
+    let start = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "simulate writes on without a reader"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(!status.success());
+    let res = frostbed(&["simulate", "--resume", "orphan", "--store", s, "--quiet"]);
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let ok = frostbed(&["simulate", sc, "--store", s, "--run", "whole", "--quiet"]);
+    assert!(ok.status.success());
+    assert_eq!(hash_of(&store, "whole"), hash_of(&store, "orphan"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
