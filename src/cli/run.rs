@@ -21,6 +21,7 @@ use std::time::Duration;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use frostbed::pipeline::{Pipeline, PlannedScene};
+use frostbed::stages::shared::SharedPasses;
 use frostbed::stages::{self, Selection};
 use frostbed::store::{RunEntry, RunStatus, Scales, SourceKind, Store};
 use serde_json::{json, Value};
@@ -92,6 +93,7 @@ fn bin_if_missing(
     s: &stages::bin::BinSettings,
     prog: &mut Progress,
     index: usize,
+    shared: &mut SharedPasses,
 ) -> Result<(String, bool)> {
     let key = stages::bin::key_for(e, s);
     let path = store
@@ -101,7 +103,7 @@ fn bin_if_missing(
         return Ok((key, false));
     }
     prog.starting(index, &e.run);
-    stages::bin::bin_run(store, e, s)?;
+    stages::bin::bin_run_shared(store, e, s, shared)?;
     Ok((key, true))
 }
 
@@ -115,6 +117,7 @@ fn compare_pass<'a>(
     prog: &mut Progress,
     counts: &mut BTreeMap<&'a str, (usize, usize)>,
     failed: &mut BTreeMap<&'a str, usize>,
+    shared: &mut SharedPasses,
 ) -> Result<()> {
     let Some(c) = &p.compare else {
         prog.begin(4, "compare (off)", 0, "runs");
@@ -124,7 +127,7 @@ fn compare_pass<'a>(
     let (mut done, mut skip) = (0, 0);
     prog.begin(4, "compare", runs.len(), "runs");
     for (i, e) in runs.iter().enumerate() {
-        let (key, computed) = bin_if_missing(store, e, &c.bin, prog, i + 1)?;
+        let (key, computed) = bin_if_missing(store, e, &c.bin, prog, i + 1, shared)?;
         if computed {
             done += 1;
         } else {
@@ -530,10 +533,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     let run_ids: BTreeSet<String> = runs.iter().map(|e| e.run.clone()).collect();
     let (mut b_done, mut b_skip) = (0, 0);
     let mut profile_keys = Vec::new();
+    let mut passes = SharedPasses::default();
     let n_runs = runs.len();
     prog.begin(2, "bin", n_runs, "runs");
     for (i, e) in runs.iter().enumerate() {
-        let (key, computed) = bin_if_missing(&store, e, &p.bin, &mut prog, i + 1)?;
+        let (key, computed) = bin_if_missing(&store, e, &p.bin, &mut prog, i + 1, &mut passes)?;
         if computed {
             b_done += 1;
         } else {
@@ -579,7 +583,15 @@ pub fn run(a: RunArgs) -> Result<()> {
         fit_keys.push(key);
     }
     counts.insert("fit", (f_done, f_skip));
-    compare_pass(&store, &p, &runs, &mut prog, &mut counts, &mut failed)?;
+    compare_pass(
+        &store,
+        &p,
+        &runs,
+        &mut prog,
+        &mut counts,
+        &mut failed,
+        &mut passes,
+    )?;
     let (mut z_done, mut z_skip) = (0, 0);
     prog.begin(5, "frozen", n_runs, "runs");
     for (i, (e, fk)) in runs.iter().zip(&fit_keys).enumerate() {
@@ -587,22 +599,34 @@ pub fn run(a: RunArgs) -> Result<()> {
             prog.item(i + 1, None);
             continue;
         };
-        let (rows, skipped) =
-            match stages::frozen::frozen_run_incremental(&store, e, &p.frozen, Some(fk), true) {
-                Ok(x) => x,
-                Err(err) => {
-                    // As for fits: one run's failure is a warning, the others go on.
-                    prog.note(&format!("warning: {err}"));
-                    *failed.entry("frozen").or_default() += 1;
-                    prog.item(i + 1, None);
-                    continue;
-                }
-            };
+        let (rows, skipped) = match stages::frozen::frozen_run_shared(
+            &store,
+            e,
+            &p.frozen,
+            Some(fk),
+            true,
+            &mut passes,
+        ) {
+            Ok(x) => x,
+            Err(err) => {
+                // As for fits: one run's failure is a warning, the others go on.
+                prog.note(&format!("warning: {err}"));
+                *failed.entry("frozen").or_default() += 1;
+                prog.item(i + 1, None);
+                continue;
+            }
+        };
         prog.item(i + 1, (!rows.is_empty()).then_some(e.run.as_str()));
         z_done += rows.len();
         z_skip += skipped;
     }
     counts.insert("frozen", (z_done, z_skip));
+    if passes.reused > 0 {
+        prog.note(&format!(
+            "run: {} pass(es) over snapshots (binning, cage test) reused from another run of the same simulation",
+            passes.reused
+        ));
+    }
     // Regressions: per set, when its frozen inputs changed.
     let bin_id = p.bin.settings_id();
     let fit_id = stages::fit::fit_settings_id(&bin_id, &p.fit, p.frozen.model);
@@ -715,6 +739,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         ("store", Value::from(store.root().display().to_string())),
         ("work_done", Value::from(work)),
         ("shared_simulations", json!(shared)),
+        ("shared_passes", Value::from(passes.reused)),
         ("settings_id", Value::from(frozen_id)),
     ];
     emit(a.format, &summary, Some(("stages", &ct)));

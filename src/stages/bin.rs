@@ -26,6 +26,7 @@ use polars::prelude::*;
 use serde_json::json;
 
 use super::bin_kernel::{Blocks, Sums};
+use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{positive, settings_key, Result, StageError};
 use crate::analysis::binning::{Accumulator, BinSpec, ProfileEstimate};
@@ -383,7 +384,18 @@ pub fn key_for(entry: &RunEntry, s: &BinSettings) -> String {
 
 /// Bin one run and write its profile.
 pub fn bin_run(store: &Store, entry: &RunEntry, s: &BinSettings) -> Result<Binned> {
-    let (est, rows) = estimate(store, entry, s)?;
+    bin_run_shared(store, entry, s, &mut SharedPasses::default())
+}
+
+/// Like [`bin_run`], with the estimate taken from `shared` when another run of the same
+/// simulation was binned with the same settings.
+pub fn bin_run_shared(
+    store: &Store,
+    entry: &RunEntry,
+    s: &BinSettings,
+    shared: &mut SharedPasses,
+) -> Result<Binned> {
+    let (est, rows) = shared.profile(entry, s.to_json(), || estimate(store, entry, s))?;
     let key = key_for(entry, s);
     let path = write_profile(store, entry, s, &key, &est)?;
     Ok(Binned {

@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use polars::prelude::*;
 use serde_json::json;
 
+use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
 use crate::analysis::frozen::{
@@ -230,6 +231,20 @@ pub fn frozen_run_incremental(
     only_fit: Option<&str>,
     skip_existing: bool,
 ) -> Result<(Vec<FrozenRow>, usize)> {
+    let mut shared = SharedPasses::default();
+    frozen_run_shared(store, entry, s, only_fit, skip_existing, &mut shared)
+}
+
+/// Like [`frozen_run_incremental`], with the cage test taken from `shared` when another
+/// run of the same simulation was tested from the same start with the same settings.
+pub fn frozen_run_shared(
+    store: &Store,
+    entry: &RunEntry,
+    s: &FrozenSettings,
+    only_fit: Option<&str>,
+    skip_existing: bool,
+    shared: &mut SharedPasses,
+) -> Result<(Vec<FrozenRow>, usize)> {
     s.check()?;
     let mut skipped = 0;
     let run = entry.run.as_str();
@@ -265,7 +280,6 @@ pub fn frozen_run_incremental(
         .map_err(|e| StageError::setting("nu-th", e.to_string()))?;
     let energy = entry.scales.energy_j();
     let mut out = Vec::new();
-    let mut mob_cache: Vec<(Option<f64>, Mobility)> = Vec::new();
     for i in (0..fits.height()).filter(|&i| models[i] == s.model.name() && !bed[i]) {
         if only_fit.is_some_and(|k| k != fit_keys[i]) {
             continue;
@@ -307,14 +321,8 @@ pub fn frozen_run_incremental(
         let t_kin = pick("t_kin")?[0];
         let t_kin_err = pick("t_kin_err")?[0];
         let dens = density_layers(&z_lo, &z_hi, &nu, s.nu_th, s.smooth);
-        let mob = match mob_cache.iter().find(|(t, _)| *t == t_min) {
-            Some((_, m)) => m.clone(),
-            None => {
-                let m = mobility(store, entry, t_min, s)?;
-                mob_cache.push((t_min, m.clone()));
-                m
-            }
-        };
+        let cage = json!({"window": s.window, "threshold": s.threshold});
+        let mob = shared.mobility(entry, t_min, cage, || mobility(store, entry, t_min, s))?;
         let th_fit = theory(&crit, entry.mu, t_fit[i], t_fit_err[i]);
         let th_kin = theory(&crit, entry.mu, t_kin, t_kin_err);
         let settings_id = frozen_settings_id(&fit_ids[i], s);

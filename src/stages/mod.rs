@@ -26,6 +26,7 @@ pub mod fit;
 pub mod fit_input;
 pub mod frozen;
 pub mod regress;
+pub mod shared;
 pub mod synthetic;
 pub mod table;
 

@@ -86,6 +86,9 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     ]);
     assert_eq!(first["failed"].as_u64(), Some(0), "{first}");
     assert_eq!(first["shared_simulations"].as_array().unwrap().len(), 4);
+    // Each shared simulation is binned (twice: the profile and the comparison) and
+    // cage-tested once, for the first set that has it.
+    assert_eq!(first["shared_passes"].as_u64(), Some(4 * 3), "{first}");
     let c = counts(&first);
     assert_eq!(c["simulate"], (4, 4));
     assert_eq!(c["share"], (4, 0));
