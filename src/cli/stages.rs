@@ -410,6 +410,23 @@ pub struct RegressArgs {
 pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
     let store = a.select.store.open()?;
     let rs = stages::regress::regress(&store, &a.select.selection())?;
+    // Rows without a line (fewer than two runs below T_c) are written, but said.
+    let mut sets: Vec<&str> = rs.iter().map(|r| r.set.as_str()).collect();
+    sets.dedup();
+    for set in sets {
+        let missing: Vec<String> = rs
+            .iter()
+            .filter(|r| r.set == set && r.line.is_none())
+            .map(|r| format!("{}/{} (n {})", r.measure, r.t_source, r.runs.len()))
+            .collect();
+        if !missing.is_empty() {
+            diag!(
+                "warning: set {set}: no line for {}: a line needs at least 2 runs below T_c; \
+                 these rows have no slope",
+                missing.join(", ")
+            );
+        }
+    }
     let mut t = Table::new(&[
         "set",
         "measure",

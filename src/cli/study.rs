@@ -80,14 +80,55 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
     let params = scene
         .to_params()
         .with_context(|| format!("{}", a.scene.display()))?;
-    if params.restitution < 1.0 || params.driving.is_some() {
+    // Every restitution is at most 1 (validated): below 1 anywhere, energy is lost.
+    let walls = params.sides == frostbed::sim::scene::Sides::Walls;
+    let lossy = [
+        ("particles.restitution", Some(params.restitution)),
+        ("boundary.floor_restitution", Some(params.floor_restitution)),
+        (
+            "boundary.wall_restitution",
+            walls.then_some(params.wall_restitution),
+        ),
+        ("boundary.ceiling.restitution", params.ceiling.map(|c| c.1)),
+        (
+            "particles.tangential_restitution",
+            params.beta.map(f64::abs),
+        ),
+        (
+            "boundary.tangential_restitution",
+            params.boundary_beta.map(f64::abs),
+        ),
+    ]
+    .into_iter()
+    .find(|(_, e)| e.is_some_and(|e| e < 1.0));
+    if let Some((key, e)) = lossy {
         bail!(
-            "{}: the convergence study needs an elastic, undriven scene (T_kin is its reference)",
+            "{}: {key} = {}: the convergence study needs an elastic, undriven scene (T_kin is its reference)",
+            a.scene.display(),
+            e.unwrap_or(f64::NAN)
+        );
+    }
+    if params.driving.is_some() {
+        bail!(
+            "{}: [driving]: the convergence study needs an elastic, undriven scene (T_kin is its reference)",
             a.scene.display()
         );
     }
     if a.seeds < 2 || a.levels < 2 {
         bail!("--seeds and --levels must be at least 2");
+    }
+    // The shortest prefix must hold a snapshot per block of the error estimate.
+    let blocks = BinSettings::default().blocks;
+    let shortest = params.production / 2f64.powi(a.levels as i32 - 1);
+    let per_prefix = (shortest / params.sample_interval).floor() + 1.0;
+    if per_prefix < blocks as f64 {
+        bail!(
+            "{}: the shortest prefix ({shortest} sqrt(D/g) of run.production with --levels {}) \
+             holds {per_prefix} snapshots, fewer than the {blocks} blocks of the error estimate: \
+             lower --levels, or lengthen run.production or shorten run.sample_interval",
+            a.scene.display(),
+            a.levels
+        );
     }
     let store = a.store.open()?;
     let exe = std::env::current_exe()?;
@@ -159,7 +200,16 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let e = store.run(id)?;
         t_full.push((
             e.clone(),
-            estimate(&store, &e, &BinSettings::default())?.0.t_kin,
+            estimate(
+                &store,
+                &e,
+                &BinSettings {
+                    t_min: Some(t_eq),
+                    ..Default::default()
+                },
+            )?
+            .0
+            .t_kin,
         ));
     }
     let mut table = Table::new(&[
@@ -184,6 +234,8 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         for (e, t_kin) in &t_full {
             let id = &e.run;
             let s = BinSettings {
+                // Production only, also when the scene records its equilibration.
+                t_min: Some(t_eq),
                 t_max: Some(t_eq + tau + 1e-9),
                 ..Default::default()
             };

@@ -253,7 +253,7 @@ pub fn estimate(
         blocks: s.blocks,
     };
     let mut sums = match s.engine {
-        HistogramEngine::Polars => polars_histogram(lf, s, &blk)?,
+        HistogramEngine::Polars => polars_histogram(run, lf, s, &blk)?,
         HistogramEngine::Kernel => {
             let files = store.snapshot_files(run)?;
             let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -277,6 +277,15 @@ pub fn estimate(
         }
     }
     sums.n.clear();
+    if rows == 0.0 {
+        return Err(StageError::setting(
+            "z-origin",
+            format!(
+                "run `{}` has no disk centre at or above --z-origin {} D in the snapshots used",
+                entry.run, s.z_origin
+            ),
+        ));
+    }
     let rows = rows.round() as u64;
     if s.area {
         area_pass(store, run, &blk, &mut acc)?;
@@ -286,7 +295,7 @@ pub fn estimate(
 
 /// The histogram pass as one polars lazy group-by over `(block, bin)` (blocks from a
 /// row index), collected by the streaming engine.
-fn polars_histogram(lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums> {
+fn polars_histogram(run: &str, lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums> {
     let k = (col("r").cast(DataType::Float64) / lit(blk.per_snapshot as f64)).floor();
     let base = lf
         .with_row_index("r", None)
@@ -308,7 +317,6 @@ fn polars_histogram(lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums
             block,
             ((col("z") - lit(s.z_origin)) / lit(s.width))
                 .floor()
-                .cast(DataType::Int32)
                 .alias("bin"),
             (col("vx") * col("vx") + col("vz") * col("vz")).alias("v2"),
         ])
@@ -320,7 +328,7 @@ fn polars_histogram(lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums
         ..Default::default()
     };
     let block = df.column("block")?.i32()?;
-    let bin = df.column("bin")?.i32()?;
+    let bin = df.column("bin")?.f64()?;
     let n = df.column("n")?.cast(&DataType::Float64)?;
     let n = n.f64()?;
     let v2 = df.column("v2")?.f64()?;
@@ -328,13 +336,20 @@ fn polars_histogram(lf: LazyFrame, s: &BinSettings, blk: &Blocks) -> Result<Sums
         let (Some(b), Some(k), Some(c), Some(e)) = (b, k, c, e) else {
             continue;
         };
-        if b < 0 || k < 0 {
+        if b < 0 || k < 0.0 {
             continue;
         }
-        let idx = k as usize * blk.blocks + b as usize;
+        if k >= super::bin_kernel::MAX_BINS as f64 {
+            let z = s.z_origin + k * s.width;
+            return Err(super::bin_kernel::too_many_bins(
+                run, z, s.z_origin, s.width,
+            ));
+        }
+        let k = k as usize;
+        let idx = k * blk.blocks + b as usize;
         if idx >= sums.n.len() {
-            sums.n.resize((k as usize + 1) * blk.blocks, 0.0);
-            sums.v2.resize((k as usize + 1) * blk.blocks, 0.0);
+            sums.n.resize((k + 1) * blk.blocks, 0.0);
+            sums.v2.resize((k + 1) * blk.blocks, 0.0);
         }
         sums.n[idx] += c;
         sums.v2[idx] += e;

@@ -56,6 +56,22 @@ impl Blocks {
     }
 }
 
+/// Most bins a profile may have: `2^18`, 262 144 (a bed 131 072 D high in the default
+/// 0.5 D bins; the dense sums of 16 blocks then take 67 MB per thread).
+pub const MAX_BINS: usize = 1 << 18;
+
+/// The error for a disk centre at `z` in bin `MAX_BINS` or above.
+pub fn too_many_bins(run: &str, z: f64, z_origin: f64, width: f64) -> StageError {
+    StageError::setting(
+        "bin-width",
+        format!(
+            "run `{run}` has a disk at z = {z} D, {} bins of {width} D above --z-origin {z_origin}: \
+             more than the {MAX_BINS} bins a profile may have; use wider bins",
+            ((z - z_origin) / width).floor()
+        ),
+    )
+}
+
 /// Dense per-thread sums, `[bin * blocks + block]`.
 #[derive(Debug, Default, Clone)]
 pub struct Sums {
@@ -162,6 +178,9 @@ fn sum_groups(
                 for j in i as usize..end as usize {
                     let h = (z[j] - z_origin) * inv_w;
                     if h >= 0.0 {
+                        if h >= MAX_BINS as f64 {
+                            return Err(too_many_bins(run, z[j], z_origin, width));
+                        }
                         out.add(block, h as usize, vx[j] * vx[j] + vz[j] * vz[j]);
                     }
                 }

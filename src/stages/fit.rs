@@ -178,8 +178,13 @@ impl FitSettings {
         }
         positive("min-count", self.min_count)?;
         positive("z0-range", self.z0_range)?;
+        for (name, v) in [("z-lo", self.z_lo), ("z-hi", self.z_hi)] {
+            if v.is_some_and(|v| !v.is_finite()) {
+                return Err(StageError::setting(name, "must be finite"));
+            }
+        }
         if let (Some(a), Some(b)) = (self.z_lo, self.z_hi) {
-            if !(a.is_finite() && b.is_finite() && b > a) {
+            if b <= a {
                 return Err(StageError::setting(
                     "z-hi",
                     format!("must exceed --z-lo ({a}), got {b}"),
@@ -614,6 +619,44 @@ mod tests {
         );
         assert_eq!("bed".parse::<FitWindow>(), Ok(FitWindow::Bed));
         assert!("crystal".parse::<FitWindow>().is_err());
+    }
+
+    #[test]
+    fn a_hand_window_starts_at_its_first_usable_bin() {
+        let mut p = bed_profile();
+        for i in [0, 1] {
+            p.nu_err[i] = 0.0; // empty bins at the floor
+            p.nu[i] = 0.0;
+        }
+        let s = FitSettings {
+            z_lo: Some(0.0),
+            z_hi: Some(20.0),
+            ..FitSettings::default()
+        };
+        let w = window(&p, &s, "r").unwrap();
+        assert_eq!((w.first, w.end), (2, 20));
+    }
+
+    #[test]
+    fn a_hand_window_bound_must_be_finite_even_alone() {
+        for (lo, hi, name) in [
+            (None, Some(f64::NAN), "z-hi"),
+            (Some(f64::INFINITY), None, "z-lo"),
+            (Some(2.0), Some(1.0), "z-hi"),
+        ] {
+            let s = FitSettings {
+                z_lo: lo,
+                z_hi: hi,
+                ..FitSettings::default()
+            };
+            let e = s.check().unwrap_err().to_string();
+            assert!(e.contains(name), "{e}");
+        }
+        let ok = FitSettings {
+            z_hi: Some(20.0),
+            ..FitSettings::default()
+        };
+        assert!(ok.check().is_ok());
     }
 
     #[test]

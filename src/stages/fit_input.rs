@@ -157,6 +157,11 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
             f
         }
     };
+    // Skip leading bins without a usable error (e.g. an empty bin at the floor, or between
+    // crystal rows below a hand-set --z-lo), before the window grows from its first bin.
+    while first < n && !(p.nu_err[first].is_finite() && p.nu_err[first] > 0.0) {
+        first += 1;
+    }
     let min_mean = s.min_count * p.blocks / p.snapshots.max(1.0);
     let mut end = first;
     while end < n {
@@ -167,10 +172,6 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
             break;
         }
         end += 1;
-    }
-    // Skip leading bins without a usable error (e.g. an empty bin at the floor).
-    while first < end && !(p.nu_err[first].is_finite() && p.nu_err[first] > 0.0) {
-        first += 1;
     }
     if end < first + 3 {
         return Err(StageError::run(

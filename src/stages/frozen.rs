@@ -146,6 +146,20 @@ pub fn mobility(
     s: &FrozenSettings,
 ) -> Result<Mobility> {
     let run = entry.run.as_str();
+    // A window must span at least two snapshots, or the test sees no motion at all.
+    if let (Some(a), Some(b)) = (entry.t_first, entry.t_last) {
+        let dt = (b - a) / (entry.n_snapshots.max(2) - 1) as f64;
+        if s.window < dt * (1.0 - 1e-9) {
+            return Err(StageError::setting(
+                "window",
+                format!(
+                    "{} sqrt(D/g) is shorter than run `{run}`'s snapshot interval ({dt} sqrt(D/g)): \
+                     a cage-test window needs at least two snapshots",
+                    s.window
+                ),
+            ));
+        }
+    }
     let mut c = CageTracker::new(
         s.window,
         s.threshold,

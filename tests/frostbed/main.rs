@@ -15,6 +15,7 @@ mod store;
 mod store_corpus;
 mod store_crash;
 mod store_support;
+mod study;
 mod theory_cli;
 mod theory_extremes;
 mod theory_pressures;

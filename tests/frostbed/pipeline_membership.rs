@@ -7,8 +7,7 @@
 use std::path::Path;
 
 use super::common::{frostbed, frostbed_json};
-
-const BASE: &str = include_str!("../data/tiny-pipeline/base.toml");
+use super::pipeline::BASE;
 
 /// Set `a` of the tiny pipeline alone, at two temperatures below `T_c`.
 fn pipeline(mass: &str, temps: &str, extra: &str) -> String {

@@ -241,6 +241,26 @@ fn frozen_row(store: &Store, run: &str, set: &str, t: f64, zeta: f64, tc: f64) {
     write(store, "frozen", &[("run", run)], &format!("k-{run}"), &b).unwrap();
 }
 
+/// A set with fewer than two runs below `T_c` gets rows without a line, and the command
+/// says so instead of printing nulls in silence.
+#[test]
+fn regress_warns_about_sets_without_a_line() {
+    let (dir, store) = temp_store("regress-one");
+    for (run, t) in [("c0", 1.0), ("c1", 3.0)] {
+        fake_run(&store, run, "setC", None);
+        frozen_row(&store, run, "setC", t, 40.0 - 16.0 * t, 2.5);
+    }
+    let out = crate::common::frostbed(&["regress", "--store", dir.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: set setC: no line for mobility/fit (n 1)")
+            && err.contains("at least 2 runs below T_c"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn regress_recovers_a_known_line() {
     let (dir, store) = temp_store("regress");
@@ -399,8 +419,22 @@ fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
         (vec!["bin", "--run", "nope"], "nope"),
         (vec!["bin", "--bin-width=-1"], "bin-width"),
         (vec!["bin", "--blocks", "1"], "blocks"),
+        (
+            vec!["bin", "--bin-width", "1e-300"],
+            "more than the 262144 bins",
+        ),
+        (
+            vec!["bin", "--bin-width", "1e-300", "--engine", "polars"],
+            "more than the 262144 bins",
+        ),
+        (
+            vec!["bin", "--z-origin", "1e6"],
+            "no disk centre at or above --z-origin",
+        ),
         (vec!["fit", "--z-lo", "5", "--z-hi", "4"], "z-hi"),
+        (vec!["fit", "--z-hi", "nan"], "z-hi"),
         (vec!["frozen", "--window", "0"], "window"),
+        (vec!["frozen", "--window", "1e-9"], "snapshot interval"),
         (vec!["regress", "--set", "nothing"], "nothing"),
     ] {
         let mut a = args.clone();
@@ -430,4 +464,19 @@ fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
     assert!(rows.iter().all(|r| r["run"] == "syn-a"));
     assert_eq!(count("fits"), 6);
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// `bench stages` counts of 0 are refused by the parser, naming the flag (they divided by
+/// zero, or timed nothing and printed 1e300 s).
+#[test]
+fn bench_stage_counts_must_be_at_least_one() {
+    for flag in ["--particles", "--repeat", "--fits", "--rows", "--factor"] {
+        let out = crate::common::frostbed(&["bench", "stages", flag, "0"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("not in 1.."),
+            "{flag}: {err}"
+        );
+    }
 }
