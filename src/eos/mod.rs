@@ -170,17 +170,19 @@ pub struct Point {
 pub struct Eval {
     /// Compressibility factor `Z`.
     pub z: f64,
-    /// `dZ/dnu`.
+    /// `dZ/dnu` (`~ 1/gap^2` near a pole: infinite once the gap is below ~1e-154, where
+    /// `Z`, `F` and `f_y` are still finite; use `f_y` for steps in `y`).
     pub dz: f64,
     /// Profile function `F(nu)`.
     pub f: f64,
     /// `F - Z` (`ln nu` plus the integrals), summed without forming `F` first.
     pub f_rest: f64,
-    /// `dF/dy` along the logit variable (always > 0 inside the range).
+    /// `dF/dy = (gap/nu_top) d(nu Z)/dnu` along the logit variable (always > 0 inside the
+    /// range), formed from `gap dZ/dnu` so that it is finite wherever `Z` is.
     pub f_y: f64,
     /// Reduced pressure `nu Z` (equals `P pi D^2/(4 T)`).
     pub pressure: f64,
-    /// `d(nu Z)/dnu = Z + nu dZ/dnu`.
+    /// `d(nu Z)/dnu = Z + nu dZ/dnu` (infinite where `dz` is).
     pub dpressure: f64,
 }
 
@@ -339,9 +341,9 @@ impl Eos {
         }
     }
 
-    /// `P4`, `dP4/dnu` and `∫_0^nu P4/s ds`.
+    /// `P4`, `dP4/dnu`, `∫_0^nu P4/s ds`, `(1 - nu) dP4/dnu` (finite where `P4` is) and `1/(1 - nu)`.
     #[inline]
-    fn p4_parts(&self, p: &Point, with_integral: bool) -> (f64, f64, f64) {
+    fn p4_parts(&self, p: &Point, with_integral: bool) -> (f64, f64, f64, f64, f64) {
         let (u, ln_u) = self.one_minus(p);
         let iu = 1.0 / u;
         let (hv, hd) = terms::henderson_inv(p.nu, iu, self.k.a);
@@ -353,26 +355,37 @@ impl Eos {
         } else {
             0.0
         };
-        (hv - qv, hd - qd, int)
+        let du = terms::henderson_du(p.nu, iu, self.k.a) - terms::quartic_du(p.nu, iu, self.k.b);
+        (hv - qv, hd - qd, int, du, iu)
     }
 
     /// Full evaluation at a state (the profile's inner loop).
     #[inline]
     pub fn eval(&self, p: &Point) -> Eval {
         let k = &self.k;
-        let (z, dz, integral) = match self.model {
-            Model::Ideal => (1.0, 0.0, 0.0),
+        // `gdz = gap dZ/dnu`, formed without `dZ/dnu` itself: near a pole `dZ/dnu ~ 1/gap^2`
+        // overflows (gap below ~1e-154, T* below ~1e-153) long before `Z ~ 1/gap` does, and
+        // `f_y` needs only the product.
+        let (z, dz, integral, gdz) = match self.model {
+            Model::Ideal => (1.0, 0.0, 0.0, 0.0),
             Model::Henderson => {
                 let (u, ln_u) = self.one_minus(p);
+                let iu = 1.0 / u;
                 let (hv, hd) = terms::henderson(p.nu, u, k.a);
-                (1.0 + hv, hd, terms::henderson_integral(p.nu / u, ln_u, k.a))
+                let gdz = (p.gap * iu) * terms::henderson_du(p.nu, iu, k.a);
+                (
+                    1.0 + hv,
+                    hd,
+                    terms::henderson_integral(p.nu / u, ln_u, k.a),
+                    gdz,
+                )
             }
             Model::Enskog => {
-                let (p4, dp4, int) = self.p4_parts(p, true);
-                (1.0 + p4, dp4, int)
+                let (p4, dp4, int, du, iu) = self.p4_parts(p, true);
+                (1.0 + p4, dp4, int, (p.gap * iu) * du)
             }
             Model::Luding => {
-                let (p4, dp4, int) = self.p4_parts(p, true);
+                let (p4, dp4, int, du, iu) = self.p4_parts(p, true);
                 let x = (p.nu - k.nu_c) * self.inv_m0;
                 let (m, mc) = logistic_pair(x);
                 let dm = m * mc * self.inv_m0;
@@ -380,14 +393,18 @@ impl Eos {
                 let pd = pg / p.gap;
                 let z = 1.0 + mc * p4 + m * pd;
                 let dz = mc * dp4 + m * dpd + dm * (pd - p4);
-                (z, dz, int + self.merged_integral(p))
+                // gap dZ = mc gap dP4 + m gap dP_dense + dm (gap P_dense - gap P4).
+                let gdpd = terms::dense_deriv_times_gap(p.gap, k.nu_max, k.c1, k.c3);
+                let gdz = mc * ((p.gap * iu) * du) + m * gdpd + dm * (pg - p.gap * p4);
+                (z, dz, int + self.merged_integral(p), gdz)
             }
         };
         let dpressure = z + p.nu * dz;
+        // f_y = (gap/top) d(nu Z)/dnu = (gap/top) Z + (nu/top) gap dZ/dnu.
         let f_y = if self.top.is_infinite() {
             dpressure
         } else {
-            dpressure * (p.gap / self.top)
+            (p.gap / self.top) * z + (p.nu / self.top) * gdz
         };
         let f_rest = p.ln_nu + integral;
         Eval {
@@ -419,7 +436,7 @@ impl Eos {
     fn merged_integrand(&self, y: f64, c0: f64) -> f64 {
         let k = &self.k;
         let p = self.point_y(y);
-        let (p4, _, _) = self.p4_parts(&p, false);
+        let (p4, _, _, _, _) = self.p4_parts(&p, false);
         let m = logistic((p.nu - k.nu_c) / k.m0);
         let (h, _) = terms::h_poly(p.gap, k.c1, k.c3);
         let s = p.gap / k.nu_max;

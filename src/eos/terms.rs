@@ -53,6 +53,14 @@ pub fn henderson_inv(nu: f64, iu: f64, a: f64) -> (f64, f64) {
     (v, dv)
 }
 
+/// `u dv/dnu` of [`henderson`] given `1/u` (`u = 1 - nu`): finite wherever the value is,
+/// although `dv/dnu ~ 1/u^3` overflows once `u` is below ~1e-103.
+#[inline]
+pub fn henderson_du(nu: f64, iu: f64, a: f64) -> f64 {
+    let q = 1.0 - a * nu;
+    (2.0 * q - 2.0 * a * nu) * iu + 4.0 * nu * q * iu * iu
+}
+
 /// The quartic correction `2 b nu^4/(1-nu)^4` (subtracted from Henderson to give P4) and its derivative.
 #[inline]
 pub fn quartic(nu: f64, u: f64, b: f64) -> (f64, f64) {
@@ -68,6 +76,13 @@ pub fn quartic_inv(nu: f64, iu: f64, b: f64) -> (f64, f64) {
     // d/dnu (nu/u)^4 = 4 (nu/u)^3 / u^2.
     let dv = 8.0 * b * r2 * r * iu * iu;
     (v, dv)
+}
+
+/// `u dv/dnu` of [`quartic`] given `1/u`: `8 b (nu/u)^3 / u`.
+#[inline]
+pub fn quartic_du(nu: f64, iu: f64, b: f64) -> f64 {
+    let r = nu * iu;
+    8.0 * b * r * r * r * iu
 }
 
 /// `∫_0^nu 2(1 - a s)/(1-s)^2 ds = 2(1-a) X - 2a ln(1-nu)` with `X = nu/(1-nu)`.
@@ -112,4 +127,12 @@ pub fn dense_times_gap(gap: f64, nu_max: f64, c1: f64, c3: f64) -> (f64, f64) {
     let ig = 1.0 / gap;
     let dp = 2.0 * nu_max * ig * (h * ig - dh);
     (pg, dp)
+}
+
+/// `gap dP_dense/dnu = 2 nu_max (h(gap)/gap - h'(gap))`: finite wherever `P_dense` is,
+/// although `dP_dense/dnu ~ 1/gap^2` itself overflows once `gap` is below ~1e-154.
+#[inline]
+pub fn dense_deriv_times_gap(gap: f64, nu_max: f64, c1: f64, c3: f64) -> f64 {
+    let (h, dh) = h_poly(gap, c1, c3);
+    2.0 * nu_max * (h / gap - dh)
 }

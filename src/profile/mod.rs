@@ -32,6 +32,13 @@ use std::f64::consts::FRAC_PI_4;
 /// Fraction of the mass left above the default top of the height range.
 pub const MASS_CUTOFF: f64 = 1e-6;
 
+/// Largest floor pressure `(pi/4) mu/T*` a profile is solved at. Near close packing
+/// `Z(nu0) ≈ Pi0/nu0` and `F_y ≈ Z` are of the order of the floor pressure, so they must be
+/// representable; 1e307 leaves a margin below `f64::MAX` ≈ 1.8e308 and keeps the gap
+/// `nu_top - nu0 ≈ 2 nu_max^2/Pi0` a normal double (> 2.2e-308). For `mu = 40` this is
+/// `T* >= 3.1e-306`.
+pub const MAX_FLOOR_PRESSURE: f64 = 1e307;
+
 /// Bins holding less than this fraction of the mass above them are integrated by
 /// Gauss–Legendre instead of a pressure difference (see [`Profile::bin_means`]).
 pub const CANCEL_RATIO: f64 = 1e-3;
@@ -68,6 +75,9 @@ pub enum ProfileError {
         value: f64,
         reason: &'static str,
     },
+    /// A temperature at which the profile cannot be represented in doubles.
+    #[error("temperature = {t:e}: {reason}")]
+    Temperature { t: f64, reason: String },
     /// The model cannot carry the floor pressure (P4-only below its pressure maximum).
     #[error("the {model} EOS cannot carry the floor pressure nu0 Z(nu0) = {pressure:.6} (its maximum is {max:.6}); the temperature is too low for this model")]
     PressureTooHigh {
@@ -134,12 +144,25 @@ impl<'a> Profile<'a> {
         )?;
         check("z0", z0, z0 >= 0.0, "must be finite and >= 0")?;
         let p0 = FRAC_PI_4 * mu / t_reduced;
-        check(
-            "temperature",
-            p0,
-            p0 > 0.0,
-            "floor pressure (pi/4) mu/T* must be finite and > 0",
-        )?;
+        if !(p0 <= MAX_FLOOR_PRESSURE) {
+            return Err(ProfileError::Temperature {
+                t: t_reduced,
+                reason: format!(
+                    "below the smallest reduced temperature {:e} this bed of mu = {mu} layers can be solved at: \
+                     its floor pressure (pi/4) mu/T* = {} exceeds {MAX_FLOOR_PRESSURE:e} (Z(nu0) ~ 1/gap0 must stay representable)",
+                    FRAC_PI_4 * mu / MAX_FLOOR_PRESSURE,
+                    if p0.is_finite() { format!("{p0:e}") } else { "more than f64::MAX".to_string() },
+                ),
+            });
+        }
+        if !(p0 > 0.0) {
+            return Err(ProfileError::Temperature {
+                t: t_reduced,
+                reason: format!(
+                    "too high for mu = {mu} layers: the floor pressure (pi/4) mu/T* underflows to 0"
+                ),
+            });
+        }
         let bottom = solve_pressure(eos, p0)?;
         let bottom_eval = eos.eval(&bottom);
         // Near close packing F(nu0) ≈ Z(nu0) is huge and the profile lives in the small
@@ -416,12 +439,9 @@ impl<'a> Profile<'a> {
                 && (predicted <= self.target_err * (1.0 + y.abs())
                     || s.abs() <= 4.0 * f64::EPSILON * (1.0 + y.abs()))
             {
-                let dnu_dy = if eos.nu_top().is_infinite() {
-                    p.nu
-                } else {
-                    p.nu * p.gap / eos.nu_top()
-                };
-                let pressure = e.pressure + e.dpressure * dnu_dy * s;
+                // dPi/dy = d(nu Z)/dnu · dnu/dy = nu F_y (dnu/dy = nu gap/top); F_y stays
+                // finite where d(nu Z)/dnu ~ 1/gap^2 overflows.
+                let pressure = e.pressure + e.f_y * p.nu * s;
                 return (Level { y: y + s, pressure }, e.f_y);
             }
             let mut next = y + s;
@@ -495,16 +515,12 @@ fn dd_div_dd((h, l): (f64, f64), (dh, dl): (f64, f64)) -> (f64, f64) {
 /// Two Newton steps on the relative residual `nu Z/p - 1`, which (unlike the log form,
 /// whose `ln nu` carries an absolute rounding of ~ulp(|ln nu|)) is accurate to ~1 ulp.
 fn polish_pressure(eos: &Eos, p: f64, mut y: f64) -> Point {
-    let top = eos.nu_top();
     for _ in 0..2 {
         let pt = eos.point_y(y);
         let e = eos.eval(&pt);
         let r = (e.pressure - p) / p;
-        let dlog = if top.is_infinite() {
-            e.dpressure / e.z
-        } else {
-            e.dpressure / e.z * (pt.gap / top)
-        };
+        // d ln(nu Z)/dy = F_y/Z (F_y = (gap/top) d(nu Z)/dnu, finite where that overflows).
+        let dlog = e.f_y / e.z;
         let s = -r / dlog;
         if !s.is_finite() || s.abs() > 1e-8 * (1.0 + y.abs()) {
             break;
@@ -549,8 +565,8 @@ pub fn solve_pressure(eos: &Eos, p: f64) -> Result<Point, ProfileError> {
         } else {
             lo = lo.max(y);
         }
-        // d ln(nu Z)/dy = (dPi/dnu / Z) (gap/top).
-        let slope = e.dpressure / e.z * (pt.gap / top);
+        // d ln(nu Z)/dy = (dPi/dnu / Z) (gap/top) = F_y/Z.
+        let slope = e.f_y / e.z;
         let s = -g / slope;
         let mut next = y + s;
         if !next.is_finite() || next <= lo || next >= hi {

@@ -223,3 +223,42 @@ fn bad_input_names_the_flag_and_exits_nonzero() {
         assert!(out.stdout.is_empty(), "{args:?}: no partial output");
     }
 }
+
+#[test]
+fn profile_of_a_bed_colder_than_1e_153_has_no_nulls() {
+    // dZ/dnu overflows below T* ~ 1e-153; the bins must not (and hold (pi/4) mu).
+    for t in ["1e-153", "1e-300"] {
+        let r = frostbed_json(&[
+            "profile",
+            "--mu",
+            "40",
+            "--temperature",
+            t,
+            "--format",
+            "json",
+        ]);
+        let rows = r["rows"].as_array().unwrap();
+        let mut mass = 0.0;
+        for row in rows {
+            let (m, lo, hi) = (
+                row["nu_bin"].as_f64(),
+                row["z_lo"].as_f64().unwrap(),
+                row["z_hi"].as_f64().unwrap(),
+            );
+            let m = m.unwrap_or_else(|| panic!("T*={t}: null bin at {lo}"));
+            mass += m * (hi - lo);
+        }
+        // The default range leaves 1e-6 of the mass above its top.
+        assert!(
+            rel(mass, std::f64::consts::FRAC_PI_4 * 40.0) < 1.1e-6,
+            "T*={t}: {mass}"
+        );
+    }
+    let out = frostbed(&["profile", "--mu", "40", "--temperature", "1e-307"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty());
+    assert!(
+        err.contains("temperature = 1e-307") && err.contains("smallest reduced temperature"),
+        "{err}"
+    );
+}

@@ -296,3 +296,77 @@ fn invalid_inputs_are_errors_not_nans() {
     }
     assert!(eos.z(0.95).is_err() && eos.z(-0.1).is_err() && eos.z(f64::NAN).is_err());
 }
+
+#[test]
+fn frozen_beds_stay_finite_down_to_the_smallest_representable_temperature() {
+    // dZ/dnu ~ 1/gap^2 overflows below T* ~ 1e-153 (Luding) and ~1e-204 (Henderson); the
+    // profile must not: every bin finite, force balance, and the bins hold (pi/4) mu.
+    let (l, h) = (Eos::default(), Eos::with_model(Model::Henderson));
+    for t in [1e-153, 1e-200, 1e-300, 4e-306] {
+        for eos in [&l, &h] {
+            let label = format!("{} T*={t:e}", eos.model());
+            let prof = Profile::new(eos, 40.0, t, 0.5).unwrap();
+            // nu0 rounds to nu_top here; the gap carries it.
+            assert!(
+                prof.gap0() > 0.0 && prof.gap0() < 1e-50,
+                "{label}: gap0 {}",
+                prof.gap0()
+            );
+            let e = eos.eval(prof.bottom());
+            assert!(
+                rel(e.pressure, FRAC_PI_4 * 40.0 / t) < 1e-13 && e.f_y.is_finite() && e.f_y > 0.0,
+                "{label}: force balance {} F_y {}",
+                e.pressure,
+                e.f_y
+            );
+            // Bins from the floor, as the CLI makes them: finite, monotone, and they hold
+            // the whole mass.
+            let top = prof.default_top();
+            assert!(
+                top.is_finite() && top > 30.0 && top < 40.0,
+                "{label}: top {top}"
+            );
+            let n = 176;
+            let edges: Vec<f64> = (0..=n).map(|i| top * i as f64 / n as f64).collect();
+            let mut means = Vec::new();
+            prof.bin_means(&edges, &mut means);
+            let mut pts = vec![0.0; edges.len()];
+            prof.nu_at_sorted(&edges, &mut pts);
+            for v in &pts {
+                assert!(
+                    v.is_finite() && (0.0..=eos.nu_top()).contains(v),
+                    "{label}: nu {v}"
+                );
+            }
+            // A bin mean is a pressure difference over the bin: its rounding is ~ulp((pi/4) mu)
+            // over the bin width, ~1e-14 of nu here.
+            for v in &means {
+                assert!(
+                    v.is_finite() && *v >= 0.0 && *v <= eos.nu_top() * (1.0 + 1e-13),
+                    "{label}: bin mean {v}"
+                );
+            }
+            for (w, tol) in means[3..]
+                .windows(2)
+                .map(|w| (w, 1e-13))
+                .chain(pts[3..].windows(2).map(|w| (w, 1e-14)))
+            {
+                assert!(w[1] <= w[0] * (1.0 + tol), "{label}: {} -> {}", w[0], w[1]);
+            }
+            let mass: f64 = means.iter().map(|m| m * top / n as f64).sum();
+            let total = FRAC_PI_4 * 40.0;
+            assert!(
+                rel(mass + prof.mass_above(top), total) < 1e-12,
+                "{label}: binned mass {mass} vs {total}"
+            );
+        }
+    }
+    // Below the representable range: a clear error naming the temperature and the limit.
+    for t in [3e-306, 1e-307, 1e-320] {
+        let e = Profile::new(&l, 40.0, t, 0.5).unwrap_err().to_string();
+        assert!(
+            e.starts_with("temperature = ") && e.contains("smallest reduced temperature 3.14"),
+            "{e}"
+        );
+    }
+}
