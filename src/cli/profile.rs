@@ -93,7 +93,10 @@ pub fn run(cmd: ProfileCmd) -> Result<()> {
             }
             z
         }
-        None => prof.default_top().max(z_min + f64::EPSILON),
+        None => prof
+            .default_top()
+            .context("--temperature")?
+            .max(z_min + f64::EPSILON),
     };
     let span = z_max - z_min;
     let w = match cmd.bin_width {
@@ -107,7 +110,8 @@ pub fn run(cmd: ProfileCmd) -> Result<()> {
     }
     let n = n as usize;
     let edges: Vec<f64> = (0..=n).map(|i| z_min + i as f64 * w).collect();
-    let centres: Vec<f64> = edges.windows(2).map(|e| 0.5 * (e[0] + e[1])).collect();
+    // Halves first: e[0] + e[1] overflows for edges above f64::MAX/2 (a bed at T* ~ 1e307).
+    let centres: Vec<f64> = edges.windows(2).map(|e| 0.5 * e[0] + 0.5 * e[1]).collect();
     let mut means = Vec::new();
     prof.bin_means(&edges, &mut means);
     let mut point = vec![0.0; n];

@@ -324,7 +324,22 @@ impl<'a> Profile<'a> {
         )?;
         let p = solve_pressure(self.eos, self.bottom_eval.pressure * fraction)?;
         let f = self.eos.eval(&p).f;
-        Ok(self.z0 + self.t * (self.f0() - f))
+        self.finite_height(self.z0 + self.t * (self.f0() - f), fraction)
+    }
+
+    /// `z` if finite, else the error of a bed too hot for its heights to be doubles.
+    fn finite_height(&self, z: f64, fraction: f64) -> Result<f64, ProfileError> {
+        if z.is_finite() {
+            return Ok(z);
+        }
+        Err(ProfileError::Temperature {
+            t: self.t,
+            reason: format!(
+                "too high: the height where the mass above falls to {fraction:e} of the total, \
+                 z0 + T* [F(nu0) - F(nu)], is beyond the largest double {:e} (D)",
+                f64::MAX
+            ),
+        })
     }
 
     /// `F(nu0)`.
@@ -340,10 +355,15 @@ impl<'a> Profile<'a> {
         (self.z0_dd.0 - dh) + ((self.z0_dd.1 - dl) + self.f0_rest)
     }
 
-    /// Default top of the height range (see the module docs).
-    pub fn default_top(&self) -> f64 {
-        self.height_of_mass_fraction(MASS_CUTOFF)
-            .unwrap_or(self.z0 + self.t * MASS_CUTOFF.recip().ln())
+    /// Default top of the height range (see the module docs); an error when that height is
+    /// not a finite double (`T*` above ~1.3e307).
+    pub fn default_top(&self) -> Result<f64, ProfileError> {
+        match self.height_of_mass_fraction(MASS_CUTOFF) {
+            Err(ProfileError::NoConvergence { .. }) => {
+                self.finite_height(self.z0 + self.t * MASS_CUTOFF.recip().ln(), MASS_CUTOFF)
+            }
+            r => r,
+        }
     }
 
     /// Solve the profile at ascending heights; `visit(i, None)` below `z0`.

@@ -262,3 +262,35 @@ fn profile_of_a_bed_colder_than_1e_153_has_no_nulls() {
         "{err}"
     );
 }
+
+#[test]
+fn profile_of_a_bed_too_hot_for_its_heights_is_an_error() {
+    let out = frostbed(&[
+        "profile",
+        "--mu",
+        "40",
+        "--temperature",
+        "1.7e308",
+        "--format",
+        "json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty(), "{err}");
+    assert!(err.contains("temperature = 1.7e308: too high"), "{err}");
+    // Just below, every number is finite.
+    let r = frostbed_json(&[
+        "profile",
+        "--mu",
+        "40",
+        "--temperature",
+        "1e307",
+        "--format",
+        "json",
+    ]);
+    assert!(r["z_max"].as_f64().is_some_and(f64::is_finite), "{r}");
+    for row in r["rows"].as_array().unwrap() {
+        for k in ["z", "nu", "z_lo", "z_hi", "nu_bin"] {
+            assert!(row[k].as_f64().is_some_and(f64::is_finite), "{k}: {row}");
+        }
+    }
+}

@@ -70,7 +70,7 @@ fn check_profile(label: &str, eos: &Eos, mu: f64, t: f64) {
         FRAC_PI_4 * mu / t
     );
     // Bins and points over the default range: finite, in range, monotone.
-    let top = prof.default_top();
+    let top = prof.default_top().unwrap();
     assert!(top.is_finite() && top > 0.5, "{label}: top {top}");
     let n = 200;
     let edges: Vec<f64> = (0..=n)
@@ -321,7 +321,7 @@ fn frozen_beds_stay_finite_down_to_the_smallest_representable_temperature() {
             );
             // Bins from the floor, as the CLI makes them: finite, monotone, and they hold
             // the whole mass.
-            let top = prof.default_top();
+            let top = prof.default_top().unwrap();
             assert!(
                 top.is_finite() && top > 30.0 && top < 40.0,
                 "{label}: top {top}"
@@ -368,5 +368,34 @@ fn frozen_beds_stay_finite_down_to_the_smallest_representable_temperature() {
             e.starts_with("temperature = ") && e.contains("smallest reduced temperature 3.14"),
             "{e}"
         );
+    }
+}
+
+#[test]
+fn hot_beds_have_finite_heights_or_an_error_naming_the_temperature() {
+    for eos in [Eos::default(), Eos::with_model(Model::Ideal)] {
+        // At T* = 1e307 the default top, ~13.8 T*, is still a double: bins finite, mass exact.
+        let prof = Profile::new(&eos, 40.0, 1e307, 0.5).unwrap();
+        let top = prof.default_top().unwrap();
+        assert!(top.is_finite() && top > 1e308, "{}: top {top}", eos.model());
+        let n = 100;
+        let edges: Vec<f64> = (0..=n).map(|i| top / n as f64 * i as f64).collect();
+        let mut means = Vec::new();
+        prof.bin_means(&edges, &mut means);
+        let mass: f64 = means.iter().map(|m| m * (top / n as f64)).sum();
+        let total = FRAC_PI_4 * 40.0;
+        assert!(
+            rel(mass + prof.mass_above(top), total) < 1e-12,
+            "{}: mass {mass}",
+            eos.model()
+        );
+        // At T* = 1.7e308 it is not: an error, never an infinite height.
+        let prof = Profile::new(&eos, 40.0, 1.7e308, 0.5).unwrap();
+        let e = prof.default_top().unwrap_err().to_string();
+        assert!(e.starts_with("temperature = 1.7e308: too high"), "{e}");
+        assert!(prof.height_of_mass_fraction(1e-6).is_err());
+        // Heights that are doubles still are.
+        let half = prof.height_of_mass_fraction(0.5).unwrap();
+        assert!(rel(half - 0.5, 1.7e308 * 2f64.ln()) < 1e-6, "{half}");
     }
 }
