@@ -68,12 +68,20 @@ impl Critical {
         let z = eos.z(nu_th)?;
         let h0 = 4.0 / PI * nu_th * z;
         let tc_reduced = mu / h0;
+        if !tc_reduced.is_finite() {
+            return Err(TheoryError::InvalidInput {
+                name: "nu_threshold",
+                value: nu_th,
+                reason: "gives h0 = (4/pi) nu_th Z(nu_th) so small that T_c* = mu/h0 is beyond the largest double",
+            });
+        }
         Ok(Self {
             mu,
             nu_th,
             h0,
             tc_reduced,
-            slope_reduced: -mu / tc_reduced,
+            // -mu/T_c* = -h0 by definition; taken directly, not through T_c*.
+            slope_reduced: -h0,
         })
     }
 
@@ -134,6 +142,25 @@ mod tests {
         assert_eq!(front_density(&eos, 40.0, 40.0, 1.0), None);
         assert_eq!(front_density(&eos, 40.0, 10.0, 0.0), None);
         assert_eq!(front_density(&eos, 40.0, f64::NAN, 1.0), None);
+    }
+
+    #[test]
+    fn a_tiny_threshold_gives_slope_minus_h0_or_an_error() {
+        let eos = Eos::default();
+        for nu_th in [1e-300, 1e-12, 0.3, NU_TH_DEFAULT] {
+            let c = Critical::new(&eos, 40.0, nu_th).unwrap();
+            assert!(c.tc_reduced.is_finite() && c.h0 > 0.0, "{nu_th}: {c:?}");
+            assert_eq!(c.slope_reduced.to_bits(), (-c.h0).to_bits(), "{nu_th}");
+        }
+        // T_c* = mu/h0 would be infinite: an error naming the threshold, not T_c = inf, slope -0.
+        for (mu, nu_th) in [(40.0, 1e-320), (1e300, 1e-10)] {
+            let e = Critical::new(&eos, mu, nu_th).unwrap_err();
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("nu_threshold = {nu_th}: ")),
+                "{e}"
+            );
+        }
     }
 
     #[test]

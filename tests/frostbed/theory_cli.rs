@@ -294,3 +294,30 @@ fn profile_of_a_bed_too_hot_for_its_heights_is_an_error() {
         }
     }
 }
+
+#[test]
+fn theory_with_a_threshold_too_small_for_a_finite_tc_is_an_error() {
+    let out = frostbed(&["theory", "--mu", "40", "--nu-threshold", "1e-320"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty(), "{err}");
+    assert!(
+        err.contains("nu_threshold = 0.0000") && err.contains("T_c* = mu/h0 is beyond"),
+        "{err}"
+    );
+    // A small threshold that still has a finite T_c keeps slope = -h0 exactly.
+    let r = frostbed_json(&[
+        "theory",
+        "--mu",
+        "40",
+        "--nu-threshold",
+        "1e-300",
+        "--format",
+        "json",
+    ]);
+    let (h0, slope) = (
+        r["h0"].as_f64().unwrap(),
+        r["slope_reduced"].as_f64().unwrap(),
+    );
+    assert!(r["tc_reduced"].as_f64().is_some_and(f64::is_finite), "{r}");
+    assert_eq!(slope.to_bits(), (-h0).to_bits(), "{r}");
+}
