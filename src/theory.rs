@@ -85,9 +85,13 @@ impl Critical {
         })
     }
 
-    /// Frozen layers `zeta_f(T*) = mu (1 - T*/T_c*)`, 0 at and above `T_c`.
+    /// Frozen layers `zeta_f(T*) = mu (1 - T*/T_c*)` for `0 <= T* < T_c*` (`mu` at `T* = 0`),
+    /// 0 at and above `T_c`. NaN for a negative or non-finite `T*`, which has no frozen
+    /// layers to give (the formula would give more than `mu`).
     pub fn zeta_f(&self, t_reduced: f64) -> f64 {
-        if t_reduced >= self.tc_reduced {
+        if !(t_reduced.is_finite() && t_reduced >= 0.0) {
+            f64::NAN
+        } else if t_reduced >= self.tc_reduced {
             0.0
         } else {
             // mu (T_c - T)/T_c keeps full relative accuracy near T_c.
@@ -161,6 +165,25 @@ mod tests {
                 "{e}"
             );
         }
+    }
+
+    #[test]
+    fn zeta_of_a_negative_or_non_finite_temperature_is_nan() {
+        let c = Critical::new(&Eos::default(), 40.0, NU_TH_DEFAULT).unwrap();
+        for t in [
+            -1e-300,
+            -1.0,
+            -c.tc_reduced,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NAN,
+        ] {
+            assert!(c.zeta_f(t).is_nan(), "T* = {t}: {}", c.zeta_f(t));
+        }
+        // The valid range is untouched: mu at 0 (and -0), never more than mu.
+        assert!((c.zeta_f(-0.0) - 40.0).abs() < 1e-12);
+        assert!((c.zeta_f(0.5 * c.tc_reduced) - 20.0).abs() < 1e-12);
+        assert!(c.zeta_f(f64::MAX).abs() < 1e-300);
     }
 
     #[test]
