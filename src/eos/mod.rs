@@ -212,6 +212,9 @@ pub struct Eos {
     ln_top: f64,
     /// `1/m0`.
     inv_m0: f64,
+    /// The fluid ends at a pressure maximum (`nu_top` is where `d(nu Z)/dnu` turns), so the
+    /// pressure is bounded; otherwise it diverges at `nu_top`.
+    bounded: bool,
     merged: Option<Merged>,
 }
 
@@ -235,6 +238,7 @@ impl Eos {
             },
             ln_top: 0.0,
             inv_m0: 1.0 / k.m0,
+            bounded: false,
             merged: None,
         };
         eos.ln_top = eos.top.ln();
@@ -249,6 +253,7 @@ impl Eos {
                 // P4-only (and Henderson with odd constants): the fluid ends at the pressure maximum.
                 eos.top = nu;
                 eos.ln_top = nu.ln();
+                eos.bounded = true;
             }
         }
         Ok(eos)
@@ -272,6 +277,13 @@ impl Eos {
     /// Panels of the merged-term table (0 for models without one); a diagnostic.
     pub fn table_panels(&self) -> usize {
         self.merged.as_ref().map_or(0, |m| m.table.panel_count())
+    }
+
+    /// Whether the pressure `nu Z` is bounded on the fluid range: true when the range ends at
+    /// a pressure maximum (P4-only with `b > 0`), false when it diverges at `nu_top`
+    /// (Luding, Henderson, P4-only with `b = 0`, which is Henderson) or for the ideal gas.
+    pub fn pressure_is_bounded(&self) -> bool {
+        self.bounded
     }
 
     /// Upper end `nu_top` of the fluid range (infinite for the ideal gas).
@@ -347,15 +359,32 @@ impl Eos {
         let (u, ln_u) = self.one_minus(p);
         let iu = 1.0 / u;
         let (hv, hd) = terms::henderson_inv(p.nu, iu, self.k.a);
-        let (qv, qd) = terms::quartic_inv(p.nu, iu, self.k.b);
+        // With b = 0 the quartic is exactly 0; skip it, since near the pole nu = 1 (reached
+        // only then: b > 0 ends the fluid at a pressure maximum) its (nu/u)^4 overflows and
+        // 0 · inf would be NaN.
+        let quartic = self.k.b > 0.0;
+        let (qv, qd) = if quartic {
+            terms::quartic_inv(p.nu, iu, self.k.b)
+        } else {
+            (0.0, 0.0)
+        };
         let int = if with_integral {
             let x = p.nu * iu;
-            terms::henderson_integral(x, ln_u, self.k.a)
-                - terms::quartic_integral(x, ln_u, self.k.b)
+            let q = if quartic {
+                terms::quartic_integral(x, ln_u, self.k.b)
+            } else {
+                0.0
+            };
+            terms::henderson_integral(x, ln_u, self.k.a) - q
         } else {
             0.0
         };
-        let du = terms::henderson_du(p.nu, iu, self.k.a) - terms::quartic_du(p.nu, iu, self.k.b);
+        let qdu = if quartic {
+            terms::quartic_du(p.nu, iu, self.k.b)
+        } else {
+            0.0
+        };
+        let du = terms::henderson_du(p.nu, iu, self.k.a) - qdu;
         (hv - qv, hd - qd, int, du, iu)
     }
 

@@ -557,16 +557,17 @@ pub fn solve_pressure(eos: &Eos, p: f64) -> Result<Point, ProfileError> {
     if eos.model() == Model::Ideal {
         return Ok(eos.point_y(ln_p));
     }
-    // A model whose fluid ends at a pressure maximum cannot carry more.
-    let p_top = eos.eval(&eos.point_y(60.0)).pressure;
-    let divergent = eos.model() == Model::Luding
-        || (eos.model() == Model::Henderson && (top - 1.0).abs() < 1e-15);
-    if !divergent && p >= p_top {
-        return Err(ProfileError::PressureTooHigh {
-            model: eos.model(),
-            pressure: p,
-            max: p_top,
-        });
+    // A model whose fluid ends at a pressure maximum cannot carry more. Which models do is
+    // the EOS's finding, not the model's name: P4-only with b = 0 is Henderson, unbounded.
+    if eos.pressure_is_bounded() {
+        let p_top = eos.eval(&eos.point_y(60.0)).pressure;
+        if p >= p_top {
+            return Err(ProfileError::PressureTooHigh {
+                model: eos.model(),
+                pressure: p,
+                max: p_top,
+            });
+        }
     }
     // Asymptotes: dilute nu ≈ p; dense gap ≈ 2 top^2/p (Luding) or pressure-pole forms.
     let mut y = if p < 1.0 {

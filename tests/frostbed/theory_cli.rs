@@ -321,3 +321,30 @@ fn theory_with_a_threshold_too_small_for_a_finite_tc_is_an_error() {
     assert!(r["tc_reduced"].as_f64().is_some_and(f64::is_finite), "{r}");
     assert_eq!(slope.to_bits(), (-h0).to_bits(), "{r}");
 }
+
+#[test]
+fn profile_of_p4_only_with_b_zero_is_henderson_at_any_temperature() {
+    let args = |eos: &'static [&'static str]| {
+        let mut a = vec![
+            "profile",
+            "--mu",
+            "40",
+            "--temperature",
+            "1e-60",
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(eos);
+        frostbed_json(&a)
+    };
+    let (e, h) = (
+        args(&["--eos", "enskog", "--eos-b", "0"]),
+        args(&["--eos", "henderson"]),
+    );
+    let (ge, gh) = (e["gap0"].as_f64().unwrap(), h["gap0"].as_f64().unwrap());
+    assert!(rel(ge, gh) < 1e-14, "{ge} vs {gh}");
+    assert_eq!(
+        e["rows"].as_array().unwrap().len(),
+        h["rows"].as_array().unwrap().len()
+    );
+}

@@ -399,3 +399,43 @@ fn hot_beds_have_finite_heights_or_an_error_naming_the_temperature() {
         assert!(rel(half - 0.5, 1.7e308 * 2f64.ln()) < 1e-6, "{half}");
     }
 }
+
+#[test]
+fn p4_only_with_b_zero_is_henderson_and_carries_any_pressure() {
+    // b = 0 removes the quartic term, leaving Henderson's pole at nu = 1: no pressure maximum.
+    let k = Constants {
+        b: 0.0,
+        ..Constants::default()
+    };
+    let (e, h) = (
+        Eos::new(Model::Enskog, k).unwrap(),
+        Eos::with_model(Model::Henderson),
+    );
+    assert!(!e.pressure_is_bounded() && Eos::with_model(Model::Enskog).pressure_is_bounded());
+    assert!((e.nu_top() - 1.0).abs() < 1e-15);
+    for t in [1.0, 1e-6, 1e-60, 1e-200] {
+        let (pe, ph) = (
+            Profile::new(&e, 40.0, t, 0.5).unwrap_or_else(|err| panic!("T*={t:e}: {err}")),
+            Profile::new(&h, 40.0, t, 0.5).unwrap(),
+        );
+        assert!(
+            rel(pe.gap0(), ph.gap0()) < 1e-14,
+            "T*={t:e}: {} vs {}",
+            pe.gap0(),
+            ph.gap0()
+        );
+        for z in [0.5, 1.0, 10.0, 30.0] {
+            let (a, b) = (pe.nu_at(z), ph.nu_at(z));
+            assert!(
+                rel(a, b) < 1e-13 || (a - b).abs() < 1e-300,
+                "T*={t:e} z={z}: {a} vs {b}"
+            );
+        }
+    }
+    // With the default b the P4-only pressure is bounded: still an error, naming its maximum.
+    let err = Profile::new(&Eos::with_model(Model::Enskog), 40.0, 1e-60, 0.5).unwrap_err();
+    assert!(
+        matches!(err, frostbed::profile::ProfileError::PressureTooHigh { .. }),
+        "{err}"
+    );
+}
