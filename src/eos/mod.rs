@@ -502,25 +502,51 @@ impl Eos {
     }
 
     /// First `nu` where `d(nu Z)/dnu <= 0`, scanning the logit range, refined by bisection.
+    ///
+    /// The logit scan steps 49/4000 ≈ 0.012 in `y`. Luding's merging can dip the pressure
+    /// over a width of a few `m0` in `nu` around `nu_c` (~6 `m0` in `y`), which that step
+    /// misses for `m0` below ~1.3e-4; so `nu_c ± 40 m0` is also scanned in `nu` at `m0/10`.
     fn first_pressure_turn(&self) -> Option<f64> {
         let dp = |y: f64| self.eval(&self.point_y(y)).dpressure;
         let (mut y0, steps) = (-12.0, 4000);
         let dy = (Y_TABLE + 12.0) / steps as f64;
+        let mut coarse = None;
         for _ in 0..steps {
             let y1 = y0 + dy;
             if dp(y1) <= 0.0 {
-                let (mut lo, mut hi) = (y0, y1);
-                for _ in 0..200 {
-                    let mid = 0.5 * (lo + hi);
-                    if dp(mid) > 0.0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                return Some(self.point_y(lo).nu);
+                coarse = Some(self.point_y(bisect_turn(&dp, y0, y1)).nu);
+                break;
             }
             y0 = y1;
+        }
+        let dense = if self.model == Model::Luding {
+            self.merging_turn()
+        } else {
+            None
+        };
+        match (coarse, dense) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// First `nu` in `nu_c ± 40 m0` (within the range) where `d(nu Z)/dnu <= 0`, sampled in
+    /// `nu` at `m0/10` (801 samples) and refined by bisection.
+    fn merging_turn(&self) -> Option<f64> {
+        let k = &self.k;
+        let dp = |nu: f64| self.eval(&self.point_gap(nu, self.top - nu)).dpressure;
+        let step = 0.1 * k.m0;
+        let mut prev: Option<f64> = None;
+        for i in -400..=400 {
+            let nu = k.nu_c + f64::from(i) * step;
+            if !(nu > 0.0 && nu < self.top) {
+                continue;
+            }
+            if dp(nu) <= 0.0 {
+                let lo = prev.unwrap_or((nu - step).max(0.5 * nu));
+                return Some(bisect_turn(&dp, lo, nu));
+            }
+            prev = Some(nu);
         }
         None
     }
@@ -567,6 +593,25 @@ impl Eos {
     }
 }
 
+/// Bisect `[lo, hi]` (`f(lo) > 0 >= f(hi)`) to the last point where `f > 0`.
+fn bisect_turn(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Smallest merging width `m0`: the pressure-dip scan steps `m0/10` in `nu`, which must be
+/// far above the spacing of doubles near `nu_c` (~1.1e-16): at 1e-10 a step is ~1e5 ulp.
+/// (With the other constants at their defaults the pressure is non-monotone for every
+/// `m0` below ~8.5e-3, so narrower merging is rejected as [`EosError::NonMonotone`] anyway.)
+pub const M0_MIN: f64 = 1e-10;
+
 fn validate(k: &Constants) -> Result<(), EosError> {
     let check = |name: &'static str, value: f64, ok: bool, reason: &'static str| {
         if value.is_finite() && ok {
@@ -594,7 +639,12 @@ fn validate(k: &Constants) -> Result<(), EosError> {
         k.nu_max > 0.0 && k.nu_max < 1.0,
         "must be in (0, 1)",
     )?;
-    check("m0", k.m0, k.m0 > 0.0, "must be finite and > 0")?;
+    check(
+        "m0",
+        k.m0,
+        k.m0 >= M0_MIN,
+        "must be finite and >= 1e-10 (a narrower merging cannot be resolved in doubles)",
+    )?;
     check(
         "nu_c",
         k.nu_c,
@@ -625,6 +675,58 @@ mod tests {
                     "{model} nu={nu}: {num} vs {exact}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_sharp_merging_dip_is_found_and_m0_is_bounded_below() {
+        // The pressure dip near nu_c is a few m0 wide: the logit scan alone (step 0.012 in y)
+        // stepped over it for m0 below ~1.3e-4 and accepted a falling pressure.
+        for m0 in [8e-3, 1.5e-4, 1e-4, 3e-5, 1e-6, 1e-9, M0_MIN] {
+            let k = Constants {
+                m0,
+                ..Constants::default()
+            };
+            match Eos::new(Model::Luding, k) {
+                Err(EosError::NonMonotone { nu, .. }) => {
+                    assert!((nu - k.nu_c).abs() < 0.01, "m0 = {m0}: turn at {nu}");
+                    // The reported point is a real turn: the pressure falls just above it
+                    // (an unvalidated copy of the model evaluates there).
+                    let mut eos = Eos {
+                        model: Model::Luding,
+                        k,
+                        top: k.nu_max,
+                        ln_top: k.nu_max.ln(),
+                        inv_m0: 1.0 / m0,
+                        bounded: false,
+                        merged: None,
+                    };
+                    eos.merged = Some(eos.build_merged());
+                    let dp = |x: f64| eos.eval(&eos.point(x).unwrap()).dpressure;
+                    let above = nu + 1e-3 * m0;
+                    assert!(
+                        dp(above) <= 0.0,
+                        "m0 = {m0}: d(nu Z)/dnu {} at {above}",
+                        dp(above)
+                    );
+                }
+                other => panic!("m0 = {m0}: expected NonMonotone, got {other:?}"),
+            }
+        }
+        assert!(Eos::new(Model::Luding, Constants::default()).is_ok());
+        // Below the bound (and 1/m0 = inf): an error naming m0.
+        for m0 in [0.5 * M0_MIN, 1e-200, 1e-310, f64::MIN_POSITIVE] {
+            let k = Constants {
+                m0,
+                ..Constants::default()
+            };
+            assert!(
+                matches!(
+                    Eos::new(Model::Luding, k),
+                    Err(EosError::InvalidConstant { name: "m0", .. })
+                ),
+                "m0 = {m0}"
+            );
         }
     }
 

@@ -348,3 +348,39 @@ fn profile_of_p4_only_with_b_zero_is_henderson_at_any_temperature() {
         h["rows"].as_array().unwrap().len()
     );
 }
+
+#[test]
+fn a_sharp_merging_with_a_falling_pressure_is_refused() {
+    // m0 = 1e-4 dips the pressure over ~m0 near nu_c (7.827 -> 7.047 -> 6.255 at these nu).
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["eos", "--eos-m0", "1e-4", "--nu", "0.6985,0.699,0.6995"],
+            "non-increasing pressure",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "4.488",
+                "--eos-m0",
+                "1e-4",
+                "--bin-width",
+                "2",
+            ],
+            "non-increasing pressure",
+        ),
+        (&["eos", "--eos-m0", "1e-310", "--nu", "0.5"], "--eos-m0"),
+        (&["theory", "--mu", "40", "--eos-m0", "1e-11"], "--eos-m0"),
+    ];
+    for (args, want) in cases {
+        let out = frostbed(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && out.stdout.is_empty(),
+            "{args:?}: {err}"
+        );
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
