@@ -148,10 +148,10 @@ impl<'a> Profile<'a> {
             return Err(ProfileError::Temperature {
                 t: t_reduced,
                 reason: format!(
-                    "below the smallest reduced temperature {:e} this bed of mu = {mu} layers can be solved at: \
-                     its floor pressure (pi/4) mu/T* = {} exceeds {MAX_FLOOR_PRESSURE:e} (Z(nu0) ~ 1/gap0 must stay representable)",
+                    "below the smallest reduced temperature {:e} this bed of mu = {mu:?} layers can be solved at: \
+                     its floor pressure (pi/4) mu/T* is {}, above the limit {MAX_FLOOR_PRESSURE:e} (Z(nu0) ~ 1/gap0 must stay representable)",
                     FRAC_PI_4 * mu / MAX_FLOOR_PRESSURE,
-                    if p0.is_finite() { format!("{p0:e}") } else { "more than f64::MAX".to_string() },
+                    if p0.is_finite() { format!("{p0:e}") } else { "beyond f64::MAX".to_string() },
                 ),
             });
         }
@@ -159,7 +159,7 @@ impl<'a> Profile<'a> {
             return Err(ProfileError::Temperature {
                 t: t_reduced,
                 reason: format!(
-                    "too high for mu = {mu} layers: the floor pressure (pi/4) mu/T* underflows to 0"
+                    "too high for mu = {mu:?} layers: the floor pressure (pi/4) mu/T* underflows to 0"
                 ),
             });
         }

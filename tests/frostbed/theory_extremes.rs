@@ -361,6 +361,14 @@ fn frozen_beds_stay_finite_down_to_the_smallest_representable_temperature() {
             );
         }
     }
+    // Too hot for a small bed: the floor pressure underflows, an error naming temperature.
+    let e = Profile::new(&l, 1e-300, 1e300, 0.5)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("temperature = 1e300: too high for mu = 1e-300"),
+        "{e}"
+    );
     // Below the representable range: a clear error naming the temperature and the limit.
     for t in [3e-306, 1e-307, 1e-320] {
         let e = Profile::new(&l, 40.0, t, 0.5).unwrap_err().to_string();
