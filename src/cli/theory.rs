@@ -2,7 +2,7 @@
 
 use super::args::{positive, EosArgs, SiArgs};
 use super::output::{emit, num, Format};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use frostbed::theory::{Critical, NU_TH_DEFAULT};
 use serde_json::Value;
@@ -40,7 +40,7 @@ pub fn run(cmd: TheoryCmd) -> Result<()> {
             eos.model()
         );
     }
-    let c = Critical::new(&eos, cmd.mu, nu_th)?;
+    let c = Critical::new(&eos, cmd.mu, nu_th).context("--nu-threshold")?;
     let mut out: Vec<(&str, Value)> = vec![
         ("eos", Value::from(eos.model().name())),
         ("mu", num(cmd.mu)),

@@ -301,7 +301,8 @@ fn theory_with_a_threshold_too_small_for_a_finite_tc_is_an_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && out.stdout.is_empty(), "{err}");
     assert!(
-        err.contains("nu_threshold = 0.0000") && err.contains("T_c* = mu/h0 is beyond"),
+        err.contains("--nu-threshold: nu_threshold = 0.0000")
+            && err.contains("T_c* = mu/h0 is beyond"),
         "{err}"
     );
     // A small threshold that still has a finite T_c keeps slope = -h0 exactly.
