@@ -68,18 +68,30 @@ impl Critical {
         let z = eos.z(nu_th)?;
         let h0 = 4.0 / PI * nu_th * z;
         let tc_reduced = mu / h0;
+        if !tc_reduced.is_finite() {
+            return Err(TheoryError::InvalidInput {
+                name: "nu_threshold",
+                value: nu_th,
+                reason: "gives h0 = (4/pi) nu_th Z(nu_th) so small that T_c* = mu/h0 is beyond the largest double",
+            });
+        }
         Ok(Self {
             mu,
             nu_th,
             h0,
             tc_reduced,
-            slope_reduced: -mu / tc_reduced,
+            // -mu/T_c* = -h0 by definition; taken directly, not through T_c*.
+            slope_reduced: -h0,
         })
     }
 
-    /// Frozen layers `zeta_f(T*) = mu (1 - T*/T_c*)`, 0 at and above `T_c`.
+    /// Frozen layers `zeta_f(T*) = mu (1 - T*/T_c*)` for `0 <= T* < T_c*` (`mu` at `T* = 0`),
+    /// 0 at and above `T_c`. NaN for a negative or non-finite `T*`, which has no frozen
+    /// layers to give (the formula would give more than `mu`).
     pub fn zeta_f(&self, t_reduced: f64) -> f64 {
-        if t_reduced >= self.tc_reduced {
+        if !(t_reduced.is_finite() && t_reduced >= 0.0) {
+            f64::NAN
+        } else if t_reduced >= self.tc_reduced {
             0.0
         } else {
             // mu (T_c - T)/T_c keeps full relative accuracy near T_c.
@@ -134,6 +146,44 @@ mod tests {
         assert_eq!(front_density(&eos, 40.0, 40.0, 1.0), None);
         assert_eq!(front_density(&eos, 40.0, 10.0, 0.0), None);
         assert_eq!(front_density(&eos, 40.0, f64::NAN, 1.0), None);
+    }
+
+    #[test]
+    fn a_tiny_threshold_gives_slope_minus_h0_or_an_error() {
+        let eos = Eos::default();
+        for nu_th in [1e-300, 1e-12, 0.3, NU_TH_DEFAULT] {
+            let c = Critical::new(&eos, 40.0, nu_th).unwrap();
+            assert!(c.tc_reduced.is_finite() && c.h0 > 0.0, "{nu_th}: {c:?}");
+            assert_eq!(c.slope_reduced.to_bits(), (-c.h0).to_bits(), "{nu_th}");
+        }
+        // T_c* = mu/h0 would be infinite: an error naming the threshold, not T_c = inf, slope -0.
+        for (mu, nu_th) in [(40.0, 1e-320), (1e300, 1e-10)] {
+            let e = Critical::new(&eos, mu, nu_th).unwrap_err();
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("nu_threshold = {nu_th}: ")),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn zeta_of_a_negative_or_non_finite_temperature_is_nan() {
+        let c = Critical::new(&Eos::default(), 40.0, NU_TH_DEFAULT).unwrap();
+        for t in [
+            -1e-300,
+            -1.0,
+            -c.tc_reduced,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NAN,
+        ] {
+            assert!(c.zeta_f(t).is_nan(), "T* = {t}: {}", c.zeta_f(t));
+        }
+        // The valid range is untouched: mu at 0 (and -0), never more than mu.
+        assert!((c.zeta_f(-0.0) - 40.0).abs() < 1e-12);
+        assert!((c.zeta_f(0.5 * c.tc_reduced) - 20.0).abs() < 1e-12);
+        assert!(c.zeta_f(f64::MAX).abs() < 1e-300);
     }
 
     #[test]

@@ -170,17 +170,19 @@ pub struct Point {
 pub struct Eval {
     /// Compressibility factor `Z`.
     pub z: f64,
-    /// `dZ/dnu`.
+    /// `dZ/dnu` (`~ 1/gap^2` near a pole: infinite once the gap is below ~1e-154, where
+    /// `Z`, `F` and `f_y` are still finite; use `f_y` for steps in `y`).
     pub dz: f64,
     /// Profile function `F(nu)`.
     pub f: f64,
     /// `F - Z` (`ln nu` plus the integrals), summed without forming `F` first.
     pub f_rest: f64,
-    /// `dF/dy` along the logit variable (always > 0 inside the range).
+    /// `dF/dy = (gap/nu_top) d(nu Z)/dnu` along the logit variable (always > 0 inside the
+    /// range), formed from `gap dZ/dnu` so that it is finite wherever `Z` is.
     pub f_y: f64,
     /// Reduced pressure `nu Z` (equals `P pi D^2/(4 T)`).
     pub pressure: f64,
-    /// `d(nu Z)/dnu = Z + nu dZ/dnu`.
+    /// `d(nu Z)/dnu = Z + nu dZ/dnu` (infinite where `dz` is).
     pub dpressure: f64,
 }
 
@@ -210,6 +212,9 @@ pub struct Eos {
     ln_top: f64,
     /// `1/m0`.
     inv_m0: f64,
+    /// The fluid ends at a pressure maximum (`nu_top` is where `d(nu Z)/dnu` turns), so the
+    /// pressure is bounded; otherwise it diverges at `nu_top`.
+    bounded: bool,
     merged: Option<Merged>,
 }
 
@@ -233,6 +238,7 @@ impl Eos {
             },
             ln_top: 0.0,
             inv_m0: 1.0 / k.m0,
+            bounded: false,
             merged: None,
         };
         eos.ln_top = eos.top.ln();
@@ -247,6 +253,7 @@ impl Eos {
                 // P4-only (and Henderson with odd constants): the fluid ends at the pressure maximum.
                 eos.top = nu;
                 eos.ln_top = nu.ln();
+                eos.bounded = true;
             }
         }
         Ok(eos)
@@ -270,6 +277,13 @@ impl Eos {
     /// Panels of the merged-term table (0 for models without one); a diagnostic.
     pub fn table_panels(&self) -> usize {
         self.merged.as_ref().map_or(0, |m| m.table.panel_count())
+    }
+
+    /// Whether the pressure `nu Z` is bounded on the fluid range: true when the range ends at
+    /// a pressure maximum (P4-only with `b > 0`), false when it diverges at `nu_top`
+    /// (Luding, Henderson, P4-only with `b = 0`, which is Henderson) or for the ideal gas.
+    pub fn pressure_is_bounded(&self) -> bool {
+        self.bounded
     }
 
     /// Upper end `nu_top` of the fluid range (infinite for the ideal gas).
@@ -339,40 +353,68 @@ impl Eos {
         }
     }
 
-    /// `P4`, `dP4/dnu` and `∫_0^nu P4/s ds`.
+    /// `P4`, `dP4/dnu`, `∫_0^nu P4/s ds`, `(1 - nu) dP4/dnu` (finite where `P4` is) and `1/(1 - nu)`.
     #[inline]
-    fn p4_parts(&self, p: &Point, with_integral: bool) -> (f64, f64, f64) {
+    fn p4_parts(&self, p: &Point, with_integral: bool) -> (f64, f64, f64, f64, f64) {
         let (u, ln_u) = self.one_minus(p);
         let iu = 1.0 / u;
         let (hv, hd) = terms::henderson_inv(p.nu, iu, self.k.a);
-        let (qv, qd) = terms::quartic_inv(p.nu, iu, self.k.b);
+        // With b = 0 the quartic is exactly 0; skip it, since near the pole nu = 1 (reached
+        // only then: b > 0 ends the fluid at a pressure maximum) its (nu/u)^4 overflows and
+        // 0 · inf would be NaN.
+        let quartic = self.k.b > 0.0;
+        let (qv, qd) = if quartic {
+            terms::quartic_inv(p.nu, iu, self.k.b)
+        } else {
+            (0.0, 0.0)
+        };
         let int = if with_integral {
             let x = p.nu * iu;
-            terms::henderson_integral(x, ln_u, self.k.a)
-                - terms::quartic_integral(x, ln_u, self.k.b)
+            let q = if quartic {
+                terms::quartic_integral(x, ln_u, self.k.b)
+            } else {
+                0.0
+            };
+            terms::henderson_integral(x, ln_u, self.k.a) - q
         } else {
             0.0
         };
-        (hv - qv, hd - qd, int)
+        let qdu = if quartic {
+            terms::quartic_du(p.nu, iu, self.k.b)
+        } else {
+            0.0
+        };
+        let du = terms::henderson_du(p.nu, iu, self.k.a) - qdu;
+        (hv - qv, hd - qd, int, du, iu)
     }
 
     /// Full evaluation at a state (the profile's inner loop).
     #[inline]
     pub fn eval(&self, p: &Point) -> Eval {
         let k = &self.k;
-        let (z, dz, integral) = match self.model {
-            Model::Ideal => (1.0, 0.0, 0.0),
+        // `gdz = gap dZ/dnu`, formed without `dZ/dnu` itself: near a pole `dZ/dnu ~ 1/gap^2`
+        // overflows (gap below ~1e-154, T* below ~1e-153) long before `Z ~ 1/gap` does, and
+        // `f_y` needs only the product.
+        let (z, dz, integral, gdz) = match self.model {
+            Model::Ideal => (1.0, 0.0, 0.0, 0.0),
             Model::Henderson => {
                 let (u, ln_u) = self.one_minus(p);
+                let iu = 1.0 / u;
                 let (hv, hd) = terms::henderson(p.nu, u, k.a);
-                (1.0 + hv, hd, terms::henderson_integral(p.nu / u, ln_u, k.a))
+                let gdz = (p.gap * iu) * terms::henderson_du(p.nu, iu, k.a);
+                (
+                    1.0 + hv,
+                    hd,
+                    terms::henderson_integral(p.nu / u, ln_u, k.a),
+                    gdz,
+                )
             }
             Model::Enskog => {
-                let (p4, dp4, int) = self.p4_parts(p, true);
-                (1.0 + p4, dp4, int)
+                let (p4, dp4, int, du, iu) = self.p4_parts(p, true);
+                (1.0 + p4, dp4, int, (p.gap * iu) * du)
             }
             Model::Luding => {
-                let (p4, dp4, int) = self.p4_parts(p, true);
+                let (p4, dp4, int, du, iu) = self.p4_parts(p, true);
                 let x = (p.nu - k.nu_c) * self.inv_m0;
                 let (m, mc) = logistic_pair(x);
                 let dm = m * mc * self.inv_m0;
@@ -380,14 +422,18 @@ impl Eos {
                 let pd = pg / p.gap;
                 let z = 1.0 + mc * p4 + m * pd;
                 let dz = mc * dp4 + m * dpd + dm * (pd - p4);
-                (z, dz, int + self.merged_integral(p))
+                // gap dZ = mc gap dP4 + m gap dP_dense + dm (gap P_dense - gap P4).
+                let gdpd = terms::dense_deriv_times_gap(p.gap, k.nu_max, k.c1, k.c3);
+                let gdz = mc * ((p.gap * iu) * du) + m * gdpd + dm * (pg - p.gap * p4);
+                (z, dz, int + self.merged_integral(p), gdz)
             }
         };
         let dpressure = z + p.nu * dz;
+        // f_y = (gap/top) d(nu Z)/dnu = (gap/top) Z + (nu/top) gap dZ/dnu.
         let f_y = if self.top.is_infinite() {
             dpressure
         } else {
-            dpressure * (p.gap / self.top)
+            (p.gap / self.top) * z + (p.nu / self.top) * gdz
         };
         let f_rest = p.ln_nu + integral;
         Eval {
@@ -419,7 +465,7 @@ impl Eos {
     fn merged_integrand(&self, y: f64, c0: f64) -> f64 {
         let k = &self.k;
         let p = self.point_y(y);
-        let (p4, _, _) = self.p4_parts(&p, false);
+        let (p4, _, _, _, _) = self.p4_parts(&p, false);
         let m = logistic((p.nu - k.nu_c) / k.m0);
         let (h, _) = terms::h_poly(p.gap, k.c1, k.c3);
         let s = p.gap / k.nu_max;
@@ -456,25 +502,51 @@ impl Eos {
     }
 
     /// First `nu` where `d(nu Z)/dnu <= 0`, scanning the logit range, refined by bisection.
+    ///
+    /// The logit scan steps 49/4000 ≈ 0.012 in `y`. Luding's merging can dip the pressure
+    /// over a width of a few `m0` in `nu` around `nu_c` (~6 `m0` in `y`), which that step
+    /// misses for `m0` below ~1.3e-4; so `nu_c ± 40 m0` is also scanned in `nu` at `m0/10`.
     fn first_pressure_turn(&self) -> Option<f64> {
         let dp = |y: f64| self.eval(&self.point_y(y)).dpressure;
         let (mut y0, steps) = (-12.0, 4000);
         let dy = (Y_TABLE + 12.0) / steps as f64;
+        let mut coarse = None;
         for _ in 0..steps {
             let y1 = y0 + dy;
             if dp(y1) <= 0.0 {
-                let (mut lo, mut hi) = (y0, y1);
-                for _ in 0..200 {
-                    let mid = 0.5 * (lo + hi);
-                    if dp(mid) > 0.0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                return Some(self.point_y(lo).nu);
+                coarse = Some(self.point_y(bisect_turn(&dp, y0, y1)).nu);
+                break;
             }
             y0 = y1;
+        }
+        let dense = if self.model == Model::Luding {
+            self.merging_turn()
+        } else {
+            None
+        };
+        match (coarse, dense) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// First `nu` in `nu_c ± 40 m0` (within the range) where `d(nu Z)/dnu <= 0`, sampled in
+    /// `nu` at `m0/10` (801 samples) and refined by bisection.
+    fn merging_turn(&self) -> Option<f64> {
+        let k = &self.k;
+        let dp = |nu: f64| self.eval(&self.point_gap(nu, self.top - nu)).dpressure;
+        let step = 0.1 * k.m0;
+        let mut prev: Option<f64> = None;
+        for i in -400..=400 {
+            let nu = k.nu_c + f64::from(i) * step;
+            if !(nu > 0.0 && nu < self.top) {
+                continue;
+            }
+            if dp(nu) <= 0.0 {
+                let lo = prev.unwrap_or((nu - step).max(0.5 * nu));
+                return Some(bisect_turn(&dp, lo, nu));
+            }
+            prev = Some(nu);
         }
         None
     }
@@ -521,6 +593,25 @@ impl Eos {
     }
 }
 
+/// Bisect `[lo, hi]` (`f(lo) > 0 >= f(hi)`) to the last point where `f > 0`.
+fn bisect_turn(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Smallest merging width `m0`: the pressure-dip scan steps `m0/10` in `nu`, which must be
+/// far above the spacing of doubles near `nu_c` (~1.1e-16): at 1e-10 a step is ~1e5 ulp.
+/// (With the other constants at their defaults the pressure is non-monotone for every
+/// `m0` below ~8.5e-3, so narrower merging is rejected as [`EosError::NonMonotone`] anyway.)
+pub const M0_MIN: f64 = 1e-10;
+
 fn validate(k: &Constants) -> Result<(), EosError> {
     let check = |name: &'static str, value: f64, ok: bool, reason: &'static str| {
         if value.is_finite() && ok {
@@ -548,7 +639,12 @@ fn validate(k: &Constants) -> Result<(), EosError> {
         k.nu_max > 0.0 && k.nu_max < 1.0,
         "must be in (0, 1)",
     )?;
-    check("m0", k.m0, k.m0 > 0.0, "must be finite and > 0")?;
+    check(
+        "m0",
+        k.m0,
+        k.m0 >= M0_MIN,
+        "must be finite and >= 1e-10 (a narrower merging cannot be resolved in doubles)",
+    )?;
     check(
         "nu_c",
         k.nu_c,
@@ -579,6 +675,58 @@ mod tests {
                     "{model} nu={nu}: {num} vs {exact}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_sharp_merging_dip_is_found_and_m0_is_bounded_below() {
+        // The pressure dip near nu_c is a few m0 wide: the logit scan alone (step 0.012 in y)
+        // stepped over it for m0 below ~1.3e-4 and accepted a falling pressure.
+        for m0 in [8e-3, 1.5e-4, 1e-4, 3e-5, 1e-6, 1e-9, M0_MIN] {
+            let k = Constants {
+                m0,
+                ..Constants::default()
+            };
+            match Eos::new(Model::Luding, k) {
+                Err(EosError::NonMonotone { nu, .. }) => {
+                    assert!((nu - k.nu_c).abs() < 0.01, "m0 = {m0}: turn at {nu}");
+                    // The reported point is a real turn: the pressure falls just above it
+                    // (an unvalidated copy of the model evaluates there).
+                    let mut eos = Eos {
+                        model: Model::Luding,
+                        k,
+                        top: k.nu_max,
+                        ln_top: k.nu_max.ln(),
+                        inv_m0: 1.0 / m0,
+                        bounded: false,
+                        merged: None,
+                    };
+                    eos.merged = Some(eos.build_merged());
+                    let dp = |x: f64| eos.eval(&eos.point(x).unwrap()).dpressure;
+                    let above = nu + 1e-3 * m0;
+                    assert!(
+                        dp(above) <= 0.0,
+                        "m0 = {m0}: d(nu Z)/dnu {} at {above}",
+                        dp(above)
+                    );
+                }
+                other => panic!("m0 = {m0}: expected NonMonotone, got {other:?}"),
+            }
+        }
+        assert!(Eos::new(Model::Luding, Constants::default()).is_ok());
+        // Below the bound (and 1/m0 = inf): an error naming m0.
+        for m0 in [0.5 * M0_MIN, 1e-200, 1e-310, f64::MIN_POSITIVE] {
+            let k = Constants {
+                m0,
+                ..Constants::default()
+            };
+            assert!(
+                matches!(
+                    Eos::new(Model::Luding, k),
+                    Err(EosError::InvalidConstant { name: "m0", .. })
+                ),
+                "m0 = {m0}"
+            );
         }
     }
 

@@ -223,3 +223,165 @@ fn bad_input_names_the_flag_and_exits_nonzero() {
         assert!(out.stdout.is_empty(), "{args:?}: no partial output");
     }
 }
+
+#[test]
+fn profile_of_a_bed_colder_than_1e_153_has_no_nulls() {
+    // dZ/dnu overflows below T* ~ 1e-153; the bins must not (and hold (pi/4) mu).
+    for t in ["1e-153", "1e-300"] {
+        let r = frostbed_json(&[
+            "profile",
+            "--mu",
+            "40",
+            "--temperature",
+            t,
+            "--format",
+            "json",
+        ]);
+        let rows = r["rows"].as_array().unwrap();
+        let mut mass = 0.0;
+        for row in rows {
+            let (m, lo, hi) = (
+                row["nu_bin"].as_f64(),
+                row["z_lo"].as_f64().unwrap(),
+                row["z_hi"].as_f64().unwrap(),
+            );
+            let m = m.unwrap_or_else(|| panic!("T*={t}: null bin at {lo}"));
+            mass += m * (hi - lo);
+        }
+        // The default range leaves 1e-6 of the mass above its top.
+        assert!(
+            rel(mass, std::f64::consts::FRAC_PI_4 * 40.0) < 1.1e-6,
+            "T*={t}: {mass}"
+        );
+    }
+    let out = frostbed(&["profile", "--mu", "40", "--temperature", "1e-307"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty());
+    assert!(
+        err.contains("temperature = 1e-307") && err.contains("smallest reduced temperature"),
+        "{err}"
+    );
+}
+
+#[test]
+fn profile_of_a_bed_too_hot_for_its_heights_is_an_error() {
+    let out = frostbed(&[
+        "profile",
+        "--mu",
+        "40",
+        "--temperature",
+        "1.7e308",
+        "--format",
+        "json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty(), "{err}");
+    assert!(err.contains("temperature = 1.7e308: too high"), "{err}");
+    // Just below, every number is finite.
+    let r = frostbed_json(&[
+        "profile",
+        "--mu",
+        "40",
+        "--temperature",
+        "1e307",
+        "--format",
+        "json",
+    ]);
+    assert!(r["z_max"].as_f64().is_some_and(f64::is_finite), "{r}");
+    for row in r["rows"].as_array().unwrap() {
+        for k in ["z", "nu", "z_lo", "z_hi", "nu_bin"] {
+            assert!(row[k].as_f64().is_some_and(f64::is_finite), "{k}: {row}");
+        }
+    }
+}
+
+#[test]
+fn theory_with_a_threshold_too_small_for_a_finite_tc_is_an_error() {
+    let out = frostbed(&["theory", "--mu", "40", "--nu-threshold", "1e-320"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && out.stdout.is_empty(), "{err}");
+    assert!(
+        err.contains("--nu-threshold: nu_threshold = 0.0000")
+            && err.contains("T_c* = mu/h0 is beyond"),
+        "{err}"
+    );
+    // A small threshold that still has a finite T_c keeps slope = -h0 exactly.
+    let r = frostbed_json(&[
+        "theory",
+        "--mu",
+        "40",
+        "--nu-threshold",
+        "1e-300",
+        "--format",
+        "json",
+    ]);
+    let (h0, slope) = (
+        r["h0"].as_f64().unwrap(),
+        r["slope_reduced"].as_f64().unwrap(),
+    );
+    assert!(r["tc_reduced"].as_f64().is_some_and(f64::is_finite), "{r}");
+    assert_eq!(slope.to_bits(), (-h0).to_bits(), "{r}");
+}
+
+#[test]
+fn profile_of_p4_only_with_b_zero_is_henderson_at_any_temperature() {
+    let args = |eos: &'static [&'static str]| {
+        let mut a = vec![
+            "profile",
+            "--mu",
+            "40",
+            "--temperature",
+            "1e-60",
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(eos);
+        frostbed_json(&a)
+    };
+    let (e, h) = (
+        args(&["--eos", "enskog", "--eos-b", "0"]),
+        args(&["--eos", "henderson"]),
+    );
+    let (ge, gh) = (e["gap0"].as_f64().unwrap(), h["gap0"].as_f64().unwrap());
+    assert!(rel(ge, gh) < 1e-14, "{ge} vs {gh}");
+    assert_eq!(
+        e["rows"].as_array().unwrap().len(),
+        h["rows"].as_array().unwrap().len()
+    );
+}
+
+#[test]
+fn a_sharp_merging_with_a_falling_pressure_is_refused() {
+    // m0 = 1e-4 dips the pressure over ~m0 near nu_c (7.827 -> 7.047 -> 6.255 at these nu).
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["eos", "--eos-m0", "1e-4", "--nu", "0.6985,0.699,0.6995"],
+            "non-increasing pressure",
+        ),
+        (
+            &[
+                "profile",
+                "--mu",
+                "40",
+                "--temperature",
+                "4.488",
+                "--eos-m0",
+                "1e-4",
+                "--bin-width",
+                "2",
+            ],
+            "non-increasing pressure",
+        ),
+        (&["eos", "--eos-m0", "1e-310", "--nu", "0.5"], "--eos-m0"),
+        (&["theory", "--mu", "40", "--eos-m0", "1e-11"], "--eos-m0"),
+    ];
+    for (args, want) in cases {
+        let out = frostbed(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && out.stdout.is_empty(),
+            "{args:?}: {err}"
+        );
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}

@@ -70,7 +70,7 @@ fn check_profile(label: &str, eos: &Eos, mu: f64, t: f64) {
         FRAC_PI_4 * mu / t
     );
     // Bins and points over the default range: finite, in range, monotone.
-    let top = prof.default_top();
+    let top = prof.default_top().unwrap();
     assert!(top.is_finite() && top > 0.5, "{label}: top {top}");
     let n = 200;
     let edges: Vec<f64> = (0..=n)
@@ -295,4 +295,155 @@ fn invalid_inputs_are_errors_not_nans() {
         assert!(Eos::new(Model::Luding, k).is_err(), "{k:?}");
     }
     assert!(eos.z(0.95).is_err() && eos.z(-0.1).is_err() && eos.z(f64::NAN).is_err());
+}
+
+#[test]
+fn frozen_beds_stay_finite_down_to_the_smallest_representable_temperature() {
+    // dZ/dnu ~ 1/gap^2 overflows below T* ~ 1e-153 (Luding) and ~1e-204 (Henderson); the
+    // profile must not: every bin finite, force balance, and the bins hold (pi/4) mu.
+    let (l, h) = (Eos::default(), Eos::with_model(Model::Henderson));
+    for t in [1e-153, 1e-200, 1e-300, 4e-306] {
+        for eos in [&l, &h] {
+            let label = format!("{} T*={t:e}", eos.model());
+            let prof = Profile::new(eos, 40.0, t, 0.5).unwrap();
+            // nu0 rounds to nu_top here; the gap carries it.
+            assert!(
+                prof.gap0() > 0.0 && prof.gap0() < 1e-50,
+                "{label}: gap0 {}",
+                prof.gap0()
+            );
+            let e = eos.eval(prof.bottom());
+            assert!(
+                rel(e.pressure, FRAC_PI_4 * 40.0 / t) < 1e-13 && e.f_y.is_finite() && e.f_y > 0.0,
+                "{label}: force balance {} F_y {}",
+                e.pressure,
+                e.f_y
+            );
+            // Bins from the floor, as the CLI makes them: finite, monotone, and they hold
+            // the whole mass.
+            let top = prof.default_top().unwrap();
+            assert!(
+                top.is_finite() && top > 30.0 && top < 40.0,
+                "{label}: top {top}"
+            );
+            let n = 176;
+            let edges: Vec<f64> = (0..=n).map(|i| top * i as f64 / n as f64).collect();
+            let mut means = Vec::new();
+            prof.bin_means(&edges, &mut means);
+            let mut pts = vec![0.0; edges.len()];
+            prof.nu_at_sorted(&edges, &mut pts);
+            for v in &pts {
+                assert!(
+                    v.is_finite() && (0.0..=eos.nu_top()).contains(v),
+                    "{label}: nu {v}"
+                );
+            }
+            // A bin mean is a pressure difference over the bin: its rounding is ~ulp((pi/4) mu)
+            // over the bin width, ~1e-14 of nu here.
+            for v in &means {
+                assert!(
+                    v.is_finite() && *v >= 0.0 && *v <= eos.nu_top() * (1.0 + 1e-13),
+                    "{label}: bin mean {v}"
+                );
+            }
+            for (w, tol) in means[3..]
+                .windows(2)
+                .map(|w| (w, 1e-13))
+                .chain(pts[3..].windows(2).map(|w| (w, 1e-14)))
+            {
+                assert!(w[1] <= w[0] * (1.0 + tol), "{label}: {} -> {}", w[0], w[1]);
+            }
+            let mass: f64 = means.iter().map(|m| m * top / n as f64).sum();
+            let total = FRAC_PI_4 * 40.0;
+            assert!(
+                rel(mass + prof.mass_above(top), total) < 1e-12,
+                "{label}: binned mass {mass} vs {total}"
+            );
+        }
+    }
+    // Too hot for a small bed: the floor pressure underflows, an error naming temperature.
+    let e = Profile::new(&l, 1e-300, 1e300, 0.5)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("temperature = 1e300: too high for mu = 1e-300"),
+        "{e}"
+    );
+    // Below the representable range: a clear error naming the temperature and the limit.
+    for t in [3e-306, 1e-307, 1e-320] {
+        let e = Profile::new(&l, 40.0, t, 0.5).unwrap_err().to_string();
+        assert!(
+            e.starts_with("temperature = ") && e.contains("smallest reduced temperature 3.14"),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn hot_beds_have_finite_heights_or_an_error_naming_the_temperature() {
+    for eos in [Eos::default(), Eos::with_model(Model::Ideal)] {
+        // At T* = 1e307 the default top, ~13.8 T*, is still a double: bins finite, mass exact.
+        let prof = Profile::new(&eos, 40.0, 1e307, 0.5).unwrap();
+        let top = prof.default_top().unwrap();
+        assert!(top.is_finite() && top > 1e308, "{}: top {top}", eos.model());
+        let n = 100;
+        let edges: Vec<f64> = (0..=n).map(|i| top / n as f64 * i as f64).collect();
+        let mut means = Vec::new();
+        prof.bin_means(&edges, &mut means);
+        let mass: f64 = means.iter().map(|m| m * (top / n as f64)).sum();
+        let total = FRAC_PI_4 * 40.0;
+        assert!(
+            rel(mass + prof.mass_above(top), total) < 1e-12,
+            "{}: mass {mass}",
+            eos.model()
+        );
+        // At T* = 1.7e308 it is not: an error, never an infinite height.
+        let prof = Profile::new(&eos, 40.0, 1.7e308, 0.5).unwrap();
+        let e = prof.default_top().unwrap_err().to_string();
+        assert!(e.starts_with("temperature = 1.7e308: too high"), "{e}");
+        assert!(prof.height_of_mass_fraction(1e-6).is_err());
+        // Heights that are doubles still are.
+        let half = prof.height_of_mass_fraction(0.5).unwrap();
+        assert!(rel(half - 0.5, 1.7e308 * 2f64.ln()) < 1e-6, "{half}");
+    }
+}
+
+#[test]
+fn p4_only_with_b_zero_is_henderson_and_carries_any_pressure() {
+    // b = 0 removes the quartic term, leaving Henderson's pole at nu = 1: no pressure maximum.
+    let k = Constants {
+        b: 0.0,
+        ..Constants::default()
+    };
+    let (e, h) = (
+        Eos::new(Model::Enskog, k).unwrap(),
+        Eos::with_model(Model::Henderson),
+    );
+    assert!(!e.pressure_is_bounded() && Eos::with_model(Model::Enskog).pressure_is_bounded());
+    assert!((e.nu_top() - 1.0).abs() < 1e-15);
+    for t in [1.0, 1e-6, 1e-60, 1e-200] {
+        let (pe, ph) = (
+            Profile::new(&e, 40.0, t, 0.5).unwrap_or_else(|err| panic!("T*={t:e}: {err}")),
+            Profile::new(&h, 40.0, t, 0.5).unwrap(),
+        );
+        assert!(
+            rel(pe.gap0(), ph.gap0()) < 1e-14,
+            "T*={t:e}: {} vs {}",
+            pe.gap0(),
+            ph.gap0()
+        );
+        for z in [0.5, 1.0, 10.0, 30.0] {
+            let (a, b) = (pe.nu_at(z), ph.nu_at(z));
+            assert!(
+                rel(a, b) < 1e-13 || (a - b).abs() < 1e-300,
+                "T*={t:e} z={z}: {a} vs {b}"
+            );
+        }
+    }
+    // With the default b the P4-only pressure is bounded: still an error, naming its maximum.
+    let err = Profile::new(&Eos::with_model(Model::Enskog), 40.0, 1e-60, 0.5).unwrap_err();
+    assert!(
+        matches!(err, frostbed::profile::ProfileError::PressureTooHigh { .. }),
+        "{err}"
+    );
 }
