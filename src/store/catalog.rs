@@ -338,7 +338,33 @@ pub const RUNS_UNITS: &[(&str, &str)] = &[
     ("t_last", "sqrt(D/g)"),
 ];
 
+/// Refuse an entry with a non-finite number: JSON (`params_json`) has no NaN or
+/// infinity, and such an entry could not be read back.
+fn check_finite(e: &RunEntry) -> Result<()> {
+    let mut nums: Vec<(String, Option<f64>)> = vec![
+        ("t_first".into(), e.t_first),
+        ("t_last".into(), e.t_last),
+        ("time_unit_s".into(), e.scales.time_s()),
+        ("energy_unit_j".into(), e.scales.energy_j()),
+    ];
+    for p in e.all_params() {
+        nums.push((p.name.clone(), Some(p.reduced)));
+        nums.push((format!("{} (SI)", p.name), p.si));
+    }
+    match nums
+        .into_iter()
+        .find(|(_, v)| v.is_some_and(|x| !x.is_finite()))
+    {
+        Some((name, Some(v))) => Err(StoreError::Meta(format!(
+            "run `{}`: field `{name}` is not finite ({v}); the catalog holds finite numbers only",
+            e.run
+        ))),
+        _ => Ok(()),
+    }
+}
+
 fn entry_batch(e: &RunEntry) -> Result<RecordBatch> {
+    check_finite(e)?;
     let s = |v: &str| -> ArrayRef { Arc::new(StringArray::from(vec![v.to_string()])) };
     let os =
         |v: Option<&str>| -> ArrayRef { Arc::new(StringArray::from(vec![v.map(str::to_string)])) };

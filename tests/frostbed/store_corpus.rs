@@ -228,6 +228,46 @@ fn corpus(dir: &Path) -> Vec<Bad> {
     );
     si.flags = vec!["--units", "si"];
     v.push(si);
+    // Non-finite or out-of-range metadata (it would reach the catalog as JSON null).
+    for (name, flags, expect) in [
+        ("ceil_nan.csv", vec!["--ceiling", "NaN"], "got NaN"),
+        ("ceil_inf.csv", vec!["--ceiling", "inf"], "got inf"),
+        ("ceil_low.csv", vec!["--ceiling", "0.5"], "got 0.5"),
+        (
+            "restitution.csv",
+            vec!["--restitution", "1.5"],
+            "between 0 and 1",
+        ),
+        (
+            "temp_nan.csv",
+            vec!["--temperature", "nan"],
+            "`temperature`",
+        ),
+    ] {
+        let mut b = bad(name, csv.clone(), &[name, "field", expect]);
+        b.flags = flags;
+        v.push(b);
+    }
+    let meta = dir.join("kick_nan.toml");
+    std::fs::write(&meta, "[params]\nkick = nan\n").unwrap();
+    let meta: &'static str = Box::leak(meta.to_string_lossy().into_owned().into_boxed_str());
+    let mut kick = bad(
+        "kick_nan.csv",
+        csv.clone(),
+        &["kick_nan.csv", "`params.kick`", "finite"],
+    );
+    kick.flags = vec!["--run-meta", meta];
+    v.push(kick);
+    v.push(bad(
+        "box_nan.dump",
+        lmp_with(&|l| l[7] = "0 nan".into()),
+        &["box_nan.dump", "line 8", "BOX BOUNDS", "`0 nan`", "finite"],
+    ));
+    v.push(bad(
+        "box_inf.dump",
+        lmp_with(&|l| l[7] = "0 inf".into()),
+        &["box_inf.dump", "line 8", "BOX BOUNDS", "`0 inf`", "finite"],
+    ));
     // Wrong column types in Parquet: x as strings, id as floats.
     {
         use arrow::array::{ArrayRef, Float64Array, StringArray};

@@ -111,6 +111,12 @@ pub fn probe_box(path: &Path) -> Result<Option<LammpsBox>> {
                 .filter_map(|s| s.parse().ok())
                 .collect();
             if v.len() >= 2 {
+                if !(v[0].is_finite() && v[1].is_finite() && v[1] > v[0]) {
+                    return Err(r.err(
+                        "BOX BOUNDS",
+                        format!("the x bounds `{}` are not finite with lo < hi", trunc(&b)),
+                    ));
+                }
                 return Ok(Some(LammpsBox {
                     width: v[1] - v[0],
                     periodic_x,
@@ -224,6 +230,12 @@ impl DumpIter {
                         return Err(self.r.err(
                             "BOX BOUNDS",
                             format!("expected `lo hi`, found `{}`", trunc(&line)),
+                        ));
+                    }
+                    if !(v[0].is_finite() && v[1].is_finite() && v[1] > v[0]) {
+                        return Err(self.r.err(
+                            "BOX BOUNDS",
+                            format!("the bounds `{}` are not finite with lo < hi", trunc(&line)),
                         ));
                     }
                     *bi = (v[0], v[1]);

@@ -31,7 +31,7 @@ use serde::Deserialize;
 use super::validate::{BoxSpec, Validated};
 use super::{Convert, Input, InputFormat};
 use crate::store::catalog::{Param, RunEntry, Scales};
-use crate::store::error::{Result, StoreError};
+use crate::store::error::{Location, Result, StoreError};
 
 /// Metadata describing imported runs; see the module docs for the fields and units.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -131,28 +131,94 @@ impl RunMeta {
         }
     }
 
-    fn check_positive(name: &str, v: Option<f64>) -> Result<()> {
-        match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(StoreError::Meta(format!(
-                "{name} must be positive and finite, got {x}"
-            ))),
-            _ => Ok(()),
+    /// Check every numeric field: finite, and in its range. Errors name `file` (the input
+    /// being appended) and the field, so that nothing non-finite reaches the catalog.
+    pub fn check(&self, file: &Path) -> Result<()> {
+        let bad = |field: &str, reason: String| {
+            Err(StoreError::invalid(file, Location::File, field, reason))
+        };
+        let positive = [
+            ("diameter_m", "--diameter", self.diameter_m),
+            ("mass_kg", "--mass", self.mass_kg),
+            ("gravity_m_s2", "--gravity", self.gravity_m_s2),
+            ("width", "--width", self.width),
+            ("width_m", "--width-m", self.width_m),
+            ("mu", "--mu", self.mu),
+            ("lammps_dt", "--lammps-dt", self.lammps_dt),
+        ];
+        for (name, flag, v) in positive {
+            if let Some(x) = v.filter(|x| !(x.is_finite() && *x > 0.0)) {
+                return bad(
+                    name,
+                    format!("{flag} / {name} must be positive and finite, got {x}"),
+                );
+            }
         }
+        let ranged = [
+            (
+                "ceiling",
+                "--ceiling",
+                self.ceiling,
+                1.0,
+                f64::MAX,
+                "at least 1 D",
+            ),
+            (
+                "restitution",
+                "--restitution",
+                self.restitution,
+                0.0,
+                1.0,
+                "between 0 and 1",
+            ),
+            (
+                "temperature",
+                "--temperature",
+                self.temperature,
+                0.0,
+                f64::MAX,
+                ">= 0",
+            ),
+            (
+                "temperature_j",
+                "temperature_j",
+                self.temperature_j,
+                0.0,
+                f64::MAX,
+                ">= 0",
+            ),
+            (
+                "tolerance",
+                "--tolerance",
+                self.tolerance,
+                0.0,
+                f64::MAX,
+                ">= 0",
+            ),
+        ];
+        for (name, flag, v, lo, hi, what) in ranged {
+            if let Some(x) = v.filter(|x| !(x.is_finite() && (lo..=hi).contains(x))) {
+                return bad(
+                    name,
+                    format!("{flag} / {name} must be finite and {what}, got {x}"),
+                );
+            }
+        }
+        for (k, v) in self.params.iter().flatten() {
+            let field = format!("params.{k}");
+            match v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) {
+                None => return bad(&field, format!("{field} must be a number (reduced units)")),
+                Some(x) if !x.is_finite() => {
+                    return bad(&field, format!("{field} must be finite, got {x}"))
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
     }
 
-    /// Input → reduced conversion.
+    /// Input → reduced conversion (the values are checked by [`RunMeta::check`]).
     pub fn convert(&self) -> Result<Convert> {
-        for (n, v) in [
-            ("diameter_m", self.diameter_m),
-            ("mass_kg", self.mass_kg),
-            ("gravity_m_s2", self.gravity_m_s2),
-            ("width", self.width),
-            ("width_m", self.width_m),
-            ("mu", self.mu),
-            ("lammps_dt", self.lammps_dt),
-        ] {
-            Self::check_positive(n, v)?;
-        }
         match self.units.as_deref().unwrap_or("reduced") {
             "reduced" => Ok(Convert::REDUCED),
             "si" => match (self.diameter_m, self.gravity_m_s2) {
@@ -189,11 +255,6 @@ impl RunMeta {
             }
         };
         let tolerance = self.tolerance.unwrap_or(1e-6);
-        if !(tolerance.is_finite() && tolerance >= 0.0) {
-            return Err(StoreError::Meta(format!(
-                "tolerance must be >= 0, got {tolerance}"
-            )));
-        }
         Ok(BoxSpec {
             width,
             mu: self.mu,

@@ -265,6 +265,7 @@ impl Input {
                 )
             })?,
         };
+        meta.check(path)?;
         let conv = meta.convert()?;
         let mut spec = meta.box_spec()?;
         if format == InputFormat::Lammps {

@@ -188,6 +188,14 @@ impl Validator {
             if self.width.is_none() {
                 self.width = self.spec.mu.map(|mu| n as f64 / mu);
             }
+            if let Some(l) = self.width.filter(|l| !(l.is_finite() && *l > 0.0)) {
+                return Err(StoreError::invalid(
+                    &self.path,
+                    Location::File,
+                    "width",
+                    format!("the bed width L = {l} D is not positive and finite"),
+                ));
+            }
         } else {
             if n != self.first_ids.len() {
                 return Err(self.err(
@@ -263,7 +271,8 @@ impl Validator {
                 ));
             }
             if let Some(h) = self.spec.ceiling {
-                if z > h - 0.5 + tol {
+                // A NaN ceiling fails the check instead of disabling it.
+                if h.is_nan() || z > h - 0.5 + tol {
                     return Err(self.err(
                         s,
                         Some(i),
