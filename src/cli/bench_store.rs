@@ -127,7 +127,7 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         Scales::default(),
     );
     entry.scene_json = Some(format!("{{\"bench\":true,\"particles\":{n}}}"));
-    store.begin_run(&entry)?;
+    let _lock = store.begin_run(&entry)?;
     let p = pool(n, width);
     let ids: Vec<i64> = (0..n as i64).collect();
     let opts = WriterOptions {

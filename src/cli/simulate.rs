@@ -10,6 +10,10 @@
 //!   bit for bit and continues; it delivers only later samples, so the final rows equal an
 //!   uninterrupted run's.
 //! - A progress line on stderr shows simulated time, events per second and the ETA.
+//! - The run's writer lock (`Store::lock_run`) is held from before the first write until
+//!   the run is complete, for a new run and for `--resume`: a second `simulate` of the
+//!   same run fails at once. A new run whose id has data but no catalog entry (orphaned,
+//!   e.g. the entry was deleted) has that data and its old checkpoint removed first.
 
 use super::store_args::StoreArgs;
 use anyhow::{bail, Context, Result};
@@ -19,7 +23,7 @@ use clap::Args;
 use frostbed::sim::{Checkpoint, Engine, Observer, Progress, Scene, SinkError, Snapshot, Summary};
 use frostbed::store::catalog::{RunEntry, Scales, SourceKind};
 use frostbed::store::writer::{SnapshotWriter, TableWriter, WriterOptions};
-use frostbed::store::Store;
+use frostbed::store::{RunLock, Store};
 use frostbed::version::ENGINE_CODE;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -161,8 +165,12 @@ fn drop_parts_except(store: &Store, run: &str, keep: &[String]) -> Result<()> {
 
 pub fn run(cmd: SimulateCmd) -> Result<()> {
     let store = cmd.store.open()?;
-    let (run, engine) = match &cmd.resume {
+    let (run, engine, _lock) = match &cmd.resume {
         Some(run) => {
+            // Held until the run is complete: no second process writes it meanwhile.
+            let lock = store
+                .lock_run(run)
+                .with_context(|| format!("--resume {run}"))?;
             let dir = checkpoint_dir(&store, run);
             let scene_path = dir.join("scene.toml");
             let text = std::fs::read_to_string(&scene_path).with_context(|| {
@@ -199,7 +207,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             if entry.status == frostbed::store::catalog::RunStatus::Complete {
                 bail!("--resume {run}: the run is already complete");
             }
-            (run.clone(), engine)
+            (run.clone(), engine, lock)
         }
         None => {
             let path = cmd.scene.as_ref().expect("clap requires a scene");
@@ -222,7 +230,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 .run
                 .clone()
                 .unwrap_or_else(|| Store::new_run_id(&prefix));
-            register(
+            let lock = register(
                 &store,
                 &run,
                 &scene,
@@ -231,7 +239,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 cmd.param_set.as_deref(),
                 &engine,
             )?;
-            (run, engine)
+            (run, engine, lock)
         }
     };
     let show = if cmd.quiet {
@@ -261,7 +269,7 @@ fn register(
     path: &Path,
     param_set: Option<&str>,
     engine: &Engine,
-) -> Result<()> {
+) -> Result<RunLock> {
     let p = engine.params();
     let sc = scene
         .scales()
@@ -294,13 +302,19 @@ fn register(
     e.seed = Some(p.seed);
     e.with_omega = p.record_omega && p.beta.is_some();
     e.engine_code = Some(ENGINE_CODE.to_string());
-    store
+    // Takes the run's lock (held until the run is complete) and removes orphaned data
+    // of the id (no catalog entry); an old checkpoint of the id goes with it.
+    let lock = store
         .begin_run(&e)
         .with_context(|| format!("--run {run}"))?;
     let dir = checkpoint_dir(store, run);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+    let stale = dir.join("checkpoint.json");
+    if stale.exists() {
+        std::fs::remove_file(&stale).with_context(|| format!("{}", stale.display()))?;
+    }
     frostbed::store::atomic::write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
-    Ok(())
+    Ok(lock)
 }
 
 /// The sink: store writers plus checkpoint files and a progress line.

@@ -95,7 +95,7 @@ pub fn write_run(store: &Store, run: &str, spec: &SyntheticSpec, eos: &Eos) -> R
         spec.n,
         spec.snapshots
     ));
-    store.begin_run(&entry)?;
+    let _lock = store.begin_run(&entry)?;
     let mut w = store.snapshot_writer(run, false, None, WriterOptions::default())?;
     let ids: Vec<i64> = (0..spec.n as i64).collect();
     let mut rng = Rng::new(spec.seed, 0x5157);

@@ -94,6 +94,11 @@ pub enum StoreError {
         "run `{run}` already exists with different content ({existing}); choose another run id"
     )]
     RunConflict { run: String, existing: String },
+    /// Another process holds the run's writer lock ([`crate::store::lock`]).
+    #[error(
+        "run `{run}` is being written by another process (it holds the run's lock, .locks/{run}.lock in the store); wait for it to finish, or stop it"
+    )]
+    RunLocked { run: String },
 }
 
 impl StoreError {

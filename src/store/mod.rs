@@ -10,6 +10,7 @@
 //!   summary/run=<run>/part-…     per-sample summary of simulated runs
 //!   <stage table>/<k>=<v>/<key>.parquet   e.g. profiles/run=<run>/<settings>.parquet
 //!   .staging/                    in-flight appends (ignored by every reader)
+//!   .locks/<run>.lock            per-run writer locks (ignored by every reader)
 //! ```
 //!
 //! Guarantees:
@@ -17,9 +18,14 @@
 //!   in the same directory, fsync, rename, fsync of the directory).
 //! - **All-or-none appends** ([`txn`]): an append stages everything and commits with one
 //!   atomic marker; a crash leaves the dataset as it was, or is rolled forward.
-//! - **No lock**: catalog entries are one file per run ([`catalog`]); imported runs are
-//!   named after their content hash, so concurrent appends of different data never
-//!   touch the same path, and of the same data, collide harmlessly.
+//! - **One writer per run** ([`lock`]): a process writes a run only while it holds the
+//!   run's lock ([`Store::lock_run`]); a second writer of the same run gets a clear
+//!   error (`append` waits briefly, since it holds a lock only while it commits).
+//!   Readers take no lock. Catalog entries are one file per run ([`catalog`]), so
+//!   writers of different runs never touch the same path.
+//! - **No orphans**: a new run whose id has data but no catalog entry (left by an
+//!   interrupted write, or a deleted catalog entry) has that data removed first, under
+//!   the run's lock ([`Store::begin_run`]).
 //! - **Cleanup**: [`Store::open`] removes temporary files and staging directories
 //!   whose owner process is gone (same host) or that are older than 24 h.
 //!
@@ -38,7 +44,7 @@
 //! // N = 2 disks in a bed of width L = 10 D, periodic; SI scales unknown here.
 //! let entry = RunEntry::new(&run, SourceKind::Simulated, "frostbed simulate scene.toml",
 //!                           "frostbed-simulate", 2, 10.0, "periodic", Scales::default());
-//! store.begin_run(&entry)?; // catalog entry, status `running`
+//! let _lock = store.begin_run(&entry)?; // catalog entry, status `running`; holds the run's lock
 //! let mut w = store.snapshot_writer(&run, false, None, WriterOptions::default())?;
 //! for k in 0..3 {
 //!     let t = 0.5 * k as f64; // sqrt(D/g)
@@ -60,6 +66,7 @@ pub mod catalog;
 pub mod error;
 pub mod hash;
 pub mod ingest;
+pub mod lock;
 pub mod read;
 pub mod schema;
 pub mod txn;
@@ -74,6 +81,7 @@ use polars::prelude::{DataFrame, LazyFrame};
 pub use catalog::{Param, RunEntry, RunStatus, Scales, SourceKind};
 pub use error::{Location, Result, StoreError};
 pub use hash::ContentHasher;
+pub use lock::RunLock;
 pub use writer::{SnapshotWriter, TableWriter, WriterOptions};
 
 /// Environment variable naming the store root.
@@ -187,9 +195,48 @@ impl Store {
         format!("{prefix}-{}", atomic::unique_token())
     }
 
-    /// Register a new run (status `running`) before streaming its data. Fails if the
-    /// run already exists.
-    pub fn begin_run(&self, entry: &RunEntry) -> Result<()> {
+    /// Take `run`'s writer lock ([`lock`]), failing at once if another process holds it.
+    pub fn lock_run(&self, run: &str) -> Result<RunLock> {
+        lock::lock_run(&self.root, run)
+    }
+
+    /// Take `run`'s writer lock, waiting up to `wait` for another writer to release it.
+    pub fn lock_run_wait(&self, run: &str, wait: std::time::Duration) -> Result<RunLock> {
+        lock::lock_run_wait(&self.root, run, wait)
+    }
+
+    /// Remove the data of a run that has no catalog entry: every `TABLE/run=<run>/`
+    /// partition. Such data is orphaned (left by an interrupted write, or by a deleted
+    /// catalog entry): nobody else writes it while `lock` is held, and interrupted
+    /// appends were rolled forward when the store was opened. Returns whether anything
+    /// was removed. Fails if the run has a catalog entry.
+    pub fn remove_orphan_data(&self, lock: &RunLock) -> Result<bool> {
+        let run = lock.run();
+        if catalog::entry_path(&self.table_dir(schema::RUNS), run).exists() {
+            return Err(StoreError::RunConflict {
+                run: run.to_string(),
+                existing: "a catalog entry exists".into(),
+            });
+        }
+        let mut removed = false;
+        for table in self.tables() {
+            let dir = self.run_dir(&table, run);
+            if table != schema::RUNS && dir.exists() {
+                std::fs::remove_dir_all(&dir).map_err(|e| StoreError::io(&dir, e))?;
+                atomic::fsync_dir(&self.table_dir(&table))?;
+                removed = true;
+            }
+        }
+        Ok(removed)
+    }
+
+    /// Register a new run (status `running`) before streaming its data, and return its
+    /// writer lock: hold it for as long as the run is written. Fails if the run already
+    /// has a catalog entry or another process holds its lock; data of the id without a
+    /// catalog entry is orphaned and removed first ([`Store::remove_orphan_data`]).
+    pub fn begin_run(&self, entry: &RunEntry) -> Result<RunLock> {
+        let lock = self.lock_run(&entry.run)?;
+        self.remove_orphan_data(&lock)?;
         let dir = self.table_dir(schema::RUNS);
         let path = catalog::entry_path(&dir, &entry.run);
         let mut e = entry.clone();
@@ -197,7 +244,7 @@ impl Store {
         let (atomic, w) = catalog::stage_entry(&path, &e)?;
         atomic
             .commit_with(w, false)
-            .map(|_| ())
+            .map(|_| lock)
             .map_err(|err| match err {
                 StoreError::Io { source, .. }
                     if source.kind() == std::io::ErrorKind::AlreadyExists =>
@@ -348,7 +395,7 @@ impl Store {
     /// catalog entry is written last, so a crash leaves no visible half-linked run, and
     /// linking again completes it.
     pub fn link_run(&self, src: &str, entry: &RunEntry) -> Result<()> {
-        catalog::check_run_id(&entry.run)?;
+        let _lock = self.lock_run(&entry.run)?;
         for table in [schema::SNAPSHOTS, schema::SUMMARY] {
             let from = self.run_dir(table, src);
             if !from.exists() {

@@ -12,6 +12,16 @@
 //! [`recover`] once its owner is gone. A crash during step 3 leaves a committed
 //! transaction, which [`recover`] rolls forward: every move is idempotent (a move whose
 //! source is gone is done; a move whose target exists is a duplicate and is dropped).
+//!
+//! A move that *fails* (e.g. a read-only table directory) makes the commit roll back:
+//! the moves already done are renamed back into the staging directory, `commit.json`
+//! is removed (the transaction is no longer committed) and the staging directory with
+//! it, so the dataset is as it was and the error is returned. If the rollback itself
+//! fails, the journal is kept and the next store command rolls the transaction forward
+//! with [`recover`]: either way the outcome is all-or-none and deterministic.
+//!
+//! Test hook: `FROSTBED_TEST_FAIL_MOVE=K` makes the K-th move (0-based) of every
+//! [`Txn::commit`] fail, to test the rollback.
 //! Every store command runs [`recover`] when it opens the store. The (empty) staging
 //! directory itself stays once created: removing it could race with another process
 //! creating its transaction inside it.
@@ -91,9 +101,42 @@ impl Txn {
         sync_tree(&self.dir)?;
         let plan = serde_json::to_vec(&self.moves).map_err(|e| StoreError::Meta(e.to_string()))?;
         write_atomic(&self.dir.join(COMMIT_FILE), &plan)?;
-        let out = apply(&self.root, &self.dir, &self.moves)?;
-        self.done = true;
-        Ok(out)
+        let fail_at = std::env::var("FROSTBED_TEST_FAIL_MOVE")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok());
+        let mut moved = Vec::new();
+        match apply_moves(&self.root, &self.dir, &self.moves, fail_at, &mut moved) {
+            Ok(out) => {
+                self.done = true;
+                // All moves are done; a staging directory left behind is rolled forward
+                // (a no-op) and removed by a later `recover`.
+                let _ = fs::remove_dir_all(&self.dir);
+                Ok(out)
+            }
+            Err(e) => {
+                if self.roll_back(&moved).is_err() {
+                    // Keep the journal: `recover` rolls the transaction forward.
+                    self.done = true;
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// Undo the moves with indices `moved` (most recent first), then un-commit by
+    /// removing `commit.json`; `Drop` then removes the staging directory.
+    fn roll_back(&self, moved: &[usize]) -> Result<()> {
+        for &i in moved.iter().rev() {
+            let m = &self.moves[i];
+            let (src, dst) = (self.dir.join(&m.staged), self.root.join(&m.target));
+            fs::rename(&dst, &src).map_err(|e| StoreError::io(&dst, e))?;
+            if let Some(parent) = dst.parent() {
+                fsync_dir(parent)?;
+            }
+        }
+        let commit = self.dir.join(COMMIT_FILE);
+        fs::remove_file(&commit).map_err(|e| StoreError::io(&commit, e))?;
+        fsync_dir(&self.dir)
     }
 }
 
@@ -123,11 +166,24 @@ fn sync_tree(dir: &Path) -> Result<()> {
     fsync_dir(dir)
 }
 
-fn apply(root: &Path, dir: &Path, moves: &[Move]) -> Result<Vec<MoveOutcome>> {
+/// Perform the moves in order; `moved` collects the indices of those renamed here.
+fn apply_moves(
+    root: &Path,
+    dir: &Path,
+    moves: &[Move],
+    fail_at: Option<usize>,
+    moved: &mut Vec<usize>,
+) -> Result<Vec<MoveOutcome>> {
     let mut out = Vec::with_capacity(moves.len());
-    for m in moves {
+    for (i, m) in moves.iter().enumerate() {
         let src = dir.join(&m.staged);
         let dst = root.join(&m.target);
+        if fail_at == Some(i) {
+            return Err(StoreError::io(
+                &dst,
+                std::io::Error::other("injected failure (FROSTBED_TEST_FAIL_MOVE)"),
+            ));
+        }
         if !src.exists() {
             out.push(MoveOutcome::Moved); // done before a crash, or by a recovering process
             continue;
@@ -139,7 +195,10 @@ fn apply(root: &Path, dir: &Path, moves: &[Move]) -> Result<Vec<MoveOutcome>> {
             MoveOutcome::AlreadyPresent
         } else {
             match fs::rename(&src, &dst) {
-                Ok(()) => MoveOutcome::Moved,
+                Ok(()) => {
+                    moved.push(i);
+                    MoveOutcome::Moved
+                }
                 // A concurrent identical append got there first (non-empty target dir).
                 Err(_) if dst.exists() => MoveOutcome::AlreadyPresent,
                 Err(e) => return Err(StoreError::io(&dst, e)),
@@ -150,6 +209,12 @@ fn apply(root: &Path, dir: &Path, moves: &[Move]) -> Result<Vec<MoveOutcome>> {
         }
         out.push(outcome);
     }
+    Ok(out)
+}
+
+/// Roll a committed transaction forward and remove its staging directory.
+fn apply(root: &Path, dir: &Path, moves: &[Move]) -> Result<Vec<MoveOutcome>> {
+    let out = apply_moves(root, dir, moves, None, &mut Vec::new())?;
     fs::remove_dir_all(dir).map_err(|e| StoreError::io(dir, e))?;
     Ok(out)
 }

@@ -13,6 +13,7 @@ mod stages_sim;
 mod store;
 mod store_corpus;
 mod store_crash;
+mod store_locks;
 mod store_support;
 mod theory_cli;
 mod theory_extremes;

@@ -16,6 +16,14 @@
 //! Each input file becomes one imported run, with id `imp-<first 16 hex digits of the
 //! content hash>` unless `--run` names it. A file whose content hash is already in the
 //! catalog is skipped and reported as already present.
+//!
+//! Before committing, `append` takes the writer lock of every run it writes
+//! ([`crate::store::lock`]; waiting up to 30 s, or `FROSTBED_TEST_LOCK_WAIT_MS`, for
+//! another append to finish) and checks the catalog again under the locks: a run that
+//! another process committed meanwhile is already present (same content hash) or a
+//! conflict (different content), and data of a run id without a catalog entry is
+//! orphaned and removed ([`Store::remove_orphan_data`]). "Already present" thus always
+//! means that the catalog entry and the data are the file's.
 
 pub mod csv;
 pub mod lammps;
@@ -458,14 +466,55 @@ pub fn append(
             &Path::new(super::schema::RUNS).join(format!("{}.parquet", o.run)),
         )?;
     }
+    let _locks = lock_and_recheck(store, &todo)?;
     let moved = txn.commit()?;
     for (k, (_, _, mut o)) in todo.into_iter().enumerate() {
-        if moved.get(2 * k) == Some(&MoveOutcome::AlreadyPresent) {
+        let present = |i: usize| moved.get(i) == Some(&MoveOutcome::AlreadyPresent);
+        if present(2 * k) && present(2 * k + 1) {
             o.already_present = true;
         }
         outcomes.push(o);
     }
     Ok(outcomes)
+}
+
+/// Take the writer lock of every run to be written and check the catalog again under
+/// them; see the module docs.
+fn lock_and_recheck(
+    store: &Store,
+    todo: &[(Input, Validated, AppendOutcome)],
+) -> Result<Vec<super::RunLock>> {
+    let wait = std::env::var("FROSTBED_TEST_LOCK_WAIT_MS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .map_or(
+            std::time::Duration::from_secs(30),
+            std::time::Duration::from_millis,
+        );
+    let mut runs: Vec<&AppendOutcome> = todo.iter().map(|(_, _, o)| o).collect();
+    runs.sort_by(|a, b| a.run.cmp(&b.run));
+    let mut locks = Vec::new();
+    for o in runs {
+        let lock = store.lock_run_wait(&o.run, wait)?;
+        match store.run(&o.run) {
+            Ok(e) if e.content_hash.as_deref() == Some(o.content_hash.as_str()) => {}
+            Ok(e) => {
+                return Err(StoreError::RunConflict {
+                    run: o.run.clone(),
+                    existing: format!(
+                        "its content hash is {}",
+                        e.content_hash.as_deref().unwrap_or("unknown")
+                    ),
+                })
+            }
+            Err(StoreError::UnknownRun(_)) => {
+                store.remove_orphan_data(&lock)?;
+            }
+            Err(e) => return Err(e),
+        }
+        locks.push(lock);
+    }
+    Ok(locks)
 }
 
 /// Build the catalog entry of an imported run.
