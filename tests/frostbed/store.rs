@@ -553,3 +553,40 @@ fn catalog_columns_added_since_read_as_null() {
         "imported runs: {rows:?}"
     );
 }
+
+#[test]
+fn snappy_parquet_from_pyarrow_pandas_duckdb_defaults_is_imported() {
+    use parquet::basic::Compression;
+    use parquet::file::properties::WriterProperties;
+    let d = TempDir::new("snappy");
+    let store = d.join("store");
+    // Our schema, snappy-compressed (the default of pyarrow, pandas and DuckDB).
+    let plain = d.join("plain.parquet");
+    let data = make_data(3, 20, 21, 0.0);
+    write_parquet(&plain, &data);
+    let f = std::fs::File::open(&plain).unwrap();
+    let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap();
+    let batches: Vec<_> = r.map(|b| b.unwrap()).collect();
+    let snappy = d.join("snappy.parquet");
+    let props = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .build();
+    let mut w = parquet::arrow::ArrowWriter::try_new(
+        std::fs::File::create(&snappy).unwrap(),
+        batches[0].schema(),
+        Some(props),
+    )
+    .unwrap();
+    for b in &batches {
+        w.write(b).unwrap();
+    }
+    w.close().unwrap();
+    let out = append_ok(&store, &snappy, &["--run", "snappy"]);
+    assert!(out.contains("appended") && out.contains("60 rows"), "{out}");
+    // Same content as the uncompressed file.
+    let again = append_ok(&store, &plain, &[]);
+    assert!(again.contains("already present"), "{again}");
+}

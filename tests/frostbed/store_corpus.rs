@@ -304,6 +304,19 @@ fn corpus(dir: &Path) -> Vec<Bad> {
         ));
         let fids: ArrayRef = Arc::new(Float64Array::from(vec![0.0, 1.0]));
         let x2: ArrayRef = Arc::new(Float64Array::from(vec![1.0, 3.0]));
+        let uids: ArrayRef = Arc::new(arrow::array::UInt64Array::from(vec![0, u64::MAX]));
+        let x3: ArrayRef = Arc::new(Float64Array::from(vec![1.0, 3.0]));
+        v.push(bad(
+            "idu64.parquet",
+            mk("idu64.tmp", x3, uids),
+            &[
+                "idu64.parquet",
+                "row 2",
+                "`id`",
+                "18446744073709551615",
+                "out of range",
+            ],
+        ));
         v.push(bad(
             "idfloat.parquet",
             mk("idfloat.tmp", x2, fids),

@@ -3,7 +3,10 @@
 //! Columns `t, x, z, vx, vz` (and optionally `omega`) must be floating point (f64 or
 //! f32), `id` an integer type; nulls are rejected; other columns (e.g. a `run` column
 //! of an export) are ignored. Rows are read in file order; consecutive rows with the
-//! same `t` form one snapshot. Values are in the units given by `--units`.
+//! same `t` form one snapshot. Values are in the units given by `--units`. Integer ids
+//! must fit in an `i64` (a larger `uint64` is out of range). Compression: uncompressed,
+//! snappy (pyarrow's, pandas' and DuckDB's default) and zstd; another codec is reported
+//! by name before anything is read.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -12,6 +15,7 @@ use arrow::array::{Array, ArrayRef, RecordBatch};
 use arrow::compute::cast;
 use arrow::datatypes::DataType;
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
+use parquet::basic::Compression;
 
 use super::{Convert, RowGrouper, Snapshot, SnapshotIter};
 use crate::store::error::{Location, Result, StoreError};
@@ -41,6 +45,24 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
     let schema = builder.schema().clone();
     let inv =
         |field: &str, reason: String| StoreError::invalid(path, Location::File, field, reason);
+    for rg in builder.metadata().row_groups() {
+        for c in rg.columns() {
+            let codec = c.compression();
+            if !matches!(
+                codec,
+                Compression::UNCOMPRESSED | Compression::SNAPPY | Compression::ZSTD(_)
+            ) {
+                return Err(inv(
+                    "file",
+                    format!(
+                        "column `{}` is compressed with {codec}, which this build cannot read; \
+                         supported: uncompressed, snappy, zstd (write the file with one of them)",
+                        c.column_path()
+                    ),
+                ));
+            }
+        }
+    }
     for name in FLOATS.iter().chain(["id"].iter()) {
         let Ok(f) = schema.field_with_name(name) else {
             let found: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
@@ -104,11 +126,14 @@ struct ParquetIter {
     done: bool,
 }
 
-fn col(b: &RecordBatch, name: &str, to: &DataType, path: &Path) -> Result<ArrayRef> {
+/// The column `name` of `b` cast to `to`, and the column as stored.
+fn col(b: &RecordBatch, name: &str, to: &DataType, path: &Path) -> Result<(ArrayRef, ArrayRef)> {
     let c = b
         .column_by_name(name)
         .ok_or_else(|| StoreError::invalid(path, Location::File, name, "column missing"))?;
-    cast(c, to).map_err(|e| StoreError::invalid(path, Location::File, name, e.to_string()))
+    let a =
+        cast(c, to).map_err(|e| StoreError::invalid(path, Location::File, name, e.to_string()))?;
+    Ok((a, c.clone()))
 }
 
 impl ParquetIter {
@@ -124,14 +149,28 @@ impl ParquetIter {
             } else {
                 DataType::Float64
             };
-            let a = col(&b, n, &to, &self.path)?;
+            let (a, stored) = col(&b, n, &to, &self.path)?;
             if a.null_count() > 0 {
                 let i = (0..a.len()).find(|&i| a.is_null(i)).unwrap_or(0);
+                // A cast yields null for a value it cannot represent (a uint64 id above
+                // i64::MAX): that is out of range, not missing.
+                let reason = if stored.is_null(i) {
+                    "null value".to_string()
+                } else {
+                    let v =
+                        arrow::util::display::array_value_to_string(&stored, i).unwrap_or_default();
+                    format!(
+                        "value {v} ({}) is out of range: it must fit in a signed 64-bit \
+                         integer (at most {})",
+                        stored.data_type(),
+                        i64::MAX
+                    )
+                };
                 return Err(StoreError::invalid(
                     &self.path,
                     Location::Row(self.row + i as u64 + 1),
                     *n,
-                    "null value",
+                    reason,
                 ));
             }
             arrays.push(a);
