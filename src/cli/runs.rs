@@ -1,5 +1,7 @@
 //! `frostbed runs` lists the catalog; `frostbed runs show RUN` shows one run.
 
+use std::path::PathBuf;
+
 use clap::{Args, Subcommand};
 
 use super::query::{emit, Format};
@@ -13,6 +15,9 @@ pub struct RunsArgs {
     /// Output format of the list.
     #[arg(long, value_enum, default_value_t = Format::Table, global = true)]
     pub format: Format,
+    /// Write the list to this file instead of standard output (needed by --format parquet).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
     #[command(flatten)]
     pub store: StoreArgs,
 }
@@ -36,7 +41,7 @@ pub fn run(args: RunsArgs) -> anyhow::Result<()> {
                 "SELECT run, status, source_kind, source_format, param_set, n_particles, mu, boundary, \
                  temperature, n_snapshots, n_rows, created_at FROM runs ORDER BY created_unix_ms, run",
             )?;
-            emit(df, args.format, None)
+            emit(df, args.format, args.out.as_deref())
         }
         Some(RunsCommand::Show { run }) => {
             let e = store.run(&run)?;

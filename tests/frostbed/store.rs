@@ -590,3 +590,37 @@ fn snappy_parquet_from_pyarrow_pandas_duckdb_defaults_is_imported() {
     let again = append_ok(&store, &plain, &[]);
     assert!(again.contains("already present"), "{again}");
 }
+
+#[test]
+fn runs_list_writes_parquet_to_out_and_an_unknown_width_names_the_file() {
+    let d = TempDir::new("runs-out");
+    let store = d.join("store");
+    let f = d.join("nowidth.csv");
+    std::fs::write(&f, csv_text(&make_data(2, 20, 31, 0.0), true)).unwrap();
+    let o = run(&store, &["append", f.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("nowidth.csv") && err.contains("`width`") && err.contains("unknown"),
+        "{err}"
+    );
+    append_ok(&store, &f, &[]);
+    let out = d.join("runs.parquet");
+    ok(
+        &store,
+        &[
+            "runs",
+            "--format",
+            "parquet",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(
+        std::fs::File::open(&out).unwrap(),
+    )
+    .unwrap()
+    .build()
+    .unwrap();
+    assert_eq!(r.map(|b| b.unwrap().num_rows()).sum::<usize>(), 1);
+}

@@ -228,6 +228,35 @@ fn corpus(dir: &Path) -> Vec<Bad> {
     );
     si.flags = vec!["--units", "si"];
     v.push(si);
+    // A huge NUMBER OF ATOMS fails on the short section, without allocating for it.
+    v.push(bad(
+        "natoms_huge.dump",
+        lmp_with(&|l| l[5] = "99999999999999".into()),
+        &[
+            "natoms_huge.dump",
+            "NUMBER OF ATOMS is 99999999999999",
+            "20 lines",
+        ],
+    ));
+    // -0 and 0 are the same time: a repeated snapshot (LAMMPS), or one snapshot with
+    // every id twice (CSV, where rows of equal t form one snapshot).
+    v.push(bad(
+        "negzero.dump",
+        lmp_with(&|l| l[1 + 11 + N] = "-0".into()),
+        &["negzero.dump", "snapshot 2", "`t`", "repeats the previous"],
+    ));
+    v.push(bad(
+        "negzero.csv",
+        csv.replace("\n0.25,", "\n-0,"),
+        &["negzero.csv", "snapshot 1", "duplicate particle id"],
+    ));
+    let mut mu = bad(
+        "mu.csv",
+        csv.clone(),
+        &["mu.csv", "`mu`", "--mu 40", "disagrees"],
+    );
+    mu.flags = vec!["--mu", "40"];
+    v.push(mu);
     // Non-finite or out-of-range metadata (it would reach the catalog as JSON null).
     for (name, flags, expect) in [
         ("ceil_nan.csv", vec!["--ceiling", "NaN"], "got NaN"),

@@ -305,8 +305,9 @@ impl DumpIter {
         let om = find(&["omegaz"]);
         self.index += 1;
         let c = self.conv;
-        let mut s = Snapshot::with_capacity(n, om.is_some());
-        s.t = c.time(t_in);
+        // The header's count is not trusted for memory: a short section fails below.
+        let mut s = Snapshot::with_capacity(n.min(1 << 16), om.is_some());
+        s.t = c.time(t_in) + 0.0; // -0 is stored as +0
         s.index = self.index;
         s.row_kind = RowKind::Line;
         s.first_loc = self.r.line + 1;

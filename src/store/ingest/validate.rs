@@ -2,7 +2,9 @@
 //!
 //! Checked for every snapshot, before anything is written:
 //! - every value is finite (no NaN, no ±inf);
-//! - times increase from one snapshot to the next (rows within a snapshot share `t`);
+//! - times increase from one snapshot to the next (rows within a snapshot share `t`;
+//!   times are compared by value, so `0` and `-0` are the same time, stored as `0`);
+//! - `--width` (or `--width-m`) and `--mu`, when both are given, agree with `N`;
 //! - particle ids are unique within a snapshot, and every snapshot has the same
 //!   particles (same count, same id set) as the first;
 //! - centres are inside the box: `0 <= x <= L` (periodic) or `1/2 <= x <= L - 1/2`
@@ -12,6 +14,7 @@
 //!
 //! All quantities here are already converted to reduced units.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::Snapshot;
@@ -118,7 +121,7 @@ impl Validator {
             if s.t < prev {
                 return Err(self.err(s, Some(0), "t", format!("time {} is before the previous snapshot's time {prev}: times must not decrease", s.t)));
             }
-            if s.t.to_bits() == prev.to_bits() {
+            if s.t == prev {
                 return Err(self.err(
                     s,
                     Some(0),
@@ -188,6 +191,21 @@ impl Validator {
             if self.width.is_none() {
                 self.width = self.spec.mu.map(|mu| n as f64 / mu);
             }
+            if let (Some(l), Some(mu)) = (self.spec.width, self.spec.mu) {
+                let derived = n as f64 / l;
+                if (derived - mu).abs() > 1e-9 * mu {
+                    return Err(StoreError::invalid(
+                        &self.path,
+                        Location::File,
+                        "mu",
+                        format!(
+                            "--mu {mu} disagrees with the width L = {l} D and the {n} particles of \
+                             the file (mu = N D / L = {derived}): give the width or mu, or values \
+                             that agree"
+                        ),
+                    ));
+                }
+            }
             if let Some(l) = self.width.filter(|l| !(l.is_finite() && *l > 0.0)) {
                 return Err(StoreError::invalid(
                     &self.path,
@@ -241,9 +259,11 @@ impl Validator {
     fn check_box(&self, s: &Snapshot) -> Result<()> {
         let tol = self.spec.tolerance;
         let Some(l) = self.width else {
-            return Err(StoreError::Meta(
-                "the bed width is unknown: give --width, --width-m or --mu (or a LAMMPS box)"
-                    .into(),
+            return Err(StoreError::invalid(
+                &self.path,
+                Location::File,
+                "width",
+                "the bed width is unknown: give --width, --width-m or --mu (or a LAMMPS box)",
             ));
         };
         let (xlo, xhi) = if self.spec.periodic {
@@ -287,32 +307,33 @@ impl Validator {
 
     fn check_overlap(&self, s: &Snapshot) -> Result<()> {
         let l = self.width.unwrap_or(1.0);
-        let nx = (l.floor() as usize).max(1);
-        let cell_w = l / nx as f64;
-        let zmax = s.z.iter().cloned().fold(0.0, f64::max);
-        let nz = (zmax.floor() as usize) + 2;
-        let mut cells: Vec<Vec<usize>> = vec![Vec::new(); nx * nz];
-        let cx = |x: f64| ((x / cell_w).floor().max(0.0) as usize).min(nx - 1);
-        let cz = |z: f64| (z.floor().max(0.0) as usize).min(nz - 1);
+        // Cells at least 1 D wide, in a hash map of the occupied ones: memory is O(N)
+        // whatever the extent of the data (a disk at z = 1e18, a width of 1e17 D).
+        let nxf = l.floor().clamp(1.0, (i64::MAX / 2) as f64);
+        let cell_w = l / nxf;
+        let nx = nxf as i64;
+        let cx = |x: f64| ((x / cell_w).floor() as i64).clamp(0, nx - 1);
+        let cz = |z: f64| z.floor() as i64; // saturating
+        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::with_capacity(s.x.len());
         for i in 0..s.x.len() {
-            cells[cz(s.z[i]) * nx + cx(s.x[i])].push(i);
+            cells.entry((cx(s.x[i]), cz(s.z[i]))).or_default().push(i);
         }
         let min2 = (1.0 - self.spec.tolerance).powi(2);
         for i in 0..s.x.len() {
-            let (ix, iz) = (cx(s.x[i]) as isize, cz(s.z[i]) as isize);
-            for dz in -1..=1isize {
-                let jz = iz + dz;
-                if jz < 0 || jz >= nz as isize {
-                    continue;
-                }
-                for dx in -1..=1isize {
+            let (ix, iz) = (cx(s.x[i]), cz(s.z[i]));
+            for dz in -1..=1i64 {
+                let jz = iz.saturating_add(dz);
+                for dx in -1..=1i64 {
                     let mut jx = ix + dx;
                     if self.spec.periodic {
-                        jx = jx.rem_euclid(nx as isize);
-                    } else if jx < 0 || jx >= nx as isize {
+                        jx = jx.rem_euclid(nx);
+                    } else if !(0..nx).contains(&jx) {
                         continue;
                     }
-                    for &j in &cells[jz as usize * nx + jx as usize] {
+                    let Some(cell) = cells.get(&(jx, jz)) else {
+                        continue;
+                    };
+                    for &j in cell {
                         if j <= i {
                             continue;
                         }
@@ -362,5 +383,50 @@ impl Validator {
             t_range: (self.first_t, self.last_t.unwrap_or(self.first_t)),
             content_hash: h.finish(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(width: f64) -> BoxSpec {
+        BoxSpec {
+            width: Some(width),
+            mu: None,
+            periodic: true,
+            ceiling: None,
+            tolerance: 1e-6,
+            check_overlap: true,
+        }
+    }
+
+    fn snap(x: &[f64], z: &[f64]) -> Snapshot {
+        let mut s = Snapshot::with_capacity(x.len(), false);
+        s.id = (0..x.len() as i64).collect();
+        s.x = x.to_vec();
+        s.z = z.to_vec();
+        s.vx = vec![0.0; x.len()];
+        s.vz = vec![0.0; x.len()];
+        s.index = 1;
+        s.first_loc = 1;
+        s
+    }
+
+    #[test]
+    fn the_overlap_grid_is_sparse_for_huge_extents() {
+        // A dense grid over these extents would need ~1e18 cells.
+        let p = Path::new("huge.csv");
+        let mut v = Validator::new(p, spec(20.0));
+        v.push(&snap(&[1.0], &[1e18])).unwrap();
+        let mut v = Validator::new(p, spec(1e17));
+        v.push(&snap(&[1.0, 5e16], &[0.5, 1e300])).unwrap();
+        // Overlaps are still found, across the periodic seam and far up.
+        let mut v = Validator::new(p, spec(1e17));
+        let e = v.push(&snap(&[0.2, 1e17 - 0.2], &[1e6, 1e6])).unwrap_err();
+        assert!(e.to_string().contains("overlap"), "{e}");
+        let mut v = Validator::new(p, spec(20.0));
+        let e = v.push(&snap(&[3.0, 3.5], &[1e9, 1e9 + 0.5])).unwrap_err();
+        assert!(e.to_string().contains("overlap"), "{e}");
     }
 }
