@@ -136,10 +136,10 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_its_lock() {
     );
     let sc = scene.to_str().unwrap();
     for args in [
-        vec!["simulate", sc, "--run", "r1", "--quiet"],
-        vec!["simulate", "--resume", "r1", "--quiet"],
+        &["simulate", sc, "--run", "r1", "--quiet"][..],
+        &["simulate", "--resume", "r1", "--quiet"][..],
     ] {
-        let o = run(&store, &args);
+        let o = run(&store, args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} ran beside the lock holder");
         assert!(
