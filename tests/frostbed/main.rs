@@ -14,6 +14,7 @@ mod stages_sim;
 mod store;
 mod store_corpus;
 mod store_crash;
+mod store_locks;
 mod store_support;
 mod study;
 mod theory_cli;

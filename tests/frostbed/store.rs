@@ -553,3 +553,74 @@ fn catalog_columns_added_since_read_as_null() {
         "imported runs: {rows:?}"
     );
 }
+
+#[test]
+fn snappy_parquet_from_pyarrow_pandas_duckdb_defaults_is_imported() {
+    use parquet::basic::Compression;
+    use parquet::file::properties::WriterProperties;
+    let d = TempDir::new("snappy");
+    let store = d.join("store");
+    // Our schema, snappy-compressed (the default of pyarrow, pandas and DuckDB).
+    let plain = d.join("plain.parquet");
+    let data = make_data(3, 20, 21, 0.0);
+    write_parquet(&plain, &data);
+    let f = std::fs::File::open(&plain).unwrap();
+    let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap();
+    let batches: Vec<_> = r.map(|b| b.unwrap()).collect();
+    let snappy = d.join("snappy.parquet");
+    let props = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .build();
+    let mut w = parquet::arrow::ArrowWriter::try_new(
+        std::fs::File::create(&snappy).unwrap(),
+        batches[0].schema(),
+        Some(props),
+    )
+    .unwrap();
+    for b in &batches {
+        w.write(b).unwrap();
+    }
+    w.close().unwrap();
+    let out = append_ok(&store, &snappy, &["--run", "snappy"]);
+    assert!(out.contains("appended") && out.contains("60 rows"), "{out}");
+    // Same content as the uncompressed file.
+    let again = append_ok(&store, &plain, &[]);
+    assert!(again.contains("already present"), "{again}");
+}
+
+#[test]
+fn runs_list_writes_parquet_to_out_and_an_unknown_width_names_the_file() {
+    let d = TempDir::new("runs-out");
+    let store = d.join("store");
+    let f = d.join("nowidth.csv");
+    std::fs::write(&f, csv_text(&make_data(2, 20, 31, 0.0), true)).unwrap();
+    let o = run(&store, &["append", f.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("nowidth.csv") && err.contains("`width`") && err.contains("unknown"),
+        "{err}"
+    );
+    append_ok(&store, &f, &[]);
+    let out = d.join("runs.parquet");
+    ok(
+        &store,
+        &[
+            "runs",
+            "--format",
+            "parquet",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(
+        std::fs::File::open(&out).unwrap(),
+    )
+    .unwrap()
+    .build()
+    .unwrap();
+    assert_eq!(r.map(|b| b.unwrap().num_rows()).sum::<usize>(), 1);
+}

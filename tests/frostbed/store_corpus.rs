@@ -228,6 +228,75 @@ fn corpus(dir: &Path) -> Vec<Bad> {
     );
     si.flags = vec!["--units", "si"];
     v.push(si);
+    // A huge NUMBER OF ATOMS fails on the short section, without allocating for it.
+    v.push(bad(
+        "natoms_huge.dump",
+        lmp_with(&|l| l[5] = "99999999999999".into()),
+        &[
+            "natoms_huge.dump",
+            "NUMBER OF ATOMS is 99999999999999",
+            "20 lines",
+        ],
+    ));
+    // -0 and 0 are the same time: a repeated snapshot (LAMMPS), or one snapshot with
+    // every id twice (CSV, where rows of equal t form one snapshot).
+    v.push(bad(
+        "negzero.dump",
+        lmp_with(&|l| l[1 + 11 + N] = "-0".into()),
+        &["negzero.dump", "snapshot 2", "`t`", "repeats the previous"],
+    ));
+    v.push(bad(
+        "negzero.csv",
+        csv.replace("\n0.25,", "\n-0,"),
+        &["negzero.csv", "snapshot 1", "duplicate particle id"],
+    ));
+    let mut mu = bad(
+        "mu.csv",
+        csv.clone(),
+        &["mu.csv", "`mu`", "--mu 40", "disagrees"],
+    );
+    mu.flags = vec!["--mu", "40"];
+    v.push(mu);
+    // Non-finite or out-of-range metadata (it would reach the catalog as JSON null).
+    for (name, flags, expect) in [
+        ("ceil_nan.csv", vec!["--ceiling", "NaN"], "got NaN"),
+        ("ceil_inf.csv", vec!["--ceiling", "inf"], "got inf"),
+        ("ceil_low.csv", vec!["--ceiling", "0.5"], "got 0.5"),
+        (
+            "restitution.csv",
+            vec!["--restitution", "1.5"],
+            "between 0 and 1",
+        ),
+        (
+            "temp_nan.csv",
+            vec!["--temperature", "nan"],
+            "`temperature`",
+        ),
+    ] {
+        let mut b = bad(name, csv.clone(), &[name, "field", expect]);
+        b.flags = flags;
+        v.push(b);
+    }
+    let meta = dir.join("kick_nan.toml");
+    std::fs::write(&meta, "[params]\nkick = nan\n").unwrap();
+    let meta: &'static str = Box::leak(meta.to_string_lossy().into_owned().into_boxed_str());
+    let mut kick = bad(
+        "kick_nan.csv",
+        csv.clone(),
+        &["kick_nan.csv", "`params.kick`", "finite"],
+    );
+    kick.flags = vec!["--run-meta", meta];
+    v.push(kick);
+    v.push(bad(
+        "box_nan.dump",
+        lmp_with(&|l| l[7] = "0 nan".into()),
+        &["box_nan.dump", "line 8", "BOX BOUNDS", "`0 nan`", "finite"],
+    ));
+    v.push(bad(
+        "box_inf.dump",
+        lmp_with(&|l| l[7] = "0 inf".into()),
+        &["box_inf.dump", "line 8", "BOX BOUNDS", "`0 inf`", "finite"],
+    ));
     // Wrong column types in Parquet: x as strings, id as floats.
     {
         use arrow::array::{ArrayRef, Float64Array, StringArray};
@@ -264,6 +333,19 @@ fn corpus(dir: &Path) -> Vec<Bad> {
         ));
         let fids: ArrayRef = Arc::new(Float64Array::from(vec![0.0, 1.0]));
         let x2: ArrayRef = Arc::new(Float64Array::from(vec![1.0, 3.0]));
+        let uids: ArrayRef = Arc::new(arrow::array::UInt64Array::from(vec![0, u64::MAX]));
+        let x3: ArrayRef = Arc::new(Float64Array::from(vec![1.0, 3.0]));
+        v.push(bad(
+            "idu64.parquet",
+            mk("idu64.tmp", x3, uids),
+            &[
+                "idu64.parquet",
+                "row 2",
+                "`id`",
+                "18446744073709551615",
+                "out of range",
+            ],
+        ));
         v.push(bad(
             "idfloat.parquet",
             mk("idfloat.tmp", x2, fids),

@@ -111,6 +111,12 @@ pub fn probe_box(path: &Path) -> Result<Option<LammpsBox>> {
                 .filter_map(|s| s.parse().ok())
                 .collect();
             if v.len() >= 2 {
+                if !(v[0].is_finite() && v[1].is_finite() && v[1] > v[0]) {
+                    return Err(r.err(
+                        "BOX BOUNDS",
+                        format!("the x bounds `{}` are not finite with lo < hi", trunc(&b)),
+                    ));
+                }
                 return Ok(Some(LammpsBox {
                     width: v[1] - v[0],
                     periodic_x,
@@ -226,6 +232,12 @@ impl DumpIter {
                             format!("expected `lo hi`, found `{}`", trunc(&line)),
                         ));
                     }
+                    if !(v[0].is_finite() && v[1].is_finite() && v[1] > v[0]) {
+                        return Err(self.r.err(
+                            "BOX BOUNDS",
+                            format!("the bounds `{}` are not finite with lo < hi", trunc(&line)),
+                        ));
+                    }
                     *bi = (v[0], v[1]);
                 }
                 lo = (b[0].0, b[1].0);
@@ -293,8 +305,9 @@ impl DumpIter {
         let om = find(&["omegaz"]);
         self.index += 1;
         let c = self.conv;
-        let mut s = Snapshot::with_capacity(n, om.is_some());
-        s.t = c.time(t_in);
+        // The header's count is not trusted for memory: a short section fails below.
+        let mut s = Snapshot::with_capacity(n.min(1 << 16), om.is_some());
+        s.t = c.time(t_in) + 0.0; // -0 is stored as +0
         s.index = self.index;
         s.row_kind = RowKind::Line;
         s.first_loc = self.r.line + 1;
