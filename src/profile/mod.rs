@@ -144,7 +144,7 @@ impl<'a> Profile<'a> {
         )?;
         check("z0", z0, z0 >= 0.0, "must be finite and >= 0")?;
         let p0 = FRAC_PI_4 * mu / t_reduced;
-        if !(p0 <= MAX_FLOOR_PRESSURE) {
+        if !p0.is_finite() || p0 > MAX_FLOOR_PRESSURE {
             return Err(ProfileError::Temperature {
                 t: t_reduced,
                 reason: format!(
@@ -155,7 +155,7 @@ impl<'a> Profile<'a> {
                 ),
             });
         }
-        if !(p0 > 0.0) {
+        if p0.is_nan() || p0 <= 0.0 {
             return Err(ProfileError::Temperature {
                 t: t_reduced,
                 reason: format!(

@@ -163,14 +163,14 @@ impl RowGrouper {
 
     /// Add a row (input units); returns the previous snapshot when `t` changes.
     fn push(&mut self, row: u64, t: f64, id: i64, v: [f64; 4], omega: f64) -> Option<Snapshot> {
-        // `+ 0.0` stores -0 as +0; times are compared by value (NaN, rejected by the
-        // validator, groups by bits).
+        // `+ 0.0` stores -0 as +0, so equal times have equal bits and are compared by
+        // them (NaN, rejected by the validator, groups by bits too).
         let t = self.conv.time(t) + 0.0;
         let mut done = None;
         if self
             .cur
             .as_ref()
-            .is_some_and(|c| c.t != t && c.t.to_bits() != t.to_bits())
+            .is_some_and(|c| c.t.to_bits() != t.to_bits())
         {
             done = self.cur.take();
         }

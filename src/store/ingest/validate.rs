@@ -121,7 +121,8 @@ impl Validator {
             if s.t < prev {
                 return Err(self.err(s, Some(0), "t", format!("time {} is before the previous snapshot's time {prev}: times must not decrease", s.t)));
             }
-            if s.t == prev {
+            if s.t <= prev {
+                // (equal: the case above took the earlier times)
                 return Err(self.err(
                     s,
                     Some(0),
