@@ -16,6 +16,10 @@ pub const MIN_CELL: f64 = 1.0 + 1e-6;
 /// Slots per cell.
 pub const SLOTS: usize = 4;
 
+/// Most cells of a grid (`2^27`, 2.5 GiB of cells): a bed that needs more is refused
+/// rather than aborting on a failed allocation.
+pub const MAX_CELLS: u64 = 1 << 27;
+
 /// Most candidates a 3 x 3 block of cells can hold.
 pub const BLOCK: usize = 9 * SLOTS;
 
@@ -43,14 +47,33 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// The shape `(ncols, nrows)` of the grid of width `width` (`D`) and at least `height`
+    /// (`D`) of rows, or an error if it has more than [`MAX_CELLS`] cells.
+    pub fn shape(width: f64, height: f64) -> Result<(u32, u32), String> {
+        // In floating point, so that a huge bed cannot saturate or wrap an integer; both
+        // counts are integers below 2^53 when they pass, hence exact.
+        let cols = (width / MIN_CELL).floor().max(1.0);
+        let rows = (height / MIN_CELL).ceil().max(1.0);
+        let max = MAX_CELLS as f64;
+        if cols <= max && rows <= max && cols * rows <= max {
+            Ok((cols as u32, rows as u32))
+        } else {
+            Err(format!(
+                "the bed is too large for the cell grid: {cols:e} columns of {rows:e} cells \
+                 (width {width:e} D, height {height:e} D) exceed its limit of {MAX_CELLS} cells \
+                 ({:.1} GB)",
+                (MAX_CELLS as usize * std::mem::size_of::<Cell>()) as f64 * 1e-9
+            ))
+        }
+    }
+
     /// A grid of width `width` (`D`) and at least `height` (`D`) of rows, for `n` disks;
-    /// an error if its cells cannot be numbered in 32 bits ([`Self::cell_id`]).
+    /// an error if it has more than [`MAX_CELLS`] cells or its cells cannot be numbered in
+    /// 32 bits ([`Self::cell_id`]).
     pub fn new(n: usize, width: f64, height: f64) -> Result<Self, String> {
-        let _ = n;
-        let ncols = ((width / MIN_CELL).floor() as u32).max(1);
+        let (ncols, nrows) = Self::shape(width, height)?;
         let w = width / ncols as f64;
         let h = MIN_CELL;
-        let nrows = ((height / h).ceil() as u32).max(1);
         let Some(row_bits) = row_bits(ncols, nrows) else {
             return Err(format!(
                 "the bed is too large for the cell grid: {ncols} columns of {nrows} cells \
@@ -246,8 +269,11 @@ impl Grid {
 /// Bits of a cell number that hold the row for a grid of `ncols x nrows` cells (rows
 /// `0..=nrows`, the sky included), or `None` if its cell numbers do not fit 32 bits.
 fn row_bits(ncols: u32, nrows: u32) -> Option<u32> {
-    let bits = (nrows + 1).next_power_of_two().trailing_zeros();
-    (u64::from(ncols) << bits <= 1 << 32).then_some(bits)
+    let bits = u64::from(nrows)
+        .checked_add(1)?
+        .next_power_of_two()
+        .trailing_zeros();
+    (bits < 32 && u64::from(ncols) << bits <= 1 << 32).then_some(bits)
 }
 
 #[cfg(test)]
@@ -287,5 +313,21 @@ mod tests {
         assert_eq!(row_bits(1 << 24, 128), Some(8));
         let e = Grid::new(1, ((1u64 << 25) + 1) as f64 * MIN_CELL, 126.5).unwrap_err();
         assert!(e.contains("too large for the cell grid"), "{e}");
+    }
+
+    #[test]
+    fn grids_of_more_than_max_cells_are_refused_not_allocated() {
+        // 1e8 D wide: 5e9 cells (52 GB). A height of 1e12 D used to saturate the row count
+        // at u32::MAX, and `nrows + 1` wrapped to 0 so the numbering check passed.
+        for (w, h) in [(1e8, 26.0), (10.0, 1e12), (10.0, 1e300), (1e300, 10.0)] {
+            let e = Grid::new(200, w, h).unwrap_err();
+            assert!(e.contains("134217728 cells"), "{e}");
+        }
+        // A 32-bit row field would leave no column bits (and overflow the row mask).
+        assert_eq!(row_bits(1, u32::MAX), None);
+        assert_eq!(row_bits(1, 1 << 31), None);
+        // The largest allowed grid has a shape (not allocated here).
+        assert!(Grid::shape(1024.5 * MIN_CELL, 131071.5 * MIN_CELL).is_ok());
+        assert!(Grid::shape(1025.5 * MIN_CELL, 131071.5 * MIN_CELL).is_err());
     }
 }

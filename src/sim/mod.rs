@@ -39,6 +39,7 @@ pub mod observer;
 mod prefetch;
 pub mod rng;
 pub mod scene;
+mod scene_check;
 mod sync;
 mod tree;
 

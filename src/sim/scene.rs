@@ -30,7 +30,7 @@ pub enum SceneError {
     },
 }
 
-fn invalid(field: &'static str, reason: impl Into<String>) -> SceneError {
+pub(super) fn invalid(field: &'static str, reason: impl Into<String>) -> SceneError {
     SceneError::Invalid {
         field,
         reason: reason.into(),
@@ -584,7 +584,7 @@ impl Scene {
                 Some(v) => v,
                 None => beta.is_some(),
             };
-        Ok(SimParams {
+        let params = SimParams {
             n,
             width,
             sides,
@@ -607,7 +607,9 @@ impl Scene {
             record_snapshots: self.record.snapshots,
             record_omega,
             record_equilibration: self.record.equilibration,
-        })
+        };
+        super::scene_check::check(self, &params)?;
+        Ok(params)
     }
 }
 
