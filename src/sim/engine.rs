@@ -309,7 +309,9 @@ impl Engine {
     /// Number of samples the whole run delivers.
     pub fn n_samples(&self) -> u64 {
         let span = self.params.t_end() - self.sample_start();
-        (span / self.params.sample_interval * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1
+        // `Scene::to_params` bounds the count by 1e9; saturate rather than wrap regardless.
+        ((span / self.params.sample_interval * (1.0 + 1e-12) + 1e-9).floor() as u64)
+            .saturating_add(1)
     }
 
     /// Time of sample `k` (`sqrt(D/g)`), `k < n_samples()`.

@@ -1,18 +1,102 @@
-//! Bounds that keep a valid scene runnable: how large its neighbour grid may grow.
-//! Called at the end of
+//! Bounds that keep a valid scene runnable: how many global events a run may hold, how
+//! fast a kick may be, and how large its neighbour grid may grow. Called at the end of
 //! [`Scene::to_params`], on the reduced parameters, with the scene for the keys the user
 //! wrote (errors name them).
 //!
 //! Without these bounds a scene of valid-looking numbers could abort on a failed
-//! allocation (a grid of terabytes).
+//! allocation (a grid of terabytes), wrap a count to zero (no samples, exit 0) or never
+//! advance its clock (events closer than the round-off of the time).
 
 use super::grid::{Grid, MAX_CELLS, MIN_CELL};
 use super::init;
 use super::scene::{invalid, Scene, SceneError, SimParams, UnitSystem};
 
+/// Most samples, checkpoints, thermostat rescalings, or kicks of one disk, in one run.
+pub const MAX_COUNT: f64 = 1e9;
+
+/// Most `kick_width x` run length (`D`, the run length at least 1): a kicked disk crosses
+/// a diameter in `1 / kick_width`, which must stay far above the round-off of the clock
+/// (`2^-52` of the time); `2^40` leaves a margin of 4096 round-off steps.
+pub const MAX_KICK_REACH: f64 = (1u64 << 40) as f64;
+
 /// Check the bounds of this module.
 pub(super) fn check(scene: &Scene, p: &SimParams) -> Result<(), SceneError> {
+    counts(scene, p)?;
+    kick_width(p)?;
     grid(scene, p)
+}
+
+fn count(field: &'static str, k: f64, what: &str) -> Result<(), SceneError> {
+    if k <= MAX_COUNT {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            format!("the run would hold {k:.3e} {what}, more than the limit of 1e9"),
+        ))
+    }
+}
+
+fn counts(scene: &Scene, p: &SimParams) -> Result<(), SceneError> {
+    let start = if p.record_equilibration {
+        0.0
+    } else {
+        p.equilibration
+    };
+    count(
+        "run.sample_interval",
+        (p.t_end() - start) / p.sample_interval,
+        "samples",
+    )?;
+    let r = &scene.run;
+    let default = match (scene.system.units, scene.scales()) {
+        (UnitSystem::Si, Ok(sc)) => format!(
+            "checkpoints (one per default run.checkpoint_interval of 100 sqrt(D/g) = {:e} s)",
+            100.0 * sc.time()
+        ),
+        _ => "checkpoints (one per default run.checkpoint_interval of 100)".to_string(),
+    };
+    let (field, what) = match r.checkpoint_interval {
+        Some(_) => ("run.checkpoint_interval", "checkpoints"),
+        None if r.equilibration > r.production => ("run.equilibration", default.as_str()),
+        None => ("run.production", default.as_str()),
+    };
+    count(field, p.t_end() / p.checkpoint_interval, what)?;
+    if let Some((_, dt)) = p.thermostat {
+        count(
+            "thermostat.interval",
+            p.equilibration / dt,
+            "thermostat rescalings",
+        )?;
+    }
+    if let Some((dt, _)) = p.driving {
+        count(
+            "driving.kick_interval",
+            p.t_end() / dt,
+            "kicks of each disk",
+        )?;
+    }
+    Ok(())
+}
+
+fn kick_width(p: &SimParams) -> Result<(), SceneError> {
+    let Some((_, w)) = p.driving else {
+        return Ok(());
+    };
+    let reach = w * p.t_end().max(1.0);
+    if reach <= MAX_KICK_REACH {
+        return Ok(());
+    }
+    Err(invalid(
+        "driving.kick_width",
+        format!(
+            "is {w:e} sqrt(g D): a kicked disk would cross a diameter in {:.1e} sqrt(D/g), \
+             too short for the clock to resolve over a run of {:e} sqrt(D/g) (kick_width \
+             times the run length must stay below 2^40 D, about 1.1e12 D)",
+            1.0 / w,
+            p.t_end()
+        ),
+    ))
 }
 
 fn rows(height: f64) -> f64 {
@@ -125,10 +209,11 @@ mod tests {
         ] {
             assert_names(&check_err(from, to, extra), key, "134217728 cells");
         }
-        // SI: a tiny mass or diameter makes a modest temperature huge in m g D.
+        // SI: a tiny mass makes a modest temperature huge in m g D; a tiny diameter makes
+        // 10 s some 3e150 sqrt(D/g), and the default checkpoints say so first.
         for (mass, diameter, key, reason) in [
             ("1e-300", "2e-4", "initial.temperature", "m g D = "),
-            ("8e-9", "1e-300", "initial.temperature", "m g D = "),
+            ("8e-9", "1e-300", "run.production", "100 sqrt(D/g) = "),
         ] {
             let si = format!(
                 "units = \"si\"\nn = 200\nmu = 10\ndiameter = {diameter}\nmass = {mass}\n\
@@ -138,5 +223,67 @@ mod tests {
             let e = check_err("n = 200\nmu = 10\n", &si, temperature);
             assert_names(&e, key, reason);
         }
+    }
+
+    #[test]
+    fn counts_of_global_events_are_bounded_and_name_their_key() {
+        let lim = "more than the limit of 1e9";
+        for (from, to, extra, key) in [
+            (
+                "sample_interval = 1",
+                "sample_interval = 1e-300",
+                "",
+                "run.sample_interval",
+            ),
+            (
+                "",
+                "",
+                "checkpoint_interval = 1e-300\n",
+                "run.checkpoint_interval",
+            ),
+            (
+                "production = 10",
+                "production = 1e300",
+                "",
+                "run.sample_interval",
+            ),
+            (
+                "",
+                "",
+                "equilibration = 10\n[thermostat]\ntemperature = 1\ninterval = 1e-300\n",
+                "thermostat.interval",
+            ),
+            (
+                "",
+                "",
+                "[driving]\nkick_interval = 1e-300\nkick_width = 0.1\n",
+                "driving.kick_interval",
+            ),
+        ] {
+            assert_names(&check_err(from, to, extra), key, lim);
+        }
+        let e = check_err(
+            "production = 10\nsample_interval = 1",
+            "production = 1e300\nsample_interval = 1e295",
+            "",
+        );
+        assert_names(&e, "run.production", "default run.checkpoint_interval");
+        // Below the limit it is accepted.
+        let ok = "seed = 1\n[system]\nn = 200\nmu = 10\n[run]\nproduction = 1000\n\
+                  sample_interval = 1e-5\ncheckpoint_interval = 1e-5\n";
+        Scene::from_toml(ok).unwrap().to_params().unwrap();
+    }
+
+    #[test]
+    fn kicks_too_fast_for_the_clock_are_refused() {
+        let kick = "[driving]\nkick_interval = 1\nkick_width = 1e200\n";
+        let e = check_err("", "", kick);
+        assert_names(&e, "driving.kick_width", "2^40 D");
+        let kick = "[driving]\nkick_interval = 1\nkick_width = 1e6\n";
+        let text = format!(
+            "seed = 1\n[system]\nn = 200\nmu = 10\n[run]\nproduction = 10\nsample_interval = 1\n\
+             {kick}"
+        );
+        Scene::from_toml(&text).unwrap().to_params().unwrap();
     }
 }

@@ -663,3 +663,37 @@ snapshots = false
         assert!(((total_energy(s) - e0) / e0).abs() < 1e-10, "t = {}", s.t);
     }
 }
+
+/// A scene the engine cannot run (here 1e301 samples, which used to wrap to 0 and give an
+/// empty run with exit 0) is refused by `simulate` with exit 2, naming the file and the
+/// key, before the store is created.
+#[test]
+fn simulate_refuses_an_unrunnable_scene_naming_file_and_key_and_changes_nothing() {
+    let dir = std::env::temp_dir().join(format!("frostbed-scene-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    let store = dir.join("store");
+    let simulate = |text: &str| {
+        std::fs::write(&path, text).unwrap();
+        let args = [
+            "simulate",
+            path.to_str().unwrap(),
+            "--store",
+            store.to_str().unwrap(),
+        ];
+        let out = crate::common::frostbed(&args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        err
+    };
+    let err = simulate(
+        "seed = 1\n[system]\nn = 200\nmu = 10\n[run]\nproduction = 10\nsample_interval = 1e-300\n",
+    );
+    assert!(
+        err.contains("bad.toml") && err.contains("`run.sample_interval`") && err.contains("1e9"),
+        "{err}"
+    );
+    assert!(!store.exists(), "the store was created");
+    let _ = std::fs::remove_dir_all(&dir);
+}
