@@ -475,10 +475,11 @@ impl Scene {
                     format!("periodic sides need L >= 3 D (three cells), got {width} D"),
                 ))
             }
-            Sides::Walls if width < 1.0 => {
+            // At L = D a disk touches both walls at once: zero-time wall events forever.
+            Sides::Walls if width <= 1.0 => {
                 return Err(invalid(
                     "system.width",
-                    format!("walls need L >= 1 D, got {width} D"),
+                    format!("walls need L > 1 D (room for a disk between them), got L = {width} D"),
                 ))
             }
             _ => {}

@@ -286,4 +286,34 @@ mod tests {
         );
         Scene::from_toml(&text).unwrap().to_params().unwrap();
     }
+
+    // Checks of `Scene::to_params` itself (kept here so that scene.rs stays short).
+
+    const MIN: &str =
+        "seed = 1\n[system]\nn = 100\nmu = 10\n[run]\nproduction = 10\nsample_interval = 1\n";
+
+    fn params_err(text: &str) -> String {
+        Scene::from_toml(text)
+            .unwrap()
+            .to_params()
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn walls_need_more_than_one_diameter_between_them() {
+        let walls = |w: &str| {
+            MIN.replace("mu = 10", &format!("width = {w}")) + "[boundary]\nsides = \"walls\"\n"
+        };
+        // L = D used to pass and then hang (zero-time wall events).
+        let e = params_err(&walls("1"));
+        assert!(e.contains("`system.width`") && e.contains("L > 1 D"), "{e}");
+        let e = params_err(&walls("0.5"));
+        assert!(e.contains("`system.width`"), "{e}");
+        let p = Scene::from_toml(&walls("1.01"))
+            .unwrap()
+            .to_params()
+            .unwrap();
+        assert!((p.width - 1.01).abs() < 1e-15);
+    }
 }

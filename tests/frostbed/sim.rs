@@ -664,6 +664,27 @@ snapshots = false
     }
 }
 
+/// A single-file column between walls 1.01 D apart (with `L = D` the scene is refused, it
+/// used to hang): both placements run to the end and conserve energy.
+#[test]
+fn a_single_file_column_between_walls_just_over_one_diameter_apart_runs() {
+    for placement in ["lattice", "random"] {
+        let sc = scene(&format!(
+            "seed = 3\n[system]\nn = 30\nwidth = 1.01\n[boundary]\nsides = \"walls\"\n\
+             [initial]\nplacement = \"{placement}\"\ntemperature = 1.0\n[run]\nproduction = 5\n\
+             sample_interval = 1\n"
+        ));
+        let (e, rec) = run_recorded(&sc);
+        assert!(e.finished() && rec.summaries.len() == 6, "{placement}");
+        // Elastic: round-off only (thousands of wall events per disk).
+        assert!(max_energy_drift(&rec.summaries) < 1e-9, "{placement}");
+    }
+    let walls_1 = "seed = 3\n[system]\nn = 30\nwidth = 1\n[boundary]\nsides = \"walls\"\n\
+                   [run]\nproduction = 5\nsample_interval = 1\n";
+    let e = Engine::new(&scene(walls_1)).unwrap_err().to_string();
+    assert!(e.contains("`system.width`") && e.contains("L > 1 D"), "{e}");
+}
+
 /// A scene the engine cannot run (here 1e301 samples, which used to wrap to 0 and give an
 /// empty run with exit 0) is refused by `simulate` with exit 2, naming the file and the
 /// key, before the store is created.
