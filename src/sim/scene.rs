@@ -409,7 +409,7 @@ impl Scene {
                     ("system.gravity", s.gravity),
                 ] {
                     if let Some(v) = v {
-                        if (v - 1.0).abs() > 1e-12 {
+                        if !v.is_finite() || (v - 1.0).abs() > 1e-12 {
                             return Err(invalid(
                                 field,
                                 format!(

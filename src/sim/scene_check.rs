@@ -316,4 +316,15 @@ mod tests {
             .unwrap();
         assert!((p.width - 1.01).abs() < 1e-15);
     }
+
+    #[test]
+    fn reduced_units_refuse_non_finite_scales() {
+        for key in ["diameter", "mass", "gravity"] {
+            for v in ["nan", "inf", "-inf"] {
+                let text = MIN.replace("n = 100", &format!("n = 100\n{key} = {v}"));
+                let e = params_err(&text);
+                assert!(e.contains(&format!("`system.{key}`")), "{e}");
+            }
+        }
+    }
 }
