@@ -467,18 +467,24 @@ impl Scene {
             }
             (None, None) => return Err(invalid("system.mu", "give `mu` or `width`")),
         };
+        // The key the user wrote that sets the width.
+        let width_key = if self.system.width.is_some() {
+            "system.width"
+        } else {
+            "system.mu"
+        };
         let sides = self.boundary.sides;
         match sides {
             Sides::Periodic if width < 3.0 => {
                 return Err(invalid(
-                    "system.width",
-                    format!("periodic sides need L >= 3 D (three cells), got {width} D"),
+                    width_key,
+                    format!("periodic sides need L >= 3 D (three cells), got L = {width} D"),
                 ))
             }
             // At L = D a disk touches both walls at once: zero-time wall events forever.
             Sides::Walls if width <= 1.0 => {
                 return Err(invalid(
-                    "system.width",
+                    width_key,
                     format!("walls need L > 1 D (room for a disk between them), got L = {width} D"),
                 ))
             }

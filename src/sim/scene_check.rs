@@ -327,4 +327,13 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn width_errors_name_the_key_the_user_wrote() {
+        // mu = 100 with n = 100 gives L = 1 D: the user wrote mu, not width.
+        let e = params_err(&MIN.replace("mu = 10", "mu = 100"));
+        assert!(e.contains("`system.mu`") && e.contains("L >= 3 D"), "{e}");
+        let e = params_err(&MIN.replace("mu = 10", "width = 2"));
+        assert!(e.contains("`system.width`"), "{e}");
+    }
 }
