@@ -117,9 +117,10 @@ pub struct Boundary {
     /// Normal restitution of the floor at `z = 0`, in `[0, 1]`.
     #[serde(default = "one")]
     pub floor_restitution: f64,
-    /// Normal restitution of the side walls, in `[0, 1]` (walls only).
-    #[serde(default = "one")]
-    pub wall_restitution: f64,
+    /// Normal restitution of the side walls, in `[0, 1]` (walls only: an error with
+    /// periodic sides); default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_restitution: Option<f64>,
     /// Optional ceiling.
     #[serde(default)]
     pub ceiling: Option<Ceiling>,
@@ -135,7 +136,7 @@ impl Default for Boundary {
         Boundary {
             sides: Sides::Periodic,
             floor_restitution: 1.0,
-            wall_restitution: 1.0,
+            wall_restitution: None,
             ceiling: None,
             tangential_restitution: None,
         }
@@ -492,7 +493,16 @@ impl Scene {
         }
         let b = &self.boundary;
         let floor_restitution = unit_interval("boundary.floor_restitution", b.floor_restitution)?;
-        let wall_restitution = unit_interval("boundary.wall_restitution", b.wall_restitution)?;
+        let wall_restitution = match (b.wall_restitution, sides) {
+            (None, _) => 1.0,
+            (Some(_), Sides::Periodic) => {
+                return Err(invalid(
+                    "boundary.wall_restitution",
+                    "only applies to sides = \"walls\" (these sides are periodic)",
+                ))
+            }
+            (Some(e), Sides::Walls) => unit_interval("boundary.wall_restitution", e)?,
+        };
         let ceiling = match &b.ceiling {
             None => None,
             Some(c) => {

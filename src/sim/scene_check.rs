@@ -336,4 +336,18 @@ mod tests {
         let e = params_err(&MIN.replace("mu = 10", "width = 2"));
         assert!(e.contains("`system.width`"), "{e}");
     }
+
+    #[test]
+    fn wall_restitution_needs_walls() {
+        // With periodic sides it used to be silently ignored.
+        let e = params_err(&format!("{MIN}[boundary]\nwall_restitution = 0.9\n"));
+        assert!(
+            e.contains("`boundary.wall_restitution`") && e.contains("walls"),
+            "{e}"
+        );
+        let text = format!("{MIN}[boundary]\nsides = \"walls\"\nwall_restitution = 0.9\n");
+        let text = text.replace("[run]", "[particles]\ntc = 1e-3\n[run]");
+        let p = Scene::from_toml(&text).unwrap().to_params().unwrap();
+        assert!((p.wall_restitution - 0.9).abs() < 1e-15);
+    }
 }
