@@ -17,9 +17,10 @@ use thiserror::Error;
 /// Errors from reading or validating a scene.
 #[derive(Debug, Error)]
 pub enum SceneError {
-    /// The TOML text did not parse into a scene.
+    /// The TOML text did not parse into a scene. The TOML error is part of the message
+    /// and deliberately not the error's `source`, so a printed error chain shows it once.
     #[error("scene does not parse: {0}")]
-    Parse(#[from] toml::de::Error),
+    Parse(toml::de::Error),
     /// A field has an invalid value.
     #[error("scene field `{field}`: {reason}")]
     Invalid {
@@ -396,7 +397,7 @@ fn unit_interval(field: &'static str, v: f64) -> Result<f64, SceneError> {
 impl Scene {
     /// Parse a scene from TOML text (no validation; see [`Scene::to_params`]).
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        Ok(toml::from_str(text)?)
+        toml::from_str(text).map_err(SceneError::Parse)
     }
 
     /// The unit scales of this scene (validated).

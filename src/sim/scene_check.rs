@@ -350,4 +350,13 @@ mod tests {
         let p = Scene::from_toml(&text).unwrap().to_params().unwrap();
         assert!((p.wall_restitution - 0.9).abs() < 1e-15);
     }
+
+    #[test]
+    fn a_parse_error_carries_the_toml_message_once() {
+        let e = Scene::from_toml("seed = 1\n[system\n").unwrap_err();
+        // The message includes the TOML error; it is not also the source, which a printed
+        // chain (`{:#}`) would repeat.
+        assert!(e.to_string().starts_with("scene does not parse: "), "{e}");
+        assert!(std::error::Error::source(&e).is_none());
+    }
 }

@@ -716,5 +716,8 @@ fn simulate_refuses_an_unrunnable_scene_naming_file_and_key_and_changes_nothing(
         "{err}"
     );
     assert!(!store.exists(), "the store was created");
+    // A parse error is printed once (it used to repeat as the error's source).
+    let err = simulate("seed = 1\n[system\n");
+    assert_eq!(err.matches("unclosed table").count(), 1, "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
