@@ -17,9 +17,10 @@ use thiserror::Error;
 /// Errors from reading or validating a scene.
 #[derive(Debug, Error)]
 pub enum SceneError {
-    /// The TOML text did not parse into a scene.
+    /// The TOML text did not parse into a scene. The TOML error is part of the message
+    /// and deliberately not the error's `source`, so a printed error chain shows it once.
     #[error("scene does not parse: {0}")]
-    Parse(#[from] toml::de::Error),
+    Parse(toml::de::Error),
     /// A field has an invalid value.
     #[error("scene field `{field}`: {reason}")]
     Invalid {
@@ -30,7 +31,7 @@ pub enum SceneError {
     },
 }
 
-fn invalid(field: &'static str, reason: impl Into<String>) -> SceneError {
+pub(super) fn invalid(field: &'static str, reason: impl Into<String>) -> SceneError {
     SceneError::Invalid {
         field,
         reason: reason.into(),
@@ -117,9 +118,10 @@ pub struct Boundary {
     /// Normal restitution of the floor at `z = 0`, in `[0, 1]`.
     #[serde(default = "one")]
     pub floor_restitution: f64,
-    /// Normal restitution of the side walls, in `[0, 1]` (walls only).
-    #[serde(default = "one")]
-    pub wall_restitution: f64,
+    /// Normal restitution of the side walls, in `[0, 1]` (walls only: an error with
+    /// periodic sides); default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_restitution: Option<f64>,
     /// Optional ceiling.
     #[serde(default)]
     pub ceiling: Option<Ceiling>,
@@ -135,7 +137,7 @@ impl Default for Boundary {
         Boundary {
             sides: Sides::Periodic,
             floor_restitution: 1.0,
-            wall_restitution: 1.0,
+            wall_restitution: None,
             ceiling: None,
             tangential_restitution: None,
         }
@@ -395,7 +397,7 @@ fn unit_interval(field: &'static str, v: f64) -> Result<f64, SceneError> {
 impl Scene {
     /// Parse a scene from TOML text (no validation; see [`Scene::to_params`]).
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        Ok(toml::from_str(text)?)
+        toml::from_str(text).map_err(SceneError::Parse)
     }
 
     /// The unit scales of this scene (validated).
@@ -409,7 +411,7 @@ impl Scene {
                     ("system.gravity", s.gravity),
                 ] {
                     if let Some(v) = v {
-                        if (v - 1.0).abs() > 1e-12 {
+                        if !v.is_finite() || (v - 1.0).abs() > 1e-12 {
                             return Err(invalid(
                                 field,
                                 format!(
@@ -467,25 +469,41 @@ impl Scene {
             }
             (None, None) => return Err(invalid("system.mu", "give `mu` or `width`")),
         };
+        // The key the user wrote that sets the width.
+        let width_key = if self.system.width.is_some() {
+            "system.width"
+        } else {
+            "system.mu"
+        };
         let sides = self.boundary.sides;
         match sides {
             Sides::Periodic if width < 3.0 => {
                 return Err(invalid(
-                    "system.width",
-                    format!("periodic sides need L >= 3 D (three cells), got {width} D"),
+                    width_key,
+                    format!("periodic sides need L >= 3 D (three cells), got L = {width} D"),
                 ))
             }
-            Sides::Walls if width < 1.0 => {
+            // At L = D a disk touches both walls at once: zero-time wall events forever.
+            Sides::Walls if width <= 1.0 => {
                 return Err(invalid(
-                    "system.width",
-                    format!("walls need L >= 1 D, got {width} D"),
+                    width_key,
+                    format!("walls need L > 1 D (room for a disk between them), got L = {width} D"),
                 ))
             }
             _ => {}
         }
         let b = &self.boundary;
         let floor_restitution = unit_interval("boundary.floor_restitution", b.floor_restitution)?;
-        let wall_restitution = unit_interval("boundary.wall_restitution", b.wall_restitution)?;
+        let wall_restitution = match (b.wall_restitution, sides) {
+            (None, _) => 1.0,
+            (Some(_), Sides::Periodic) => {
+                return Err(invalid(
+                    "boundary.wall_restitution",
+                    "only applies to sides = \"walls\" (these sides are periodic)",
+                ))
+            }
+            (Some(e), Sides::Walls) => unit_interval("boundary.wall_restitution", e)?,
+        };
         let ceiling = match &b.ceiling {
             None => None,
             Some(c) => {
@@ -584,7 +602,7 @@ impl Scene {
                 Some(v) => v,
                 None => beta.is_some(),
             };
-        Ok(SimParams {
+        let params = SimParams {
             n,
             width,
             sides,
@@ -607,7 +625,9 @@ impl Scene {
             record_snapshots: self.record.snapshots,
             record_omega,
             record_equilibration: self.record.equilibration,
-        })
+        };
+        super::scene_check::check(self, &params)?;
+        Ok(params)
     }
 }
 

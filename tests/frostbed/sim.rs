@@ -663,3 +663,61 @@ snapshots = false
         assert!(((total_energy(s) - e0) / e0).abs() < 1e-10, "t = {}", s.t);
     }
 }
+
+/// A single-file column between walls 1.01 D apart (with `L = D` the scene is refused, it
+/// used to hang): both placements run to the end and conserve energy.
+#[test]
+fn a_single_file_column_between_walls_just_over_one_diameter_apart_runs() {
+    for placement in ["lattice", "random"] {
+        let sc = scene(&format!(
+            "seed = 3\n[system]\nn = 30\nwidth = 1.01\n[boundary]\nsides = \"walls\"\n\
+             [initial]\nplacement = \"{placement}\"\ntemperature = 1.0\n[run]\nproduction = 5\n\
+             sample_interval = 1\n"
+        ));
+        let (e, rec) = run_recorded(&sc);
+        assert!(e.finished() && rec.summaries.len() == 6, "{placement}");
+        // Elastic: round-off only (thousands of wall events per disk).
+        assert!(max_energy_drift(&rec.summaries) < 1e-9, "{placement}");
+    }
+    let walls_1 = "seed = 3\n[system]\nn = 30\nwidth = 1\n[boundary]\nsides = \"walls\"\n\
+                   [run]\nproduction = 5\nsample_interval = 1\n";
+    let e = Engine::new(&scene(walls_1)).unwrap_err().to_string();
+    assert!(e.contains("`system.width`") && e.contains("L > 1 D"), "{e}");
+}
+
+/// A scene the engine cannot run (here 1e301 samples, which used to wrap to 0 and give an
+/// empty run with exit 0) is refused by `simulate` with exit 2, naming the file and the
+/// key, before the store is created.
+#[test]
+fn simulate_refuses_an_unrunnable_scene_naming_file_and_key_and_changes_nothing() {
+    let dir = std::env::temp_dir().join(format!("frostbed-scene-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    let store = dir.join("store");
+    let simulate = |text: &str| {
+        std::fs::write(&path, text).unwrap();
+        let args = [
+            "simulate",
+            path.to_str().unwrap(),
+            "--store",
+            store.to_str().unwrap(),
+        ];
+        let out = crate::common::frostbed(&args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        err
+    };
+    let err = simulate(
+        "seed = 1\n[system]\nn = 200\nmu = 10\n[run]\nproduction = 10\nsample_interval = 1e-300\n",
+    );
+    assert!(
+        err.contains("bad.toml") && err.contains("`run.sample_interval`") && err.contains("1e9"),
+        "{err}"
+    );
+    assert!(!store.exists(), "the store was created");
+    // A parse error is printed once (it used to repeat as the error's source).
+    let err = simulate("seed = 1\n[system\n");
+    assert_eq!(err.matches("unclosed table").count(), 1, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
