@@ -113,3 +113,8 @@ pub fn positive(flag: &str, v: f64) -> Result<f64> {
     }
     Ok(v)
 }
+
+/// A count flag's parser: 1 or more (a count of 0 would divide by zero or time nothing).
+pub fn at_least_one() -> clap::builder::RangedU64ValueParser<usize> {
+    clap::builder::RangedU64ValueParser::<usize>::new().range(1..)
+}

@@ -27,11 +27,6 @@ use frostbed::store::Store;
 
 use super::bench_store::peak_rss_mib;
 
-/// A count flag's parser: 1 or more (0 would divide by zero or time nothing).
-fn at_least_one() -> clap::builder::RangedU64ValueParser<usize> {
-    clap::builder::RangedU64ValueParser::<usize>::new().range(1..)
-}
-
 /// Benchmark the analysis stages.
 #[derive(Debug, Args)]
 pub struct BenchStagesArgs {
@@ -39,16 +34,16 @@ pub struct BenchStagesArgs {
     #[arg(long, default_value_t = 10_000_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub rows: u64,
     /// Particles per snapshot.
-    #[arg(long, default_value_t = 1000, value_parser = at_least_one())]
+    #[arg(long, default_value_t = 1000, value_parser = super::args::at_least_one())]
     pub particles: usize,
     /// The larger run is this many times longer.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub factor: u64,
     /// Repetitions of the timed bin (best is reported).
-    #[arg(long, default_value_t = 3, value_parser = at_least_one())]
+    #[arg(long, default_value_t = 3, value_parser = super::args::at_least_one())]
     pub repeat: usize,
     /// Fits to time.
-    #[arg(long, default_value_t = 50, value_parser = at_least_one())]
+    #[arg(long, default_value_t = 50, value_parser = super::args::at_least_one())]
     pub fits: usize,
     /// Write the 1× synthetic run into this store and stop (to bin it by hand).
     #[arg(long, value_name = "DIR")]

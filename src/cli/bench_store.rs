@@ -28,19 +28,20 @@ use frostbed::store::{schema, RunEntry, Scales, SourceKind, Store, WriterOptions
 #[derive(Debug, Args)]
 pub struct BenchStoreArgs {
     /// Snapshot rows to write at 1× (rounded up to whole snapshots).
-    #[arg(long, default_value_t = 5_000_000)]
+    #[arg(long, default_value_t = 5_000_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub rows: u64,
     /// Particles per snapshot.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = super::args::at_least_one())]
     pub particles: usize,
     /// The larger run is this many times longer (peak memory must not grow with it).
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub factor: u64,
     /// Measure one size only, in this process.
     #[arg(long)]
     pub rows_only: bool,
     /// Rows per row group.
-    #[arg(long, default_value_t = WriterOptions::default().row_group_rows)]
+    #[arg(long, default_value_t = WriterOptions::default().row_group_rows,
+          value_parser = super::args::at_least_one())]
     pub row_group_rows: usize,
     /// Write into this store (kept) instead of a temporary one.
     #[arg(long, value_name = "DIR")]

@@ -466,12 +466,22 @@ fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// `bench stages` counts of 0 are refused by the parser, naming the flag (they divided by
-/// zero, or timed nothing and printed 1e300 s).
+/// `bench stages` and `bench store` counts of 0 are refused by the parser, naming the flag
+/// (they divided by zero, or timed nothing and printed 1e300 s or NaN B/row).
 #[test]
 fn bench_stage_counts_must_be_at_least_one() {
-    for flag in ["--particles", "--repeat", "--fits", "--rows", "--factor"] {
-        let out = crate::common::frostbed(&["bench", "stages", flag, "0"]);
+    for (bench, flag) in [
+        ("stages", "--particles"),
+        ("stages", "--repeat"),
+        ("stages", "--fits"),
+        ("stages", "--rows"),
+        ("stages", "--factor"),
+        ("store", "--rows"),
+        ("store", "--particles"),
+        ("store", "--factor"),
+        ("store", "--row-group-rows"),
+    ] {
+        let out = crate::common::frostbed(&["bench", bench, flag, "0"]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
         assert!(
