@@ -16,7 +16,10 @@
 //!   along a periodic bed, long-wavelength fluctuations of 2D crystals (B. Illing et al.,
 //!   PNAS 114, 1856 (2017); S. Vivek et al., PNAS 114, 1850 (2017)).
 //!   `zeta_mob = N_frozen D / L`, averaged over windows, with the window-to-window
-//!   standard error. Horizontal displacements use the minimum image for periodic sides.
+//!   standard error. With periodic sides a horizontal displacement is accumulated from
+//!   snapshot to snapshot, each step by the minimum image: exact while no disk moves
+//!   `L/2` between two snapshots, so a bed drifting sideways by more than `L/2` within a
+//!   window (driven beds have no momentum sink in `x`) keeps its cages intact.
 //! - **Density** ([`density_layers`]): the particles in the region where `nu > nu_th`
 //!   (default `pi/4`, the threshold of `T_c`). The measured profile is first averaged
 //!   over a running window of `smooth` (default 2 D) to remove the aliasing of crystal
@@ -71,6 +74,10 @@ pub struct CageTracker {
     snaps_in_window: usize,
     ref_x: Vec<f64>,
     ref_z: Vec<f64>,
+    /// Each disk's `x` at its previous snapshot and its unwrapped `x` displacement since
+    /// the start of the window.
+    prev_x: Vec<f64>,
+    acc_x: Vec<f64>,
     escaped: Vec<bool>,
     seen: Vec<bool>,
     /// Neighbour lists (CSR) of the current window: `nb[nb_start[i]..nb_start[i+1]]`.
@@ -129,6 +136,8 @@ impl CageTracker {
             snaps_in_window: 0,
             ref_x: Vec::new(),
             ref_z: Vec::new(),
+            prev_x: Vec::new(),
+            acc_x: Vec::new(),
             escaped: Vec::new(),
             seen: Vec::new(),
             nb_start: Vec::new(),
@@ -177,6 +186,8 @@ impl CageTracker {
             let n = id.len();
             self.ref_x = vec![0.0; n];
             self.ref_z = vec![0.0; n];
+            self.prev_x = vec![0.0; n];
+            self.acc_x = vec![0.0; n];
             self.escaped = vec![false; n];
             self.seen = vec![false; n];
             self.dx = vec![0.0; n];
@@ -196,10 +207,16 @@ impl CageTracker {
                 if !self.seen[i] {
                     continue;
                 }
-                let mut dx = xi - self.ref_x[i];
-                if let Some(l) = self.period {
-                    dx -= l * (dx / l).round();
-                }
+                let dx = match self.period {
+                    Some(l) => {
+                        let mut step = xi - self.prev_x[i];
+                        step -= l * (step / l).round();
+                        self.prev_x[i] = xi;
+                        self.acc_x[i] += step;
+                        self.acc_x[i]
+                    }
+                    None => xi - self.ref_x[i],
+                };
                 self.dx[i] = dx;
                 self.dz[i] = zi - self.ref_z[i];
             }
@@ -240,6 +257,8 @@ impl CageTracker {
                 let i = *self.index.get(&k).ok_or(FrozenError::UnknownId(k))?;
                 self.ref_x[i] = xi;
                 self.ref_z[i] = zi;
+                self.prev_x[i] = xi;
+                self.acc_x[i] = 0.0;
                 self.seen[i] = true;
             }
             self.build_neighbours();
@@ -452,6 +471,31 @@ mod tests {
         assert!(m.zeta_err.unwrap() < 1e-12);
         assert!((m.front.unwrap() - 0.5).abs() < 1e-12);
         assert!(m.last_frozen.iter().filter(|f| f.1).count() == 5);
+    }
+
+    #[test]
+    fn a_crystal_drifting_past_half_the_period_in_a_window_stays_frozen() {
+        // 4 touching rows of 10 disks in L = 10 rattle by 0.05 D and drift as a whole by
+        // 0.25 D per unit time: 12.5 D (more than L/2) per window of 50. Snapshot to
+        // snapshot a disk moves 0.3 D at most, so the accumulated displacement is exact;
+        // the net displacement's minimum image would put a cage on both sides of the wrap.
+        let l = 10.0;
+        let mut c = CageTracker::new(50.0, 0.5, l, true).unwrap();
+        let ids: Vec<i64> = (0..40).collect();
+        for k in 0..=100 {
+            let t = k as f64;
+            let x: Vec<f64> = (0..40)
+                .map(|i| {
+                    let rattle = 0.05 * (t * 1.7 + i as f64).sin();
+                    ((i % 10) as f64 + 0.5 * (i / 10 % 2) as f64 + 0.25 * t + rattle).rem_euclid(l)
+                })
+                .collect();
+            let z: Vec<f64> = (0..40).map(|i| 0.5 + 0.87 * (i / 10) as f64).collect();
+            c.push(t, &ids, &x, &z).unwrap();
+        }
+        let m = c.finish();
+        assert_eq!(m.windows, 2);
+        assert!((m.zeta - 4.0).abs() < 1e-12, "{}", m.zeta);
     }
 
     #[test]

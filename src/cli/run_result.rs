@@ -56,7 +56,9 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
         true => format!("{v:.d$} ± {e:.2}"),
         false => format!("{v:.d$}"),
     };
+    // A line through two runs has no error (no degree of freedom left): not a result.
     let slope = |i: Option<usize>| match i {
+        Some(i) if n[i] < 3.0 => format!("– (n {}: too few runs)", n[i]),
         Some(i) => format!("{} ({:+.1}%, n {})", pm(b[i], be[i], 3), pct[i], n[i]),
         None => "–".into(),
     };
@@ -76,7 +78,7 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
             continue;
         };
         let tc_est = mob
-            .filter(|&i| est[i].is_finite())
+            .filter(|&i| est[i].is_finite() && n[i] >= 3.0)
             .map_or("–".into(), |i| pm(est[i], este[i], 4));
         t.push(vec![
             Value::from(label.clone()),

@@ -378,12 +378,17 @@ pub fn tfit_vs_tkin(fits: &[&FitRec]) -> FigResult<String> {
 /// `T_c` in J against `m g D` in J, one point per parameter set with known SI scales:
 /// the theory `T_c* m g D` and the estimates `-a/b` of the regressions (mobility and
 /// density against `T_fit`), with the theory proportionality (one line per `mu`) and a
-/// least-squares line through the origin for each estimate.
+/// least-squares line through the origin for each estimate and `mu` (theory makes the
+/// constant depend on `mu`). Lines are cut where they leave the plot; sets whose line
+/// rests on fewer than three runs (no error) show no estimate.
 pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
+    // A line through fewer than three runs has no error: its estimate is not shown.
     let pick = |m: &str| -> Vec<&RegRec> {
         regs.iter()
             .copied()
-            .filter(|r| r.measure == m && r.t_source == "fit" && r.energy_unit_j.is_finite())
+            .filter(|r| {
+                r.measure == m && r.t_source == "fit" && r.energy_unit_j.is_finite() && r.n >= 3.0
+            })
             .collect()
     };
     let (mob, den) = (pick("mobility"), pick("density"));
@@ -403,6 +408,14 @@ pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
     let mut mus: Vec<(f64, f64)> = mob.iter().chain(&den).map(|r| (r.mu, r.tc)).collect();
     mus.sort_by(|a, b| a.0.total_cmp(&b.0));
     mus.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-9 * b.0);
+    let same_mu = |r: &RegRec, mu: f64| (r.mu - mu).abs() <= 1e-9 * mu;
+    // A line T = k E from the origin, cut where it leaves the plot (not pinned to a corner).
+    let ray = move |k: f64| {
+        let x = if k * xmax > ymax { ymax / k } else { xmax };
+        vec![(0.0, 0.0), (x, k * x)]
+    };
+    // Dash patterns tell the systems (one per mu) apart.
+    let dashes = [(8u32, 4u32), (3, 3), (12, 3), (2, 6)];
     svg((680, 520), |root| {
         let mut c = chart(
             root,
@@ -416,17 +429,27 @@ pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
                 y_sci: true,
             },
         )?;
-        for (mu, tc) in &mus {
-            c.draw_series(LineSeries::new(
-                vec![(0.0, 0.0), (xmax, tc * xmax)],
-                THEORY.stroke_width(2),
-            ))?
-            .label(format!(
-                "theory T_c = (μ/h0) m g D = {} m g D (μ = {})",
+        for (k, (mu, tc)) in mus.iter().enumerate() {
+            let (size, gap) = dashes[k % dashes.len()];
+            let width = if k == 0 { 2 } else { 1 };
+            let label = format!(
+                "theory T_c = (μ/h0) m g D = {} m g D (μ = {mu})",
                 sig(*tc, 5),
-                sig(*mu, 4)
-            ))
-            .legend(line_key(THEORY));
+            );
+            if k == 0 {
+                c.draw_series(LineSeries::new(ray(*tc), THEORY.stroke_width(width)))?
+                    .label(label)
+                    .legend(line_key(THEORY));
+            } else {
+                c.draw_series(DashedLineSeries::new(
+                    ray(*tc),
+                    size,
+                    gap,
+                    THEORY.stroke_width(2),
+                ))?
+                .label(label)
+                .legend(line_key(THEORY));
+            }
         }
         c.draw_series(
             mob.iter()
@@ -435,43 +458,102 @@ pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
         .label("theory T_c of each set")
         .legend(|(x, y)| Cross::new((x + 11, y), 5, THEORY.stroke_width(2)));
         for (rows, col, what) in [(&mob, DATA, "mobility"), (&den, SECOND, "density")] {
-            if rows.is_empty() {
+            let shown: Vec<&&RegRec> = rows.iter().filter(|r| r.tc_est_j.0.is_finite()).collect();
+            if shown.is_empty() {
                 continue;
             }
-            c.draw_series(rows.iter().filter(|r| r.tc_est_j.1.is_finite()).map(|r| {
+            c.draw_series(shown.iter().filter(|r| r.tc_est_j.1.is_finite()).map(|r| {
                 let (t, e) = r.tc_est_j;
                 ErrorBar::new_vertical(r.energy_unit_j, t - e, t, t + e, col.stroke_width(1), 5)
             }))?;
             c.draw_series(
-                rows.iter()
+                shown
+                    .iter()
                     .map(|r| Circle::new((r.energy_unit_j, r.tc_est_j.0), 4, col.filled())),
             )?
             .label(format!("estimate −a/b ({what}, T_fit)"))
             .legend(dot_key(col));
-            let (sxy, sxx) =
-                rows.iter()
-                    .filter(|r| r.tc_est_j.0.is_finite())
-                    .fold((0.0, 0.0), |(a, b), r| {
-                        (
-                            a + r.energy_unit_j * r.tc_est_j.0,
-                            b + r.energy_unit_j.powi(2),
-                        )
-                    });
-            if sxx > 0.0 {
-                let k = sxy / sxx;
-                c.draw_series(DashedLineSeries::new(
-                    vec![(0.0, 0.0), (xmax, k * xmax)],
-                    8,
-                    4,
-                    col.stroke_width(1),
-                ))?
-                .label(format!(
-                    "through the origin: T_c = {} m g D ({what})",
-                    sig(k, 4)
-                ))
-                .legend(line_key(col));
+            // One least-squares line through the origin per system (mu): theory makes the
+            // proportionality constant depend on mu, so one line across systems means nothing.
+            for (k, (mu, _)) in mus.iter().enumerate() {
+                let (sxy, sxx) =
+                    shown
+                        .iter()
+                        .filter(|r| same_mu(r, *mu))
+                        .fold((0.0, 0.0), |(a, b), r| {
+                            (
+                                a + r.energy_unit_j * r.tc_est_j.0,
+                                b + r.energy_unit_j.powi(2),
+                            )
+                        });
+                if sxx > 0.0 {
+                    let slope = sxy / sxx;
+                    let (size, gap) = dashes[k % dashes.len()];
+                    c.draw_series(DashedLineSeries::new(
+                        ray(slope),
+                        size,
+                        gap,
+                        col.stroke_width(1),
+                    ))?
+                    .label(format!(
+                        "through the origin: T_c = {} m g D ({what}, μ = {mu})",
+                        sig(slope, 4),
+                    ))
+                    .legend(line_key(col));
+                }
             }
         }
         legend(&mut c, SeriesLabelPosition::UpperLeft)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reg(set: &str, mu: f64, tc: f64, e: f64, n: f64, est: f64) -> RegRec {
+        RegRec {
+            set: set.into(),
+            settings_id: "s".into(),
+            measure: "mobility".into(),
+            t_source: "fit".into(),
+            n,
+            mu,
+            tc,
+            slope: (-mu / tc, 0.1),
+            intercept: mu,
+            tc_est: (est, 0.02),
+            slope_theory: -mu / tc,
+            pct_diff: 0.0,
+            energy_unit_j: e,
+            slope_si: (-mu / tc / e, 0.1 / e),
+            slope_theory_si: -mu / tc / e,
+            tc_j: tc * e,
+            tc_est_j: (est * e, 0.02 * e),
+        }
+    }
+
+    #[test]
+    fn tc_figure_fits_each_system_apart_and_leaves_out_lines_without_an_error() {
+        let regs = [
+            reg("a", 20.0, 1.34, 1e-11, 10.0, 1.86),
+            reg("b", 20.0, 1.34, 2e-11, 10.0, 1.86),
+            reg("c", 40.0, 2.68, 1.5e-11, 10.0, 3.99),
+            // Two runs: a line with no error, and no estimate to draw.
+            reg("c-driven", 40.0, 2.68, 1.5e-11, 2.0, f64::NAN),
+        ];
+        let all: Vec<&RegRec> = regs.iter().collect();
+        let svg = tc_vs_energy(&all).unwrap();
+        for label in [
+            "through the origin: T_c = 1.860 m g D (mobility, μ = 20)",
+            "through the origin: T_c = 3.990 m g D (mobility, μ = 40)",
+            "(μ = 20)",
+            "(μ = 40)",
+        ] {
+            assert!(svg.contains(label), "{label}");
+        }
+        let without: Vec<&RegRec> = regs[..3].iter().collect();
+        let count = |s: &str| s.matches("<circle").count();
+        assert_eq!(count(&svg), count(&tc_vs_energy(&without).unwrap()));
+    }
 }

@@ -166,7 +166,17 @@ pub fn regression_table(rows: &[&RegRec]) -> String {
 <th>slope (1/(m g D))</th><th>theory slope −μ/T_c</th><th>% difference</th><th>T_c theory (m g D)</th><th>T_c estimate −a/b (m g D)</th>\
 <th>slope (1/J)</th><th>theory slope (1/J)</th><th>T_c theory (J)</th><th>T_c estimate (J)</th></tr>\n",
     );
+    let mut few = false;
     for r in rows {
+        // A line through fewer than three runs has no error: no result to show.
+        let line = |v: String| {
+            if r.n < 3.0 {
+                "–".to_string()
+            } else {
+                v
+            }
+        };
+        few |= r.n < 3.0;
         let _ = writeln!(
             h,
             "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
@@ -174,18 +184,24 @@ pub fn regression_table(rows: &[&RegRec]) -> String {
             esc(&r.measure),
             esc(&r.t_source),
             r.n,
-            pm(r.slope, 4),
+            line(pm(r.slope, 4)),
             sig(r.slope_theory, 4),
-            sig(r.pct_diff, 3),
+            line(sig(r.pct_diff, 3)),
             sig(r.tc, 5),
-            pm(r.tc_est, 4),
-            pm(r.slope_si, 4),
+            line(pm(r.tc_est, 4)),
+            line(pm(r.slope_si, 4)),
             sig(r.slope_theory_si, 4),
             sig(r.tc_j, 4),
-            pm(r.tc_est_j, 4),
+            line(pm(r.tc_est_j, 4)),
         );
     }
     h.push_str("</table>\n");
+    if few {
+        h.push_str(
+            "<p>Rows with fewer than 3 runs below T_c (n) show no line: through two points a \
+             line has no error, and its slope says nothing.</p>\n",
+        );
+    }
     h
 }
 
@@ -231,5 +247,33 @@ mod tests {
         assert!(p.contains("<img src=\"fig-a.svg\""));
         assert!(p.contains("id=\"image-check\"") && p.contains("naturalWidth"));
         assert!(p.contains("/tmp/&lt;s&gt;"));
+    }
+
+    #[test]
+    fn a_regression_through_two_runs_shows_no_line() {
+        let r = |n: f64| RegRec {
+            set: "s".into(),
+            settings_id: "i".into(),
+            measure: "eq16".into(),
+            t_source: "kin".into(),
+            n,
+            mu: 40.0,
+            tc: 2.68,
+            slope: (29.36, f64::NAN),
+            intercept: 1.0,
+            tc_est: (0.6958, f64::NAN),
+            slope_theory: -14.9,
+            pct_diff: 296.0,
+            energy_unit_j: 1.0,
+            slope_si: (29.36, f64::NAN),
+            slope_theory_si: -14.9,
+            tc_j: 2.68,
+            tc_est_j: (0.6958, f64::NAN),
+        };
+        let (two, three) = (r(2.0), r(3.0));
+        let t = regression_table(&[&two]);
+        assert!(!t.contains("29.36") && !t.contains("296") && t.contains("show no line"));
+        let t = regression_table(&[&three]);
+        assert!(t.contains("29.36") && !t.contains("show no line"));
     }
 }
