@@ -46,7 +46,7 @@ write_pipeline "$W/p1" 400.0
 regressions "$W/local" > "$W/local.csv"
 
 echo "== slurm executor"
-out=$("$B" run "$W/p1/tiny.toml" --store "$W/slurm" --executor slurm --format json)
+out=$("$B" run "$W/p1/tiny.toml" --store "$W/slurm" --executor slurm --report-dir "$W/slurm/report" --format json)
 echo "$out"
 ana=$(echo "$out" | sed -n 's/.*"analysis_job": *"\([0-9]*\)".*/\1/p')
 [ -n "$ana" ] || fail "no analysis job id in: $out"
@@ -58,7 +58,7 @@ diff "$W/local.csv" "$W/slurm.csv" || fail "regressions differ between --executo
 
 echo "== scancel one array task midway, then the same command again"
 write_pipeline "$W/p2" 6000.0
-out=$("$B" run "$W/p2/tiny.toml" --store "$W/cancel" --executor slurm --format json)
+out=$("$B" run "$W/p2/tiny.toml" --store "$W/cancel" --executor slurm --report-dir "$W/cancel/report" --format json)
 arr=$(echo "$out" | sed -n 's/.*"array_job": *"\([0-9]*\)".*/\1/p')
 [ -n "$arr" ] || fail "no array job id in: $out"
 task=""
@@ -73,7 +73,7 @@ echo "scancel $task"
 scancel "$task"
 wait_job "$arr"   # the other tasks finish; the analysis job can no longer run
 "$B" run "$W/p2/tiny.toml" --store "$W/cancel" --status
-out=$("$B" run "$W/p2/tiny.toml" --store "$W/cancel" --executor slurm --format json)
+out=$("$B" run "$W/p2/tiny.toml" --store "$W/cancel" --executor slurm --report-dir "$W/cancel/report" --format json)
 echo "$out"
 tasks=$(echo "$out" | sed -n 's/.*"tasks": *\([0-9]*\).*/\1/p')
 [ "$tasks" = "1" ] || fail "the second submission should resubmit only the cancelled task, got $tasks"

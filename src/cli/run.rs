@@ -356,7 +356,8 @@ pub fn run(a: RunArgs) -> Result<()> {
             .filter(|((act, _), _)| matches!(act, SimAction::Simulate | SimAction::Resume))
             .map(|((_, id), s)| (s, id.clone()))
             .collect();
-        return super::slurm::submit(&a.slurm, &a.pipeline, &p, &store, &todo, a.format);
+        let report = (!a.no_report).then_some(a.report_dir.as_path());
+        return super::slurm::submit(&a.slurm, &a.pipeline, &p, &store, &todo, report, a.format);
     }
     if a.dry_run {
         emit(

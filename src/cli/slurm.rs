@@ -63,12 +63,16 @@ pub fn slurm_dir(store: &Store, p: &Pipeline) -> PathBuf {
 }
 
 /// Submit (or emit) the array of missing simulations and the analysis job.
+///
+/// `report`: the report directory the analysis job writes, or `None` for `--no-report`.
+#[allow(clippy::too_many_arguments)] // the submission's whole configuration
 pub fn submit(
     s: &SlurmArgs,
     pipeline_path: &Path,
     p: &Pipeline,
     store: &Store,
     todo: &[(&PlannedScene, String)],
+    report: Option<&Path>,
     format: Format,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
@@ -77,6 +81,20 @@ pub fn submit(
         None => slurm_dir(store, p),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+    // Absolute, so the scripts work from any directory they are submitted from; and
+    // without whitespace, which an `#SBATCH --output=` line cannot hold.
+    let dir = std::fs::canonicalize(&dir).with_context(|| format!("{}", dir.display()))?;
+    if dir.display().to_string().chars().any(char::is_whitespace) {
+        bail!(
+            "{}: the Slurm log paths (#SBATCH --output) cannot contain whitespace; {}",
+            dir.display(),
+            if s.emit.is_some() {
+                "give --emit a directory without it"
+            } else {
+                "use a --store path without it, or --emit DIR"
+            }
+        );
+    }
     let scenes_dir = store.root().join(".pipelines").join(&p.name);
     std::fs::create_dir_all(&scenes_dir)?;
     let root = std::fs::canonicalize(store.root())?;
@@ -123,12 +141,15 @@ esac
         &format!("frostbed-{}-analysis", p.name),
         &dir.join("analysis-%j.out"),
     );
+    let report_args = match report {
+        Some(r) => format!("--report-dir {}", quote(&std::path::absolute(r)?)),
+        None => "--no-report".into(),
+    };
     ana += &format!(
-        "# After every simulation task succeeded: share, bin, fit, frozen, regress, report.\n{} run {} --store {} --executor local --jobs 1 --report-dir {}\n",
+        "# After every simulation task succeeded: share, bin, fit, frozen, regress, report.\n{} run {} --store {} --executor local --jobs 1 {report_args}\n",
         quote(&exe),
         quote(&pipe),
         quote(&root),
-        quote(&root.join("report")),
     );
     std::fs::write(dir.join("sim.sbatch"), &sim)?;
     std::fs::write(dir.join("analysis.sbatch"), &ana)?;
@@ -138,10 +159,19 @@ esac
             &[
                 ("emitted", Value::from(dir.display().to_string())),
                 ("tasks", Value::from(todo.len())),
-                ("submit", Value::from(format!(
-                    "A=$(sbatch --parsable {0}/sim.sbatch) && sbatch --dependency=afterok:$A {0}/analysis.sbatch",
-                    dir.display()
-                ))),
+                (
+                    "submit",
+                    Value::from(if todo.is_empty() {
+                        // Nothing to simulate: the analysis alone.
+                        format!("sbatch {}", quote(&dir.join("analysis.sbatch")))
+                    } else {
+                        format!(
+                            "A=$(sbatch --parsable {}) && sbatch --dependency=afterok:$A {}",
+                            quote(&dir.join("sim.sbatch")),
+                            quote(&dir.join("analysis.sbatch"))
+                        )
+                    }),
+                ),
             ],
             None,
         );

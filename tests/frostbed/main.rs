@@ -9,6 +9,7 @@ mod sim;
 mod sim_determinism;
 mod sim_profile;
 mod sim_resume;
+mod slurm_emit;
 mod stages;
 mod stages_sim;
 mod store;

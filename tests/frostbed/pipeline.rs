@@ -495,7 +495,7 @@ fn succeed(c: &mut std::process::Command) -> std::process::Output {
 
 /// A fresh `dir` with a pipeline of one scene (the first set at 0.9 `T_c`) whose base
 /// scene has `production` (a `production = …` line); returns the pipeline's path.
-fn one_scene_pipeline(dir: &Path, production: &str) -> String {
+pub(crate) fn one_scene_pipeline(dir: &Path, production: &str) -> String {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
     write(
