@@ -63,28 +63,6 @@ pub struct RunArgs {
     pub store: StoreArgs,
 }
 
-/// Identity of the report's inputs: every stage-table file name, the settings shown and the
-/// runs it covers.
-fn report_stamp(store: &Store, settings: &[String], runs: &BTreeSet<String>) -> Result<String> {
-    let mut names = Vec::new();
-    for t in ["profiles", "fits", "frozen", "regressions"] {
-        for (f, _) in frostbed::store::read::table_files(&store.table_dir(t))? {
-            names.push(
-                f.strip_prefix(store.root())
-                    .unwrap_or(&f)
-                    .display()
-                    .to_string(),
-            );
-        }
-    }
-    names.sort();
-    Ok(stages::settings_key(
-        "report",
-        &json!({"files": names, "settings": settings, "runs": runs,
-                "code": frostbed::version::CODE}),
-    ))
-}
-
 /// Bin run `e` with settings `s` unless its profile exists (item `index` of the stage):
 /// the profile's key, and whether it was computed now.
 fn bin_if_missing(
@@ -672,7 +650,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                     .map(|&m| stages::fit::fit_settings_id(&cb, &c.fit, m)),
             );
         }
-        let stamp = report_stamp(&store, &shown, &run_ids)?;
+        let stamp = super::run_report::report_stamp(&store, &shown, &run_ids)?;
         let stamp_file = a.report_dir.join(".frostbed-stamp");
         let index = a.report_dir.join("index.html");
         let fresh =
@@ -685,6 +663,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             let opts = frostbed::report::ReportOptions {
                 settings: shown,
                 runs: run_ids.iter().cloned().collect(),
+                docs_href: super::run_report::docs_href(&a.pipeline, &a.report_dir),
                 ..Default::default()
             };
             let r = frostbed::report::write_report(&store, &a.report_dir, &opts)?;
