@@ -27,7 +27,36 @@ static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
 fn main() {
     let parsed = cli::Cli::parse();
     if let Err(err) = cli::run(parsed) {
-        diag!("error: {err:#}");
+        diag!("error: {}", chain(&err));
         std::process::exit(2);
+    }
+}
+
+/// The error and its causes joined by `: `, leaving out a cause whose text the message
+/// already carries (library errors often print their source in their own message).
+fn chain(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let c = cause.to_string();
+        if out.contains(&c) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_error_chain_says_each_cause_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let e = anyhow::Error::new(io).context("base.toml: No such file");
+        assert_eq!(super::chain(&e), "base.toml: No such file");
+        let e = anyhow::anyhow!("low").context("high");
+        assert_eq!(super::chain(&e), "high: low");
     }
 }

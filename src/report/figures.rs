@@ -112,11 +112,12 @@ pub fn profile_fit(
             .fold(0.0f64, |a, b| if b.is_finite() { a.max(b) } else { a });
     let global = fits.iter().find(|f| f.model == "luding").or(fits.first());
     let title = match global {
+        // Short enough for the figure's width; the legend names each model's T_fit.
         Some(g) => format!(
-            "run {run}: T_kin = {}, T_fit = {} m g D ({})",
+            "{run}: T_kin = {}, T_fit = {} m g D ({})",
             pm(g.t_kin, g.t_kin_err, 4),
             pm(g.t_fit, g.t_fit_err, 4),
-            model_label(&g.model)
+            g.model
         ),
         None => format!("run {run}"),
     };

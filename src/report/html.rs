@@ -88,7 +88,7 @@ pub fn page(
     );
     let _ = writeln!(
         h,
-        "<p>Store <code>{}</code>, written by frostbed {}. Reduced units: lengths in <i>D</i>, temperatures in <i>m g D</i>; SI values in J.</p>",
+        "<p>Store <code>{}</code>; this page written by frostbed {} (the catalog's <code>engine_code</code> names the engine of each simulation). Reduced units: lengths in <i>D</i>, temperatures in <i>m g D</i>; SI values in J.</p>",
         esc(store),
         esc(version)
     );
@@ -150,7 +150,7 @@ fn settings_table(settings: &[SettingsShown]) -> String {
     }
     h.push_str("</table>\n");
     if settings.iter().any(|s| s.ids_present > 1) {
-        h.push_str("<p class=\"note\">Some tables hold results of several settings; the one with the most rows is shown. Choose others with <code>frostbed report --settings ID</code>.</p>\n");
+        h.push_str("<p class=\"note\">Some tables hold results of several settings; the ones shown are those the pipeline's run asked for (<code>frostbed run</code>), else those with the most rows. Choose others with <code>frostbed report --settings ID</code>.</p>\n");
     }
     h
 }

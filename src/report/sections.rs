@@ -202,6 +202,10 @@ fn compare_section(inp: &Inputs) -> Section {
     let models = ["luding", "enskog", "ideal"];
     let mut rows: Vec<(f64, Vec<String>)> = Vec::new();
     let (mut below, mut global_best) = (0, 0);
+    // Runs that share a simulation (sets identical in reduced units) have bit-identical
+    // fits: count each simulation once.
+    let mut seen: std::collections::BTreeSet<(u64, u64)> = std::collections::BTreeSet::new();
+    let mut below_runs = 0;
     for (run, fits) in by_run {
         let get = |m: &str| fits.iter().find(|f| f.model == m).copied();
         let Some(any) = get("luding").or(fits.first().copied()) else {
@@ -215,10 +219,13 @@ fn compare_section(inp: &Inputs) -> Section {
             .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
             .map(|f| f.model.clone())
             .unwrap_or_default();
-        if ratio < 1.0 && get("luding").is_some() && get("enskog").is_some() {
-            below += 1;
-            if best == "luding" {
-                global_best += 1;
+        if let (true, Some(l), Some(_)) = (ratio < 1.0, get("luding"), get("enskog")) {
+            below_runs += 1;
+            if seen.insert((l.t_kin.to_bits(), l.chi2.to_bits())) {
+                below += 1;
+                if best == "luding" {
+                    global_best += 1;
+                }
             }
         }
         let mut r = vec![
@@ -241,7 +248,7 @@ fn compare_section(inp: &Inputs) -> Section {
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let rows: Vec<Vec<String>> = rows.into_iter().map(|r| r.1).collect();
     s.extra = format!(
-        "<p>Below T_c the global EOS has the lowest χ² in <b>{global_best} of {below}</b> runs.</p>\n{}",
+        "<p>Below T_c the global EOS has the lowest χ² in <b>{global_best} of {below}</b> simulations ({below_runs} runs; runs that share a simulation count once).</p>\n{}",
         simple_table(
             &[
                 "run",

@@ -109,7 +109,9 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         .nth(1)
         .and_then(|r| r.split("</b>").next())
         .expect("the comparison's count");
-    assert!(count.ends_with(" of 6"), "{count}");
+    // Sets a and b share every simulation: 3 simulations, 6 runs.
+    assert!(count.ends_with(" of 3"), "{count}");
+    assert!(page.contains("simulations (6 runs; runs that share a simulation count once)"));
 
     // The per-block profiles come out of `query` in full, as JSON arrays in JSON and CSV,
     // and pool back into `nu`; every global-EOS fit has its jackknife errors.
