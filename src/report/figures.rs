@@ -250,7 +250,8 @@ pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<
                 continue;
             };
             let (b, a) = (r.slope.0, r.intercept);
-            if !(b.is_finite() && a.is_finite()) {
+            // Through fewer than three runs a line has no error: not drawn as a result.
+            if !(b.is_finite() && a.is_finite()) || r.n < 3.0 {
                 continue;
             }
             let x_end = if b < 0.0 {
