@@ -103,12 +103,15 @@ fn check_svg(path: &Path, texts: &[&str]) -> String {
     s
 }
 
-const RUNS: [(&str, &str, f64, Option<f64>); 5] = [
+/// Three runs below `T_c` per set: a line through fewer has no error and is not drawn.
+const RUNS: [(&str, &str, f64, Option<f64>); 7] = [
     ("a-050", "set-a", 0.5, Some(8.378e-9)),
     ("a-075", "set-a", 0.75, Some(8.378e-9)),
+    ("a-062", "set-a", 0.625, Some(8.378e-9)),
     ("a-130", "set-a", 1.3, Some(8.378e-9)),
     ("b-050", "set-b", 0.5, Some(4.189e-9)),
     ("b-075", "set-b", 0.75, Some(4.189e-9)),
+    ("b-062", "set-b", 0.625, Some(4.189e-9)),
 ];
 
 #[test]
@@ -125,7 +128,7 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
     let imgs = images(&html);
     assert_eq!(imgs.len(), s.figures.len());
     let kinds = |k: &str| s.figures.iter().filter(|f| f.kind == k).count();
-    assert_eq!(kinds("profile-fit"), 5);
+    assert_eq!(kinds("profile-fit"), RUNS.len());
     assert_eq!(kinds("zeta-vs-t"), 2);
     assert_eq!(kinds("bed"), 1);
     assert_eq!(kinds("tfit-vs-tkin"), 1);
@@ -230,7 +233,7 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
     let runs = str_col(&df, "run").unwrap();
     let models = str_col(&df, "model").unwrap();
     let chi2 = f64_col(&df, "chi2").unwrap();
-    assert_eq!(inp.fits.rows().len(), 15);
+    assert_eq!(inp.fits.rows().len(), 3 * RUNS.len());
     for f in inp.fits.rows() {
         let p = &inp.profiles[&f.profile_key];
         let curve = model_curve(f, &p.edges).unwrap();
@@ -269,14 +272,14 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
         .filter(|f| f.kind == "profile-fit")
         .map(|f| f.subject.as_str())
         .collect();
-    // In T_kin order the runs are two at 0.5 T_c, two at 0.75 and one at 1.3: the
-    // spread keeps the first, the middle and the last.
+    // In T_kin order the runs are two at 0.5 T_c, two at 0.625, two at 0.75 and one at
+    // 1.3: the spread keeps the first, the middle and the last.
     assert_eq!(prof.len(), 3, "{prof:?}");
     assert!(
-        prof[0].ends_with("-050") && prof[1].ends_with("-075") && prof[2] == "a-130",
+        prof[0].ends_with("-050") && prof[1].ends_with("-062") && prof[2] == "a-130",
         "{prof:?}"
     );
-    assert!(s2.notes.iter().any(|n| n.contains("Showing 3 of 5 runs")));
+    assert!(s2.notes.iter().any(|n| n.contains("Showing 3 of 7 runs")));
     let svgs = std::fs::read_dir(&out)
         .unwrap()
         .flatten()
