@@ -224,6 +224,19 @@ fn other_engine_note(
     })
 }
 
+/// A note naming the simulations of the pipeline's sets that it no longer plans.
+fn unplanned_note(unplanned: &[RunEntry]) -> Option<String> {
+    let first = unplanned.first()?;
+    Some(format!(
+        "{} simulation(s) labelled with this pipeline's sets are not in its plan ({}{}: \
+         scenes it no longer has, e.g. another production or a dropped temperature); they \
+         are left out of its analysis and report",
+        unplanned.len(),
+        first.run,
+        if unplanned.len() > 1 { ", …" } else { "" }
+    ))
+}
+
 /// What a simulation child says on stderr: a progress report, or any other line.
 enum ChildMsg {
     /// `(t, t_end)` in `sqrt(D/g)`.
@@ -316,6 +329,23 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     if let Some(line) = other_engine_note(&runs, &actions) {
         diag!("run: {line}");
+    }
+    if a.dry_run {
+        // What the stages will leave out (said again when they run).
+        let labels = p.labels();
+        let unplanned: Vec<RunEntry> = runs
+            .values()
+            .filter(|e| {
+                e.status == RunStatus::Complete
+                    && e.source_kind == SourceKind::Simulated
+                    && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
+                    && !actions.iter().any(|(_, id)| *id == e.run)
+            })
+            .cloned()
+            .collect();
+        if let Some(line) = unplanned_note(&unplanned) {
+            diag!("run: {line}");
+        }
     }
     if !a.dry_run && !a.status {
         for (act, id) in &actions {
@@ -499,15 +529,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     .resolve(&store)?
     .into_iter()
     .partition(|e| planned.contains(e.run.as_str()) || e.source_kind == SourceKind::Imported);
-    if let Some(first) = superseded.first() {
-        diag!(
-            "run: {} simulation(s) labelled with this pipeline's sets are not in its plan ({}{}: \
-             scenes it no longer has, e.g. another production or a dropped temperature); they \
-             are left out of its analysis and report",
-            superseded.len(),
-            first.run,
-            if superseded.len() > 1 { ", …" } else { "" }
-        );
+    if let Some(line) = unplanned_note(&superseded) {
+        diag!("run: {line}");
     }
     let run_ids: BTreeSet<String> = runs.iter().map(|e| e.run.clone()).collect();
     let (mut b_done, mut b_skip) = (0, 0);

@@ -99,7 +99,24 @@ fn run_analyses_its_own_runs_with_their_current_labels() {
         }
     }
 
-    // Drop a temperature: its run stays in the store but leaves the analysis.
+    // Drop a temperature: its run stays in the store but leaves the analysis; the dry
+    // run says so before anything is done.
+    let dry = dir.join("dry.toml");
+    std::fs::write(&dry, pipeline("2e-8", "[0.6]", "")).unwrap();
+    let st = dir.join("store");
+    let out = frostbed(&[
+        "run",
+        dry.to_str().unwrap(),
+        "--store",
+        st.to_str().unwrap(),
+        "--dry-run",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("1 simulation(s) labelled with this pipeline's sets are not in its plan"),
+        "{err}"
+    );
     let (third, err) = run(&dir, &pipeline("2e-8", "[0.6]", ""));
     assert!(
         err.contains("1 simulation(s) labelled with this pipeline's sets are not in its plan"),
