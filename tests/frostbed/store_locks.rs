@@ -28,6 +28,15 @@ checkpoint_interval = 2.0
 snapshots = true
 "#;
 
+/// `frostbed append F --width 20 --run RUN --store STORE`, to be run.
+fn append_cmd(store: &Path, f: &Path, run: &str) -> std::process::Command {
+    let mut c = frostbed();
+    c.args(["append", f.to_str().unwrap(), "--width", "20", "--run", run])
+        .arg("--store")
+        .arg(store);
+    c
+}
+
 fn tables_hash(store: &Path) -> String {
     tree_hash(&store.join("runs")) + &tree_hash(&store.join("snapshots"))
 }
@@ -51,17 +60,7 @@ fn a_failed_commit_rolls_back_and_already_present_means_catalog_and_data() {
     let before = tables_hash(&store);
     // Move 0 is the snapshot partition, move 1 the catalog entry (after the data moved).
     for k in ["0", "1"] {
-        let o = frostbed()
-            .args([
-                "append",
-                f.to_str().unwrap(),
-                "--width",
-                "20",
-                "--run",
-                "r1",
-            ])
-            .arg("--store")
-            .arg(&store)
+        let o = append_cmd(&store, &f, "r1")
             .env("FROSTBED_TEST_FAIL_MOVE", k)
             .output()
             .unwrap();
@@ -114,17 +113,7 @@ fn a_second_writer_of_a_run_is_refused_while_the_first_holds_its_lock() {
     append_ok(&store, &other, &["--run", "other"]);
     let before = tree_hash(&store.join("runs"));
     let lock = Store::open(&store).unwrap().lock_run("r1").unwrap();
-    let o = frostbed()
-        .args([
-            "append",
-            f.to_str().unwrap(),
-            "--width",
-            "20",
-            "--run",
-            "r1",
-        ])
-        .arg("--store")
-        .arg(&store)
+    let o = append_cmd(&store, &f, "r1")
         .env("FROSTBED_TEST_LOCK_WAIT_MS", "200")
         .output()
         .unwrap();
@@ -172,17 +161,7 @@ fn concurrent_appends_to_one_run_id_commit_one_file_consistently() {
     let children: Vec<_> = files
         .iter()
         .map(|f| {
-            frostbed()
-                .args([
-                    "append",
-                    f.to_str().unwrap(),
-                    "--width",
-                    "20",
-                    "--run",
-                    "same",
-                ])
-                .arg("--store")
-                .arg(&store)
+            append_cmd(&store, f, "same")
                 .env("FROSTBED_TEST_ROW_GROUP_ROWS", "500")
                 .env("FROSTBED_TEST_ROW_GROUP_DELAY_MS", "20")
                 .stdout(std::process::Stdio::piped())
