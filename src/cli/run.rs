@@ -224,6 +224,12 @@ fn other_engine_note(
     })
 }
 
+/// Whether a run of the pipeline's sets enters its analysis: a planned scene, or a run
+/// appended to a set (`frostbed append`).
+fn in_analysis(e: &RunEntry, planned: &BTreeSet<&str>) -> bool {
+    planned.contains(e.run.as_str()) || e.source_kind == SourceKind::Imported
+}
+
 /// A note naming the simulations of the pipeline's sets that it no longer plans.
 fn unplanned_note(unplanned: &[RunEntry]) -> Option<String> {
     let first = unplanned.first()?;
@@ -333,13 +339,13 @@ pub fn run(a: RunArgs) -> Result<()> {
     if a.dry_run {
         // What the stages will leave out (said again when they run).
         let labels = p.labels();
+        let planned: BTreeSet<&str> = actions.iter().map(|(_, id)| id.as_str()).collect();
         let unplanned: Vec<RunEntry> = runs
             .values()
             .filter(|e| {
                 e.status == RunStatus::Complete
-                    && e.source_kind == SourceKind::Simulated
                     && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
-                    && !actions.iter().any(|(_, id)| *id == e.run)
+                    && !in_analysis(e, &planned)
             })
             .cloned()
             .collect();
@@ -528,7 +534,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     .resolve(&store)?
     .into_iter()
-    .partition(|e| planned.contains(e.run.as_str()) || e.source_kind == SourceKind::Imported);
+    .partition(|e| in_analysis(e, &planned));
     if let Some(line) = unplanned_note(&superseded) {
         diag!("run: {line}");
     }

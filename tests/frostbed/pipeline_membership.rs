@@ -36,6 +36,24 @@ fn run(dir: &Path, text: &str) -> (serde_json::Value, String) {
     (serde_json::from_slice(&out.stdout).unwrap(), err)
 }
 
+/// `run --dry-run` of pipeline `text` on `dir`'s store: exit code and stderr.
+fn dry_run(dir: &Path, text: &str) -> (Option<i32>, String) {
+    let pipe = dir.join("dry.toml");
+    std::fs::write(&pipe, text).unwrap();
+    let st = dir.join("store");
+    let out = frostbed(&[
+        "run",
+        pipe.to_str().unwrap(),
+        "--store",
+        st.to_str().unwrap(),
+        "--dry-run",
+    ]);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 fn computed(j: &serde_json::Value, stage: &str) -> u64 {
     j["stages"]
         .as_array()
@@ -101,18 +119,8 @@ fn run_analyses_its_own_runs_with_their_current_labels() {
 
     // Drop a temperature: its run stays in the store but leaves the analysis; the dry
     // run says so before anything is done.
-    let dry = dir.join("dry.toml");
-    std::fs::write(&dry, pipeline("2e-8", "[0.6]", "")).unwrap();
-    let st = dir.join("store");
-    let out = frostbed(&[
-        "run",
-        dry.to_str().unwrap(),
-        "--store",
-        st.to_str().unwrap(),
-        "--dry-run",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let (code, err) = dry_run(&dir, &pipeline("2e-8", "[0.6]", ""));
+    assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("1 simulation(s) labelled with this pipeline's sets are not in its plan"),
         "{err}"
@@ -150,18 +158,8 @@ fn run_analyses_its_own_runs_with_their_current_labels() {
             "henderson",
         ),
     ] {
-        let pipe = dir.join("bad.toml");
-        std::fs::write(&pipe, pipeline("2e-8", "[0.6]", extra)).unwrap();
-        let st = dir.join("store");
-        let out = frostbed(&[
-            "run",
-            pipe.to_str().unwrap(),
-            "--store",
-            st.to_str().unwrap(),
-            "--dry-run",
-        ]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{err}");
+        let (code, err) = dry_run(&dir, &pipeline("2e-8", "[0.6]", extra));
+        assert_eq!(code, Some(2), "{err}");
         assert!(err.contains(key) && err.contains(model), "{err}");
     }
     std::fs::remove_dir_all(&dir).ok();

@@ -24,16 +24,11 @@ fn concurrent_appends_keep_every_row_exactly_once() {
             .iter()
             .chain(files.iter())
             .map(|f| {
-                frostbed()
-                    .args(["append", f.to_str().unwrap(), "--width", "20", "--store"])
-                    .arg(&store)
-                    // Slow writes (10 row groups of 1000 rows, 20 ms each) so they overlap.
-                    .env("FROSTBED_TEST_ROW_GROUP_ROWS", "1000")
-                    .env("FROSTBED_TEST_ROW_GROUP_DELAY_MS", "20")
-                    .stdout(std::process::Stdio::piped())
-                    .stderr(std::process::Stdio::piped())
-                    .spawn()
-                    .unwrap()
+                let mut c = frostbed();
+                c.args(["append", f.to_str().unwrap(), "--width", "20", "--store"])
+                    .arg(&store);
+                // Slow writes (10 row groups of 1000 rows, 20 ms each) so they overlap.
+                spawn_slow(c, "1000")
             })
             .collect();
         for c in children {

@@ -160,15 +160,7 @@ fn concurrent_appends_to_one_run_id_commit_one_file_consistently() {
         .collect();
     let children: Vec<_> = files
         .iter()
-        .map(|f| {
-            append_cmd(&store, f, "same")
-                .env("FROSTBED_TEST_ROW_GROUP_ROWS", "500")
-                .env("FROSTBED_TEST_ROW_GROUP_DELAY_MS", "20")
-                .stdout(std::process::Stdio::piped())
-                .stderr(std::process::Stdio::piped())
-                .spawn()
-                .unwrap()
-        })
+        .map(|f| spawn_slow(append_cmd(&store, f, "same"), "500"))
         .collect();
     let outs: Vec<_> = children
         .into_iter()

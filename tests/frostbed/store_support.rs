@@ -164,6 +164,17 @@ pub fn frostbed() -> Command {
 }
 
 /// Run with `--store store` appended; returns the output.
+/// Start `cmd` with slow writes (row groups of `rows` rows, 20 ms each), so that
+/// concurrent writers overlap; its output piped.
+pub fn spawn_slow(mut cmd: Command, rows: &str) -> std::process::Child {
+    cmd.env("FROSTBED_TEST_ROW_GROUP_ROWS", rows)
+        .env("FROSTBED_TEST_ROW_GROUP_DELAY_MS", "20")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 pub fn run(store: &Path, args: &[&str]) -> Output {
     let mut c = frostbed();
     c.args(args).arg("--store").arg(store);
