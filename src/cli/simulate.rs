@@ -176,6 +176,13 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             let text = std::fs::read_to_string(&scene_path).with_context(|| {
                 format!("--resume {run}: {}: no saved scene", scene_path.display())
             })?;
+            // The saved scene passes the same checks as a new one (counts, kicks, grid),
+            // with or without a checkpoint, and a checkpoint must be of that scene.
+            let scene =
+                Scene::from_toml(&text).with_context(|| format!("{}", scene_path.display()))?;
+            let params = scene
+                .to_params()
+                .with_context(|| format!("{}", scene_path.display()))?;
             let cp_path = dir.join("checkpoint.json");
             let (engine, keep) = if cp_path.exists() {
                 let bytes =
@@ -186,13 +193,20 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 check_engine_code(&cp_path, saved.engine_code.as_deref())?;
                 let engine = Engine::from_checkpoint(saved.engine)
                     .with_context(|| format!("{}: checkpoint", cp_path.display()))?;
+                if *engine.params() != params {
+                    bail!(
+                        "{}: field `engine.params`: the checkpoint is not of the saved scene {}; \
+                         resume only with the checkpoint the run wrote",
+                        cp_path.display(),
+                        scene_path.display()
+                    );
+                }
                 (engine, saved.files)
             } else {
                 // Killed before the first checkpoint: start over.
-                let scene =
-                    Scene::from_toml(&text).with_context(|| format!("{}", scene_path.display()))?;
                 (
-                    Engine::new(&scene).with_context(|| format!("{}", scene_path.display()))?,
+                    Engine::from_params(params)
+                        .with_context(|| format!("{}", scene_path.display()))?,
                     Vec::new(),
                 )
             };

@@ -242,7 +242,18 @@ pub fn fit_estimate(
     let eos = Eos::with_model(model);
     let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos)
         .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))?;
-    Ok((r, jackknife_t(&p, &w, s, &eos)))
+    let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
+    Ok((r, jk))
+}
+
+/// The full fit's temperature around which its jackknife is taken (`m g D`; NaN, so no
+/// jackknife, when the fit did not converge).
+fn full_t(r: &FitResult) -> f64 {
+    if r.converged {
+        r.temperature
+    } else {
+        f64::NAN
+    }
 }
 
 /// One fit, as written.
@@ -458,7 +469,7 @@ pub fn fit_run_incremental(
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
-            let jk = jackknife_t(&p, &w, s, &eos);
+            let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
             write_row(store, entry, &key, &settings_id, &p, &w, (&r, &jk), s)?;
             out.push(FitRow {
                 run: run.to_string(),

@@ -233,10 +233,17 @@ pub struct JackknifeErrors {
     pub quarters: Option<f64>,
 }
 
-/// The jackknife errors of the fit of profile `p` in window `w` (the blocking check:
-/// see [`crate::analysis::jackknife`]). Each leave-out profile is fitted as the full one —
-/// same bins, base and errors, its own mass above the base.
-pub fn jackknife_t(p: &StoredProfile, w: &Window, s: &FitSettings, eos: &Eos) -> JackknifeErrors {
+/// The jackknife errors of the fit of profile `p` in window `w` whose full fit gave
+/// `t_full` (`m g D`; the blocking check: see [`crate::analysis::jackknife`]). Each
+/// leave-out profile is fitted as the full one — same bins, base and errors, its own mass
+/// above the base.
+pub fn jackknife_t(
+    p: &StoredProfile,
+    w: &Window,
+    s: &FitSettings,
+    eos: &Eos,
+    t_full: f64,
+) -> JackknifeErrors {
     let b = p.block_snapshots.len();
     if p.nu_blocks.len() != p.nu.len() || b < 4 {
         return JackknifeErrors::default();
@@ -246,7 +253,7 @@ pub fn jackknife_t(p: &StoredProfile, w: &Window, s: &FitSettings, eos: &Eos) ->
         r.converged.then_some(r.temperature)
     };
     let jk = |g: usize| {
-        groups(b, g).and_then(|gs| jackknife_se(&p.nu_blocks, &p.block_snapshots, &gs, est))
+        groups(b, g).and_then(|gs| jackknife_se(&p.nu_blocks, &p.block_snapshots, &gs, t_full, est))
     };
     JackknifeErrors {
         blocks: jk(b),

@@ -138,6 +138,7 @@ fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
     }
     assert!(kills >= 2, "only {kills} kills landed mid-run");
     refuses_a_checkpoint_of_another_engine(&store, &cp);
+    refuses_a_checkpoint_of_another_scene(&store, &cp);
     let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(res.status.success(), "{err}");
@@ -160,22 +161,16 @@ fn sigkill_then_resume_is_bit_identical_to_an_uninterrupted_run() {
 /// A checkpoint written by another engine build is refused, with the file and field named,
 /// and the run's files are left as they were; the genuine checkpoint still resumes.
 fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::path::Path) {
-    let genuine = std::fs::read(cp).unwrap();
-    let mut v: serde_json::Value = serde_json::from_slice(&genuine).unwrap();
-    assert_eq!(
-        v["engine_code"].as_str(),
-        Some(frostbed::version::ENGINE_CODE)
-    );
-    v["engine_code"] = serde_json::Value::from("0123456789abcdef");
-    std::fs::write(cp, serde_json::to_vec(&v).unwrap()).unwrap();
     // Opening the store sweeps the killed process's temporaries, which are not part of
     // the dataset; then every byte of the store must survive the refused resume.
     frostbed::store::Store::open(store).unwrap();
-    let before = crate::store_support::tree_hash(store);
-    let s = store.to_str().unwrap();
-    let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
-    let err = String::from_utf8_lossy(&res.stderr);
-    assert!(!res.status.success(), "resumed another engine's checkpoint");
+    let err = refused_resume(store, cp, "another engine's", |v| {
+        assert_eq!(
+            v["engine_code"].as_str(),
+            Some(frostbed::version::ENGINE_CODE)
+        );
+        v["engine_code"] = serde_json::Value::from("0123456789abcdef");
+    });
     assert!(
         err.contains("checkpoint.json")
             && err.contains("engine_code")
@@ -183,12 +178,48 @@ fn refuses_a_checkpoint_of_another_engine(store: &std::path::Path, cp: &std::pat
             && err.contains(frostbed::version::ENGINE_CODE),
         "{err}"
     );
+}
+
+/// A checkpoint whose parameters are not those of the run's saved scene (here another
+/// seed) is refused with the file and field named, and changes nothing.
+fn refuses_a_checkpoint_of_another_scene(store: &std::path::Path, cp: &std::path::Path) {
+    let err = refused_resume(store, cp, "another scene's", |v| {
+        let seed = v["engine"]["params"]["seed"].as_u64().expect("params.seed");
+        v["engine"]["params"]["seed"] = serde_json::Value::from(seed + 1);
+    });
+    assert!(
+        err.contains("checkpoint.json")
+            && err.contains("engine.params")
+            && err.contains("scene.toml"),
+        "{err}"
+    );
+}
+
+/// Rewrites checkpoint `cp` with `tamper`, asserts that `--resume` refuses it and leaves
+/// every byte of the store as it was, restores the genuine checkpoint, and returns the
+/// error text.
+fn refused_resume(
+    store: &std::path::Path,
+    cp: &std::path::Path,
+    what: &str,
+    tamper: impl FnOnce(&mut serde_json::Value),
+) -> String {
+    let genuine = std::fs::read(cp).unwrap();
+    let mut v: serde_json::Value = serde_json::from_slice(&genuine).unwrap();
+    tamper(&mut v);
+    std::fs::write(cp, serde_json::to_vec(&v).unwrap()).unwrap();
+    let before = crate::store_support::tree_hash(store);
+    let s = store.to_str().unwrap();
+    let res = frostbed(&["simulate", "--resume", "killed", "--store", s, "--quiet"]);
+    let err = String::from_utf8_lossy(&res.stderr).into_owned();
+    assert!(!res.status.success(), "resumed {what} checkpoint");
     assert_eq!(
         before,
         crate::store_support::tree_hash(store),
         "the refused resume changed the store"
     );
     std::fs::write(cp, &genuine).unwrap();
+    err
 }
 
 /// A `simulate --progress-lines` child whose reader is gone (its `frostbed run` killed)
