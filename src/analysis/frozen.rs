@@ -373,6 +373,38 @@ pub struct DensityLayers {
     pub z_th: Option<f64>,
 }
 
+/// Running mean of `nu` over the bins whose centres lie within `smooth/2` of each bin's
+/// centre `mid_i`, weighted by bin width: one sweep of two pointers over prefix sums, so
+/// linear in the bins (centres increase with the contiguous bins).
+fn running_mean(z_lo: &[f64], z_hi: &[f64], mid: &[f64], nu: &[f64], smooth: f64) -> Vec<f64> {
+    let n = nu.len();
+    let (mut sw, mut s) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        let wj = z_hi[j] - z_lo[j];
+        sw[j + 1] = sw[j] + wj;
+        s[j + 1] = s[j] + nu[j] * wj;
+    }
+    let half = 0.5 * smooth + 1e-12;
+    let (mut lo, mut hi) = (0, 0);
+    (0..n)
+        .map(|i| {
+            while mid[i] - mid[lo] > half {
+                lo += 1;
+            }
+            hi = hi.max(i);
+            while hi + 1 < n && mid[hi + 1] - mid[i] <= half {
+                hi += 1;
+            }
+            let w = sw[hi + 1] - sw[lo];
+            if w > 0.0 {
+                (s[hi + 1] - s[lo]) / w
+            } else {
+                nu[i]
+            }
+        })
+        .collect()
+}
+
 /// Frozen layers from a profile: bins `[z_lo_i, z_hi_i)` (contiguous, increasing, `D`)
 /// with mean area fractions `nu_i`; threshold `nu_th`; running-mean width `smooth`
 /// (`D`; `0` disables smoothing).
@@ -385,24 +417,7 @@ pub fn density_layers(
 ) -> DensityLayers {
     let n = nu.len();
     let mid: Vec<f64> = (0..n).map(|i| 0.5 * (z_lo[i] + z_hi[i])).collect();
-    // Running mean over |z - z_i| <= smooth/2, weighted by bin width.
-    let sm: Vec<f64> = (0..n)
-        .map(|i| {
-            let (mut s, mut w) = (0.0, 0.0);
-            for j in 0..n {
-                if (mid[j] - mid[i]).abs() <= 0.5 * smooth + 1e-12 {
-                    let wj = z_hi[j] - z_lo[j];
-                    s += nu[j] * wj;
-                    w += wj;
-                }
-            }
-            if w > 0.0 {
-                s / w
-            } else {
-                nu[i]
-            }
-        })
-        .collect();
+    let sm = running_mean(z_lo, z_hi, &mid, nu, smooth);
     // Highest bin whose smoothed density exceeds the threshold.
     let Some(k) = (0..n).rev().find(|&i| sm[i] > nu_th) else {
         return DensityLayers {
@@ -550,6 +565,39 @@ mod tests {
             Err(FrozenError::UnknownId(2))
         );
         assert!(CageTracker::new(0.0, 0.5, 4.0, true).is_err());
+    }
+
+    #[test]
+    fn the_running_mean_is_the_windowed_mean() {
+        // Bins of uneven widths: the sweep must agree with the mean over every bin whose
+        // centre is within smooth/2, computed directly.
+        let mut rng = crate::sim::rng::Rng::new(3, 0);
+        let mut edges = vec![0.0];
+        for _ in 0..300 {
+            let last = *edges.last().unwrap();
+            edges.push(last + 0.05 + 0.5 * rng.uniform());
+        }
+        let (lo, hi) = (&edges[..300], &edges[1..]);
+        let nu: Vec<f64> = (0..300).map(|_| 0.9 * rng.uniform()).collect();
+        let mid: Vec<f64> = (0..300).map(|i| 0.5 * (lo[i] + hi[i])).collect();
+        for smooth in [0.0, 0.3, 2.0, 7.5, 1e3] {
+            let sm = running_mean(lo, hi, &mid, &nu, smooth);
+            for i in 0..300 {
+                let (mut s, mut w) = (0.0, 0.0);
+                for j in 0..300 {
+                    if (mid[j] - mid[i]).abs() <= 0.5 * smooth + 1e-12 {
+                        s += nu[j] * (hi[j] - lo[j]);
+                        w += hi[j] - lo[j];
+                    }
+                }
+                assert!(
+                    (sm[i] - s / w).abs() < 1e-12,
+                    "{smooth} {i}: {} vs {}",
+                    sm[i],
+                    s / w
+                );
+            }
+        }
     }
 
     #[test]
