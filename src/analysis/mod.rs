@@ -10,7 +10,9 @@
 //! - [`mod@report`]: an lmfit-style text report of a fit;
 //! - [`frozen`]: frozen layers by mobility (cage test) and by density;
 //! - [`jackknife`]: the jackknife over time blocks, the blocking check of a fit's error;
-//! - [`ols`]: straight-line least squares with standard errors (frozen layers against T).
+//! - [`ols`]: straight-line least squares with standard errors (frozen layers against T);
+//! - [`convergence`]: bias, scatter and RMS of repeated runs, and the run length for a
+//!   target error (error against run time).
 //!
 //! Units as everywhere in frostbed: lengths in `D`, temperatures in `m g D`.
 //!
@@ -22,6 +24,7 @@
 //! - S. Luding, Phys. Rev. E 63, 042201 (2001).
 
 pub mod binning;
+pub mod convergence;
 pub mod covariance;
 pub mod fit;
 pub mod frozen;

@@ -171,33 +171,52 @@ pub fn write_text(df: &DataFrame, format: Format, w: &mut dyn Write) -> anyhow::
     Ok(())
 }
 
-/// Write a frame to `out` (or stdout) in `format`.
+/// Write a frame to `out` (or stdout) in `format`. A regular `out` file is written under
+/// a temporary name and renamed into place when complete, so a failed write (a full disk,
+/// a size limit) leaves no partial file and any previous file as it was; a special file
+/// (`/dev/stdout`, a pipe) is written directly.
 pub fn emit(
     mut df: DataFrame,
     format: Format,
     out: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    if format == Format::Parquet {
-        let path = out.context("--format parquet needs --out FILE")?;
-        let f =
-            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        ParquetWriter::new(f)
-            .with_compression(ParquetCompression::Zstd(None))
-            .finish(&mut df)?;
-        return Ok(());
+    if format == Format::Parquet && out.is_none() {
+        anyhow::bail!("--format parquet needs --out FILE");
     }
+    let write = |w: &mut dyn Write, df: &mut DataFrame| -> anyhow::Result<()> {
+        if format == Format::Parquet {
+            ParquetWriter::new(w)
+                .with_compression(ParquetCompression::Zstd(None))
+                .finish(df)?;
+        } else {
+            write_text(df, format, w)?;
+        }
+        Ok(())
+    };
     match out {
         Some(path) => {
-            let f = std::fs::File::create(path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            write_text(&df, format, &mut w)?;
-            w.flush()?;
+            let ctx = || format!("--out {}: cannot write it", path.display());
+            let special = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
+            if special {
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(path)
+                    .with_context(ctx)?;
+                let mut w = std::io::BufWriter::new(f);
+                write(&mut w, &mut df).with_context(ctx)?;
+                w.flush().with_context(ctx)?;
+            } else {
+                let abs = std::path::absolute(path).with_context(ctx)?;
+                let mut f = frostbed::store::atomic::AtomicFile::create(&abs).with_context(ctx)?;
+                let mut w = f.take_writer();
+                write(&mut w, &mut df).with_context(ctx)?;
+                f.commit_with(w, true).with_context(ctx)?;
+            }
         }
         None => {
             let stdout = std::io::stdout();
             let mut w = std::io::BufWriter::new(stdout.lock());
-            write_text(&df, format, &mut w)?;
+            write(&mut w, &mut df)?;
             w.flush()?;
         }
     }
@@ -206,7 +225,7 @@ pub fn emit(
 
 /// Run `query`.
 pub fn run(args: QueryArgs) -> anyhow::Result<()> {
-    let store = args.store.open()?;
+    let store = args.store.open_existing()?;
     let df = store.query(&args.sql)?;
     emit(df, args.format, args.out.as_deref())
 }

@@ -34,7 +34,7 @@ pub enum RunsCommand {
 
 /// Run `runs`.
 pub fn run(args: RunsArgs) -> anyhow::Result<()> {
-    let store = args.store.open()?;
+    let store = args.store.open_existing()?;
     match args.command {
         None => {
             let df = store.query(

@@ -99,7 +99,7 @@ impl BinArgs {
 pub fn run_bin(a: BinArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open()?;
+    let store = a.select.store.open_existing()?;
     let runs = a.select.selection().resolve(&store)?;
     let mut t = Table::new(&[
         "run",
@@ -212,7 +212,7 @@ fn parse_window(s: &str) -> Result<stages::fit::FitWindow, String> {
 pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open()?;
+    let store = a.select.store.open_existing()?;
     let runs = a.select.selection().resolve(&store)?;
     let mut t = Table::new(&[
         "run",
@@ -358,7 +358,7 @@ impl FrozenArgs {
 pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open()?;
+    let store = a.select.store.open_existing()?;
     let runs = a.select.selection().resolve(&store)?;
     let mut t = Table::new(&[
         "run",
@@ -408,7 +408,7 @@ pub struct RegressArgs {
 
 /// Run `regress`.
 pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
-    let store = a.select.store.open()?;
+    let store = a.select.store.open_existing()?;
     let rs = stages::regress::regress(&store, &a.select.selection())?;
     // Rows without a line (fewer than two runs below T_c) are written, but said.
     let mut sets: Vec<&str> = rs.iter().map(|r| r.set.as_str()).collect();

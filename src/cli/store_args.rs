@@ -18,4 +18,17 @@ impl StoreArgs {
     pub fn open(&self) -> anyhow::Result<Store> {
         Ok(Store::open(Store::resolve_root(self.store.as_deref()))?)
     }
+
+    /// Open a store that must already exist: for the commands that read one (a mistyped
+    /// `--store` is an error, not an empty store). Nothing is created.
+    pub fn open_existing(&self) -> anyhow::Result<Store> {
+        let root = Store::resolve_root(self.store.as_deref());
+        if !root.is_dir() {
+            anyhow::bail!(
+                "store {}: no such directory (give the store with --store DIR or $FROSTBED_STORE)",
+                root.display()
+            );
+        }
+        self.open()
+    }
 }

@@ -4,21 +4,31 @@
 //! The scene is simulated with `--seeds` different seeds (child `frostbed simulate`
 //! processes, `--jobs` at once, into `--store`; runs already there are reused). Each run
 //! is binned and fitted (global EOS, default settings) on prefixes of its production,
-//! `tau = T_prod / 2^k`; the error at `tau` is the RMS over seeds of
-//! `T_fit(tau)/T_kin - 1`, with `T_kin` the kinetic temperature of the whole run (exact for
-//! elastic runs, whose kinetic energy is conserved after equilibration). Wall time is the
-//! simulation's measured wall time scaled to `equilibration + tau`, plus the stages' own
-//! time. `mean_sigma` is the mean error the fit reports; `mean_sigma_jk` and
+//! `tau = T_prod / 2^k`. At each `tau` the relative errors `T_fit(tau)/T_kin - 1` over the
+//! seeds give the bias (their mean, with its standard error), the scatter (their SD) and
+//! the accuracy of one run (their RMS; [`frostbed::analysis::convergence`]). `T_kin` is the
+//! kinetic temperature of the whole production, itself an estimate: its mean relative
+//! block error is printed as `t_kin_rel_err` (an elastic bed conserves kinetic plus
+//! potential energy, not kinetic energy). Fits that do not converge are left out and
+//! counted. `mean_sigma` is the mean error the fit reports; `mean_sigma_jk` and
 //! `mean_sigma_jk4` are the mean jackknife errors over blocks and over quarters
-//! ([`frostbed::stages::fit::jackknife_t`]). The `tau` for 1% follows from
-//! `err ∝ tau^(-1/2)` fitted through the longest prefixes. `--svg FILE` writes the log-log
-//! plot.
+//! ([`frostbed::stages::fit::jackknife_t`]).
+//!
+//! Wall time is each simulation's own wall time (start to exit of its child, with `--jobs`
+//! sharing the cores; kept in `<store>/.study/<run>.wall.json`, so a later study of the
+//! same runs has it too), averaged over the runs, scaled to `equilibration + tau`, plus the
+//! stages' own time per run. The `tau` for 1% is interpolated between the measured lengths
+//! that bracket it, or else extrapolated with the fitted slope of the scatter and any
+//! significant bias as a floor; the slope is printed with its error, and the method with
+//! the answer ([`frostbed::analysis::convergence::tau_for`]). `--svg FILE` writes the
+//! log-log plot.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
+use frostbed::analysis::convergence::{tau_for, LevelStats};
 use frostbed::eos::Model;
 use frostbed::sim::Scene;
 use frostbed::stages::bin::{estimate, BinSettings};
@@ -142,7 +152,6 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         .replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "-");
     // Simulate the seeds (reuse complete runs).
     let mut runs = Vec::new();
-    let mut wall = Vec::new();
     let mut pending: Vec<(String, PathBuf)> = Vec::new();
     for k in 0..a.seeds {
         let seed = scene.seed.wrapping_add(1000 + k);
@@ -158,78 +167,107 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             Err(_) => pending.push((id, f)),
         }
     }
+    // Each child's own wall time, from its start to its exit (`--jobs` of them share the
+    // cores), kept beside its scene so that a later study of the same runs has it too.
+    let wall_file = |id: &str| dir.join(format!("{id}.wall.json"));
     let mut i = 0;
     while i < pending.len() {
         let batch: Vec<_> = pending[i..(i + a.jobs.max(1)).min(pending.len())].to_vec();
-        let t0 = Instant::now();
         let mut children = Vec::new();
         for (id, f) in &batch {
             diag!("study: simulate {id}");
-            children.push(
-                std::process::Command::new(&exe)
-                    .arg("simulate")
-                    .arg(f)
-                    .args(["--run", id, "--quiet", "--store"])
-                    .arg(store.root())
-                    .stdout(std::process::Stdio::null())
-                    .spawn()?,
-            );
+            let child = std::process::Command::new(&exe)
+                .arg("simulate")
+                .arg(f)
+                .args(["--run", id, "--quiet", "--store"])
+                .arg(store.root())
+                .stdout(std::process::Stdio::null())
+                .spawn()?;
+            children.push((id.clone(), child, Instant::now()));
         }
-        for mut c in children {
-            if !c.wait()?.success() {
-                bail!("a simulation failed");
+        while !children.is_empty() {
+            let mut k = 0;
+            while k < children.len() {
+                if let Some(status) = children[k].1.try_wait()? {
+                    let (id, _, t0) = children.swap_remove(k);
+                    if !status.success() {
+                        bail!("the simulation of {id} failed ({status})");
+                    }
+                    let w =
+                        serde_json::json!({"wall_s": t0.elapsed().as_secs_f64(), "jobs": a.jobs});
+                    let path = wall_file(&id);
+                    std::fs::write(&path, w.to_string())
+                        .with_context(|| format!("{}", path.display()))?;
+                } else {
+                    k += 1;
+                }
             }
+            std::thread::sleep(std::time::Duration::from_millis(10));
         }
-        // The children run side by side, one per core: each took the batch's wall time.
-        wall.push(t0.elapsed().as_secs_f64());
         i += batch.len();
     }
-    let sim_wall = if wall.is_empty() {
+    let walls: Vec<f64> = runs
+        .iter()
+        .filter_map(|id| {
+            let text = std::fs::read_to_string(wall_file(id)).ok()?;
+            let v: Value = serde_json::from_str(&text).ok()?;
+            v["wall_s"].as_f64().filter(|w| w.is_finite() && *w > 0.0)
+        })
+        .collect();
+    let sim_wall = if walls.is_empty() {
         f64::NAN
     } else {
-        wall.iter().sum::<f64>() / wall.len() as f64
+        walls.iter().sum::<f64>() / walls.len() as f64
     };
     let (t_eq, t_prod) = (params.equilibration, params.production);
     let fit = FitSettings {
         models: vec![Model::Luding],
         ..Default::default()
     };
-    // T_kin of each whole run: the reference, computed once per run.
+    // T_kin of each whole run: the reference, computed once per run, with its own
+    // block error (it is an estimate too: only kinetic plus potential energy is conserved).
     let mut t_full = Vec::with_capacity(runs.len());
+    let mut t_kin_rel = Vec::with_capacity(runs.len());
     for id in &runs {
         let e = store.run(id)?;
-        t_full.push((
-            e.clone(),
-            estimate(
-                &store,
-                &e,
-                &BinSettings {
-                    t_min: Some(t_eq),
-                    ..Default::default()
-                },
-            )?
-            .0
-            .t_kin,
-        ));
+        let est = estimate(
+            &store,
+            &e,
+            &BinSettings {
+                t_min: Some(t_eq),
+                ..Default::default()
+            },
+        )?
+        .0;
+        if est.t_kin_err.is_finite() && est.t_kin > 0.0 {
+            t_kin_rel.push(est.t_kin_err / est.t_kin);
+        }
+        t_full.push((e.clone(), est.t_kin));
     }
     let mut table = Table::new(&[
         "tau",
         "snapshots",
+        "n",
+        "not_converged",
+        "mean_error",
+        "mean_error_se",
+        "sd_error",
         "rms_error",
         "mean_sigma",
         "mean_sigma_jk",
         "mean_sigma_jk4",
         "wall_s",
         "stage_s",
-        "n",
     ]);
     let mut pts = Vec::new();
+    let mut levels = Vec::new();
     for level in 0..a.levels {
         let tau = t_prod / 2f64.powi(level as i32);
         let mut errs = Vec::new();
         let mut sig = Vec::new();
         let (mut sig_jk, mut sig_jk4) = (Vec::new(), Vec::new());
-        let mut stage_s = 0.0;
+        let (mut stage_s, mut fitted) = (0.0, 0usize);
+        let mut not_converged = 0usize;
         let mut snaps = 0;
         for (e, t_kin) in &t_full {
             let id = &e.run;
@@ -250,15 +288,21 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             snaps = est.snapshots;
             let (r, jk) = frostbed::stages::fit::fit_estimate(&est, &fit, Model::Luding, id)?;
             stage_s += t0.elapsed().as_secs_f64();
+            fitted += 1;
+            if !r.converged {
+                // Its temperature is where Nelder-Mead stopped, not an estimate.
+                diag!("study: {id} at tau = {tau}: the fit did not converge; left out");
+                not_converged += 1;
+                continue;
+            }
             errs.push(r.temperature / t_kin - 1.0);
-            sig.push(r.temperature_err.unwrap_or(f64::NAN) / r.temperature);
+            sig.extend(r.temperature_err.map(|e| e / r.temperature));
             sig_jk.extend(jk.blocks.map(|e| e / r.temperature));
             sig_jk4.extend(jk.quarters.map(|e| e / r.temperature));
         }
-        if errs.len() < 2 {
+        let Some(st) = LevelStats::of(&errs) else {
             continue;
-        }
-        let rms = (errs.iter().map(|x| x * x).sum::<f64>() / errs.len() as f64).sqrt();
+        };
         let mean = |v: &[f64]| {
             if v.is_empty() {
                 f64::NAN
@@ -266,32 +310,42 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
                 v.iter().sum::<f64>() / v.len() as f64
             }
         };
-        let ms = mean(&sig);
-        let w = sim_wall * (t_eq + tau) / (t_eq + t_prod) + stage_s / errs.len() as f64;
-        pts.push((tau, rms, w));
+        let stage = stage_s / fitted.max(1) as f64;
+        let w = sim_wall * (t_eq + tau) / (t_eq + t_prod) + stage;
+        pts.push((tau, st.rms, w));
+        levels.push((tau, st, stage));
         table.push(vec![
             num(tau),
             Value::from(snaps),
-            num(rms),
-            num(ms),
+            Value::from(st.n),
+            Value::from(not_converged),
+            num(st.mean),
+            num(st.mean_se),
+            num(st.sd),
+            num(st.rms),
+            num(mean(&sig)),
             num(mean(&sig_jk)),
             num(mean(&sig_jk4)),
             num(w),
-            num(stage_s / errs.len() as f64),
-            Value::from(errs.len()),
+            num(stage),
         ]);
     }
-    // err ∝ tau^(-1/2) through the two longest prefixes: tau_1% = tau (err/0.01)^2.
-    let tau_1 = pts
-        .iter()
-        .take(2)
-        .map(|&(t, e, _)| t * (e / 0.01).powi(2))
-        .sum::<f64>()
-        / pts.len().min(2) as f64;
-    let wall_1 = sim_wall * (t_eq + tau_1) / (t_eq + t_prod);
+    let stats: Vec<(f64, LevelStats)> = levels.iter().map(|&(t, s, _)| (t, s)).collect();
+    let one = tau_for(&stats, 0.01);
+    // Wall time at that length: the simulation scaled to it, and the analysis of the
+    // longest prefix scaled by length (binning and fitting are linear in the snapshots).
+    let stage_long = levels.first().map_or(0.0, |&(t, _, s)| s / t);
+    let wall_1 = one.tau.map_or(f64::NAN, |t| {
+        sim_wall * (t_eq + t) / (t_eq + t_prod) + stage_long * t
+    });
     if let Some(path) = &a.svg {
         std::fs::write(path, svg(&pts)).with_context(|| format!("{}", path.display()))?;
     }
+    let mean_kin = if t_kin_rel.is_empty() {
+        f64::NAN
+    } else {
+        t_kin_rel.iter().sum::<f64>() / t_kin_rel.len() as f64
+    };
     emit(
         a.format,
         &[
@@ -300,7 +354,15 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             ("equilibration", num(t_eq)),
             ("production", num(t_prod)),
             ("simulation_wall_s", num(sim_wall)),
-            ("tau_for_1pct", num(tau_1)),
+            ("timed_runs", Value::from(walls.len())),
+            ("t_kin_rel_err", num(mean_kin)),
+            ("sd_slope", num(one.slope.map_or(f64::NAN, |s| s.0))),
+            (
+                "sd_slope_err",
+                num(one.slope.and_then(|s| s.1).unwrap_or(f64::NAN)),
+            ),
+            ("tau_for_1pct", num(one.tau.unwrap_or(f64::NAN))),
+            ("tau_for_1pct_method", Value::from(one.method.describe())),
             ("wall_s_for_1pct", num(wall_1)),
         ],
         Some(("prefixes", &table)),

@@ -368,15 +368,35 @@ fn streaming_writer_api_commits_and_hashes_like_append() {
     assert_eq!(r.metadata().num_row_groups(), 4);
 }
 
+/// A store that exists but holds nothing answers with no rows; a store directory that does
+/// not exist (a mistyped `--store`) is an error naming it, for every command that reads
+/// one, and none of them creates it.
 #[test]
-fn empty_store_queries_return_no_rows() {
+fn empty_store_queries_return_no_rows_and_a_missing_store_is_an_error() {
     let d = TempDir::new("empty");
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    assert_eq!(scalar_i64(&empty, "SELECT count(*) FROM snapshots"), 0);
+    assert_eq!(scalar_i64(&empty, "SELECT count(*) FROM runs"), 0);
+    assert!(ok(&empty, &["runs"]).contains("(0 rows)"));
     let store = d.join("never-created");
-    assert_eq!(scalar_i64(&store, "SELECT count(*) FROM snapshots"), 0);
-    assert_eq!(scalar_i64(&store, "SELECT count(*) FROM runs"), 0);
-    assert!(ok(&store, &["runs"]).contains("(0 rows)"));
-    let bad_sql = run(&store, &["query", "SELECT nope FROM nowhere"]);
-    assert!(!bad_sql.status.success());
+    for args in [
+        &["query", "SELECT count(*) FROM runs"][..],
+        &["runs"],
+        &["bin"],
+        &["fit"],
+        &["frozen"],
+        &["regress"],
+        &["report", "--out", d.join("report").to_str().unwrap()],
+    ] {
+        let out = run(&store, args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("never-created") && err.contains("no such directory"),
+            "{args:?}: {err}"
+        );
+    }
     assert!(
         !store.exists(),
         "read-only commands must not create the store"
@@ -443,6 +463,7 @@ fn query_output_formats_and_rough_disks_with_smooth_ones() {
     assert_eq!(r.metadata().file_metadata().num_rows(), 100);
     let no_out = run(&store, &["query", "SELECT 1", "--format", "parquet"]);
     assert!(!no_out.status.success());
+    out_is_written_whole_or_not_at_all(&d, &store);
     // A query polars rejects: its reason and a hint, not its query plan.
     let dup = run(&store, &["query", "SELECT min(x), max(x) FROM snapshots"]);
     let err = String::from_utf8_lossy(&dup.stderr);
@@ -623,4 +644,62 @@ fn runs_list_writes_parquet_to_out_and_an_unknown_width_names_the_file() {
     .build()
     .unwrap();
     assert_eq!(r.map(|b| b.unwrap().num_rows()).sum::<usize>(), 1);
+}
+
+/// `--out` is all or nothing: a write that fails part-way (here a file-size limit, with
+/// SIGXFSZ ignored so that the write returns EFBIG) leaves the previous file as it was and
+/// no temporary beside it, and the error names the file; `--out /dev/stdout` (a special
+/// file) is written directly.
+fn out_is_written_whole_or_not_at_all(d: &TempDir, store: &std::path::Path) {
+    let target = d.join("big.csv");
+    std::fs::write(&target, "previous\n").unwrap();
+    let sql = "SELECT * FROM snapshots";
+    let big = ok(store, &["query", sql, "--format", "csv"]);
+    assert!(big.len() > 8192, "{} bytes", big.len());
+    let out = std::process::Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -f 4; trap '' XFSZ; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_frostbed"))
+        .args(["query", sql, "--format", "csv", "--out"])
+        .arg(&target)
+        .arg("--store")
+        .arg(store)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("big.csv"), "{err}");
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "previous\n");
+    let dir: Vec<String> = std::fs::read_dir(d.join(""))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("big.csv"))
+        .collect();
+    assert_eq!(dir, vec!["big.csv".to_string()], "temporaries left behind");
+    // Within the limit the file is replaced whole.
+    ok(
+        store,
+        &[
+            "query",
+            sql,
+            "--format",
+            "csv",
+            "--out",
+            target.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), big);
+    let direct = ok(
+        store,
+        &[
+            "query",
+            "SELECT 1 AS one",
+            "--format",
+            "csv",
+            "--out",
+            "/dev/stdout",
+        ],
+    );
+    assert_eq!(direct.trim(), "one\n1");
 }
