@@ -260,7 +260,9 @@ mod tests {
         let b = r.slope.unwrap().0;
         let expect = 2000.0 * (0.008f64 / sd_at_2000).powf(1.0 / b);
         assert!((r.tau.unwrap() - expect).abs() < 1e-9 * expect, "{r:?}");
-        assert!(matches!(r.method, TauMethod::Extrapolated { bias, .. } if (bias - 0.006).abs() < 1e-15));
+        assert!(
+            matches!(r.method, TauMethod::Extrapolated { bias, .. } if (bias - 0.006).abs() < 1e-15)
+        );
         // A bias within twice its error is not a floor.
         let mut noisy = lv.clone();
         noisy[2].1 = stats(0.006, 0.02);
@@ -290,7 +292,9 @@ mod tests {
             (1000.0, stats(0.0, 0.0125)),
         ];
         let r = tau_for(&lv, 0.01);
-        assert!(matches!(r.method, TauMethod::Extrapolated { from, .. } if (from - 1000.0).abs() < 1e-9));
+        assert!(
+            matches!(r.method, TauMethod::Extrapolated { from, .. } if (from - 1000.0).abs() < 1e-9)
+        );
         let lv = [
             (250.0, stats(0.0, 0.013)),
             (500.0, stats(0.0, 0.0105)),

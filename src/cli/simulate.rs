@@ -163,6 +163,21 @@ fn drop_parts_except(store: &Store, run: &str, keep: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// Driven disks in a periodic bed with a smooth floor: each kick adds horizontal momentum
+/// and nothing takes it away (collisions conserve it; a smooth floor exerts no horizontal
+/// force), so the bed's centre of mass random-walks in `x` and its kinetic energy enters
+/// the reported temperature. Side walls or a rough floor remove it.
+fn drift_warning(p: &frostbed::sim::SimParams) -> Option<&'static str> {
+    let smooth_floor = p.boundary_beta.is_none_or(|b| b <= -1.0);
+    (p.driving.is_some() && p.sides == frostbed::sim::scene::Sides::Periodic && smooth_floor)
+        .then_some(
+            "[driving] with periodic sides and a smooth floor: nothing removes the kicks' \
+             horizontal momentum, so the bed's centre of mass drifts in x and its kinetic \
+             energy counts in the temperature; use sides = \"walls\" or a rough floor \
+             (boundary.tangential_restitution)",
+        )
+}
+
 pub fn run(cmd: SimulateCmd) -> Result<()> {
     let store = cmd.store.open()?;
     let (run, engine, _lock) = match &cmd.resume {
@@ -229,6 +244,9 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 .with_context(|| format!("{}: cannot read scene", path.display()))?;
             let scene = Scene::from_toml(&text).with_context(|| format!("{}", path.display()))?;
             let engine = Engine::new(&scene).with_context(|| format!("{}", path.display()))?;
+            if let Some(w) = drift_warning(engine.params()) {
+                diag!("warning: {}: {w}", path.display());
+            }
             let prefix = scene.name.clone().unwrap_or_else(|| "sim".into());
             let prefix: String = prefix
                 .chars()

@@ -42,7 +42,27 @@ pub enum SimError {
     /// The observer failed.
     #[error("observer: {0}")]
     Sink(SinkError),
+    /// Events keep coming at one instant: the clock cannot advance.
+    #[error(
+        "the clock stopped at t = {t:e} sqrt(D/g): {events} events in a row at that instant (the \
+         last: {kind} of disk {disk}); a restitution too small for the clock to resolve the \
+         next flight, or a box with no room to move, does this"
+    )]
+    Stalled {
+        /// The instant (`sqrt(D/g)`).
+        t: f64,
+        /// Events at it in a row.
+        events: u64,
+        /// The last event's kind.
+        kind: String,
+        /// The disk (its id) that owned the last event.
+        disk: i64,
+    },
 }
+
+/// Events in a row at one instant after which [`Engine::run_until`] gives up with
+/// [`SimError::Stalled`] instead of spinning forever. A healthy run has almost never two.
+pub const STALL_EVENTS: u64 = 1 << 20;
 
 /// Progress of the global schedule (which sample, thermostat and checkpoint come next).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -99,6 +119,8 @@ pub struct Engine {
     sync_mark: (u64, u64),
     buf: [Vec<f64>; 4],
     buf_omega: Vec<f64>,
+    /// The instant of the last event and how many events in a row came at it.
+    stall: (f64, u64),
 }
 
 impl Engine {
@@ -241,6 +263,7 @@ impl Engine {
             sync_mark: (0, 0),
             buf: Default::default(),
             buf_omega: Vec::new(),
+            stall: (f64::NAN, 0),
         };
         e.synchronise();
         Ok(e)
@@ -314,9 +337,11 @@ impl Engine {
             .saturating_add(1)
     }
 
-    /// Time of sample `k` (`sqrt(D/g)`), `k < n_samples()`.
+    /// Time of sample `k` (`sqrt(D/g)`), `k < n_samples()`. The last one can round to just
+    /// above the end time (`n_samples` admits it within 1e-12 relative): it is taken at the
+    /// end time, so that every counted sample is delivered.
     pub fn sample_time(&self, k: u64) -> f64 {
-        self.sample_start() + k as f64 * self.params.sample_interval
+        (self.sample_start() + k as f64 * self.params.sample_interval).min(self.params.t_end())
     }
 
     /// Index of the next sample to be delivered (after a restore: the first one the resumed
@@ -327,7 +352,7 @@ impl Engine {
 
     fn next_sample_time(&self) -> f64 {
         if self.schedule.sample < self.n_samples() {
-            self.sample_start() + self.schedule.sample as f64 * self.params.sample_interval
+            self.sample_time(self.schedule.sample)
         } else {
             f64::INFINITY
         }
@@ -377,6 +402,19 @@ impl Engine {
             }
             while self.core.next_event_time() < tg {
                 let info = self.core.step();
+                if info.t.to_bits() == self.stall.0.to_bits() {
+                    self.stall.1 += 1;
+                    if self.stall.1 >= STALL_EVENTS {
+                        return Err(SimError::Stalled {
+                            t: info.t,
+                            events: self.stall.1,
+                            kind: format!("{:?}", info.kind),
+                            disk: i64::from(self.core.ids[info.i]),
+                        });
+                    }
+                } else {
+                    self.stall = (info.t, 1);
+                }
                 if want_events {
                     let mut info = info;
                     info.i = self.core.ids[info.i] as usize;

@@ -508,8 +508,13 @@ impl Scene {
             None => None,
             Some(c) => {
                 let h = finite_pos("boundary.ceiling.height", c.height)? / l0;
-                if h < 1.0 {
-                    return Err(invalid("boundary.ceiling.height", "must be at least 1 D"));
+                if h <= 1.0 {
+                    // At 1 D floor and lid both hold every centre at z = D/2: the bounces
+                    // between them come at zero intervals and the clock cannot advance.
+                    return Err(invalid(
+                        "boundary.ceiling.height",
+                        "must exceed 1 D (at 1 D the disks have no room to move vertically)",
+                    ));
                 }
                 let e = unit_interval("boundary.ceiling.restitution", c.restitution)?;
                 Some((h, e))

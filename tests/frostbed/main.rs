@@ -7,6 +7,7 @@ mod pipeline_membership;
 mod report;
 mod sim;
 mod sim_determinism;
+mod sim_edges;
 mod sim_profile;
 mod sim_resume;
 mod slurm_emit;
