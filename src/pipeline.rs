@@ -417,13 +417,26 @@ impl Pipeline {
         if raw.sweep.t_over_tc.is_empty() && raw.sweep.driven.is_empty() {
             return Err(bad("sweep", "no runs: give t_over_tc or driven".into()));
         }
+        // A stage's setting error names its CLI flag (`bin-width`); in a pipeline file the
+        // key is `table.field` (`bin.width`).
+        let setting = |table: &str, e: crate::stages::StageError| match e {
+            crate::stages::StageError::Setting { setting, reason } => {
+                let flag_table = if table == "compare" { "bin" } else { table };
+                let field = setting
+                    .strip_prefix(&format!("{flag_table}-"))
+                    .unwrap_or(&setting)
+                    .replace('-', "_");
+                bad(&format!("{table}.{field}"), reason)
+            }
+            other => bad(table, other.to_string()),
+        };
         let mut bin = BinSettings::default();
         let b = &raw.bin;
         bin.width = b.width.unwrap_or(bin.width);
         bin.t_min = b.t_min.or(bin.t_min);
         bin.blocks = b.blocks.unwrap_or(bin.blocks);
         bin.area = b.area.unwrap_or(bin.area);
-        bin.check().map_err(|e| bad("bin", e.to_string()))?;
+        bin.check().map_err(|e| setting("bin", e))?;
         let mut fit = FitSettings::default();
         let f = &raw.fit;
         // A list of model names, or an error naming `key` and the bad name.
@@ -446,7 +459,7 @@ impl Pipeline {
             max_iters: f.max_iters.unwrap_or(fit.options.max_iters),
             ..fit.options
         };
-        fit.check().map_err(|e| bad("fit", e.to_string()))?;
+        fit.check().map_err(|e| setting("fit", e))?;
         let compare = match &raw.compare {
             None => None,
             Some(c) => {
@@ -467,10 +480,8 @@ impl Pipeline {
                         ..FitSettings::bed(models)
                     },
                 };
-                cmp.bin
-                    .check()
-                    .map_err(|e| bad("compare.width", e.to_string()))?;
-                cmp.fit.check().map_err(|e| bad("compare", e.to_string()))?;
+                cmp.bin.check().map_err(|e| setting("compare", e))?;
+                cmp.fit.check().map_err(|e| setting("compare", e))?;
                 Some(cmp)
             }
         };
@@ -480,7 +491,7 @@ impl Pipeline {
         frozen.threshold = z.threshold.unwrap_or(frozen.threshold);
         frozen.nu_th = z.nu_th.unwrap_or(frozen.nu_th);
         frozen.smooth = z.smooth.unwrap_or(frozen.smooth);
-        frozen.check().map_err(|e| bad("frozen", e.to_string()))?;
+        frozen.check().map_err(|e| setting("frozen", e))?;
         if let Some(m) = &z.model {
             frozen.model = models("frozen.model", std::slice::from_ref(m))?[0];
         }

@@ -44,6 +44,12 @@ pub fn run(args: RunsArgs) -> anyhow::Result<()> {
             emit(df, args.format, args.out.as_deref())
         }
         Some(RunsCommand::Show { run }) => {
+            if matches!(args.format, Format::Csv | Format::Parquet) || args.out.is_some() {
+                anyhow::bail!(
+                    "runs show: --format csv|parquet and --out are for the list; one run is \
+                     shown as text or with --format json"
+                );
+            }
             let e = store.run(&run)?;
             if args.format == Format::Json {
                 println!("{}", serde_json::to_string_pretty(&e)?);

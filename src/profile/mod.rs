@@ -286,6 +286,13 @@ impl<'a> Profile<'a> {
                 nodes.extend(GL5_X.iter().map(|x| c + h * x));
                 flagged.push((i, h));
             }
+            // Below z0 there are no centres: exactly 0, not the rounding of `total` against
+            // the root's pressure at z0. Elsewhere a mass is never negative.
+            let m = if edges[i + 1] <= self.z0 {
+                0.0
+            } else {
+                m.max(0.0)
+            };
             out.push(m / (edges[i + 1] - edges[i]));
         }
         if !flagged.is_empty() {

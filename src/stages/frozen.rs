@@ -67,6 +67,9 @@ impl FrozenSettings {
         positive("window", self.window)?;
         positive("threshold", self.threshold)?;
         positive("nu-th", self.nu_th)?;
+        // A threshold the EOS cannot reach (at or above close packing) has no T_c.
+        Critical::new(&Eos::with_model(self.model), 1.0, self.nu_th)
+            .map_err(|e| StageError::setting("nu-th", e.to_string()))?;
         if !(self.smooth.is_finite() && self.smooth >= 0.0) {
             return Err(StageError::setting("smooth", "must be finite and >= 0"));
         }

@@ -367,10 +367,22 @@ fn pipeline_errors_name_the_line_or_key() {
             PIPELINE.replace("label = \"b\"", "label = \"a\""),
             "set[1].label",
         ),
-        (PIPELINE.replace("blocks = 8", "blocks = 1"), "bin"),
+        // A stage setting is named by its key in the file, not by its CLI flag.
+        (
+            PIPELINE.replace("blocks = 8", "blocks = 1"),
+            "key `bin.blocks`",
+        ),
+        (
+            PIPELINE.replace("blocks = 8", "blocks = 8\nwidth = -1.0"),
+            "key `bin.width`",
+        ),
+        (
+            PIPELINE.replace("window = 20.0", "window = 20.0\nnu_th = 1.5"),
+            "key `frozen.nu_th`",
+        ),
         (
             PIPELINE.replace("width = 2.0", "width = -2.0"),
-            "compare.width",
+            "key `compare.width`",
         ),
         (
             PIPELINE.replace("width = 2.0", "width = 2.0\nmodels = [\"vdw\"]"),

@@ -64,6 +64,13 @@ fn csv_append_is_queryable_and_catalogued() {
     );
     let unknown = run(&store, &["runs", "show", "nope"]);
     assert!(!unknown.status.success());
+    // One run is text or JSON; the list's csv and parquet are refused, not ignored.
+    for fmt in ["csv", "parquet"] {
+        let o = run(&store, &["runs", "show", "csvrun", "--format", fmt]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{fmt}: {err}");
+        assert!(err.contains("--format json"), "{fmt}: {err}");
+    }
 }
 
 #[test]
@@ -464,6 +471,41 @@ fn query_output_formats_and_rough_disks_with_smooth_ones() {
     let no_out = run(&store, &["query", "SELECT 1", "--format", "parquet"]);
     assert!(!no_out.status.success());
     out_is_written_whole_or_not_at_all(&d, &store);
+    // A smooth run exported from this mixed store carries an all-null omega column; it
+    // appends back as smooth data with the same content, so as the run already there.
+    let back = d.join("smooth-back.parquet");
+    ok(
+        &store,
+        &[
+            "query",
+            "SELECT t, id, x, z, vx, vz, omega FROM snapshots WHERE run = 'smooth'",
+            "--format",
+            "parquet",
+            "--out",
+            back.to_str().unwrap(),
+        ],
+    );
+    let out = run(
+        &store,
+        &[
+            "append",
+            back.to_str().unwrap(),
+            "--width",
+            "20",
+            "--run",
+            "smooth-back",
+        ],
+    );
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("already present") && said.contains("is run smooth "),
+        "{said}"
+    );
     // A query polars rejects: its reason and a hint, not its query plan.
     let dup = run(&store, &["query", "SELECT min(x), max(x) FROM snapshots"]);
     let err = String::from_utf8_lossy(&dup.stderr);

@@ -447,3 +447,29 @@ fn p4_only_with_b_zero_is_henderson_and_carries_any_pressure() {
         "{err}"
     );
 }
+
+/// Bins wholly below the lowest centres (`z0 = D/2`) hold exactly nothing, and no bin mean
+/// is negative: the slab-mass difference there used to give -7e-15 (`profile --mu 40
+/// --t-over-tc 0.5`, bin [0, 0.5]) from the rounding of the total against the floor
+/// pressure.
+#[test]
+fn bins_below_the_lowest_centres_are_exactly_empty() {
+    let eos = Eos::with_model(Model::Luding);
+    for (t, width) in [
+        (0.5 * 2.6765, 0.5),
+        (0.5 * 2.6765, 0.1),
+        (0.4, 0.05),
+        (30.0, 0.25),
+    ] {
+        let prof = Profile::new(&eos, 40.0, t, 0.5).unwrap();
+        let edges: Vec<f64> = (0..=400).map(|k| k as f64 * width).collect();
+        let mut means = Vec::new();
+        prof.bin_means(&edges, &mut means);
+        for (i, m) in means.iter().enumerate() {
+            if edges[i + 1] <= 0.5 {
+                assert_eq!(m.to_bits(), 0f64.to_bits(), "T* {t}, bin {i}: {m}");
+            }
+            assert!(*m >= 0.0, "T* {t}, bin {i}: {m}");
+        }
+    }
+}
