@@ -276,6 +276,9 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
             ]);
         }
     }
+    if run_errors.all_failed() {
+        return run_errors.finish("fitted");
+    }
     emit(
         a.select.format,
         &[
@@ -292,13 +295,17 @@ pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
 #[derive(Default)]
 struct RunErrors {
     n: usize,
+    ok: usize,
 }
 
 impl RunErrors {
     /// The stage's rows of one run, or `None` after reporting its error.
     fn take<T>(&mut self, r: Result<T, stages::StageError>) -> Option<T> {
         match r {
-            Ok(v) => Some(v),
+            Ok(v) => {
+                self.ok += 1;
+                Some(v)
+            }
             Err(e) => {
                 diag!("error: {e}");
                 self.n += 1;
@@ -307,8 +314,16 @@ impl RunErrors {
         }
     }
 
+    /// Whether every run failed (then nothing is printed on stdout).
+    fn all_failed(&self) -> bool {
+        self.n > 0 && self.ok == 0
+    }
+
     /// `Ok` if no run failed.
     fn finish(self, what: &str) -> anyhow::Result<()> {
+        if self.all_failed() {
+            anyhow::bail!("no run could be {what} (errors above); nothing is written");
+        }
         if self.n > 0 {
             anyhow::bail!(
                 "{} run(s) could not be {what} (errors above); the other runs' rows are written",
@@ -387,6 +402,9 @@ pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
                 num(r.zeta_theory_kin.0),
             ]);
         }
+    }
+    if run_errors.all_failed() {
+        return run_errors.finish("counted");
     }
     emit(
         a.select.format,

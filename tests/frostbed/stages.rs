@@ -463,6 +463,16 @@ fn stage_rules_rerun_replaces_and_errors_name_their_cause() {
     assert_eq!(rows.len(), 6);
     assert!(rows.iter().all(|r| r["run"] == "syn-a"));
     assert_eq!(count("fits"), 6);
+    // When every run fails, stdout stays empty (no table header before the error).
+    let out = frostbed(&["fit", "--store", &root, "--run", "syn-b"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("no run could be fitted"), "{err}");
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
