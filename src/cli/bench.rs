@@ -108,7 +108,8 @@ pub struct ProfileBench {
     /// Minimum wall time per setting, in s.
     #[arg(long = "min-seconds", default_value_t = 0.2)]
     pub min_seconds: f64,
-    /// Skip baseline settings whose previous (cheaper) setting took longer than this, in s.
+    /// Budget per profile, in s: a baseline stops after a setting that takes longer, and the
+    /// comparison uses each baseline's best error within it.
     #[arg(long = "max-seconds", default_value_t = 1.0)]
     pub max_seconds: f64,
     /// Output format.
@@ -325,7 +326,8 @@ fn profile_bench(b: ProfileBench) -> Result<()> {
         ));
     }
 
-    // Comparisons: each baseline's best error within 1 s against frostbed's cheapest setting reaching it.
+    // Comparisons: each baseline's best error within --max-seconds per profile against
+    // frostbed's cheapest setting reaching it.
     let fb: Vec<&(String, String, f64, f64)> = rows.iter().filter(|r| r.0 == "frostbed").collect();
     let mut comparisons = Table::new(&[
         "baseline",
@@ -340,7 +342,7 @@ fn profile_bench(b: ProfileBench) -> Result<()> {
     for base in ["riemann", "ode-dp45"] {
         let best = rows
             .iter()
-            .filter(|r| r.0 == base && r.3 <= 1.0)
+            .filter(|r| r.0 == base && r.3 <= b.max_seconds)
             .min_by(|a, b| a.2.total_cmp(&b.2));
         if let Some(bst) = best {
             if let Some(f) = fb
@@ -392,9 +394,11 @@ fn profile_bench(b: ProfileBench) -> Result<()> {
                 let mut s = format!("\n{}", comparisons.to_text());
                 for r in &comparisons.rows {
                     s.push_str(&format!(
-                        "{}: frostbed is {}x faster at the baseline's best error within 1 s\n",
+                        "{}: frostbed is {}x faster at the baseline's best error within {} s \
+                         per profile (--max-seconds)\n",
                         r[0].as_str().unwrap_or(""),
-                        fmt_sig(r[7].as_f64().unwrap_or(f64::NAN), 4)
+                        fmt_sig(r[7].as_f64().unwrap_or(f64::NAN), 4),
+                        b.max_seconds
                     ));
                 }
                 out(&s);
