@@ -170,41 +170,40 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
     // Each child's own wall time, from its start to its exit (`--jobs` of them share the
     // cores), kept beside its scene so that a later study of the same runs has it too.
     let wall_file = |id: &str| dir.join(format!("{id}.wall.json"));
-    let mut i = 0;
-    while i < pending.len() {
-        let batch: Vec<_> = pending[i..(i + a.jobs.max(1)).min(pending.len())].to_vec();
-        let mut children = Vec::new();
-        for (id, f) in &batch {
+    // At most `--jobs` children at once; a new one starts as soon as one exits.
+    let mut children = Vec::new();
+    let mut pending = pending.into_iter();
+    loop {
+        while children.len() < a.jobs.max(1) {
+            let Some((id, f)) = pending.next() else { break };
             diag!("study: simulate {id}");
             let child = std::process::Command::new(&exe)
                 .arg("simulate")
-                .arg(f)
-                .args(["--run", id, "--quiet", "--store"])
+                .arg(&f)
+                .args(["--run", &id, "--quiet", "--store"])
                 .arg(store.root())
                 .stdout(std::process::Stdio::null())
                 .spawn()?;
-            children.push((id.clone(), child, Instant::now()));
+            children.push((id, child, Instant::now()));
         }
-        while !children.is_empty() {
-            let mut k = 0;
-            while k < children.len() {
-                if let Some(status) = children[k].1.try_wait()? {
-                    let (id, _, t0) = children.swap_remove(k);
-                    if !status.success() {
-                        bail!("the simulation of {id} failed ({status})");
-                    }
-                    let w =
-                        serde_json::json!({"wall_s": t0.elapsed().as_secs_f64(), "jobs": a.jobs});
-                    let path = wall_file(&id);
-                    std::fs::write(&path, w.to_string())
-                        .with_context(|| format!("{}", path.display()))?;
-                } else {
-                    k += 1;
-                }
+        if children.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        let mut k = 0;
+        while k < children.len() {
+            let Some(status) = children[k].1.try_wait()? else {
+                k += 1;
+                continue;
+            };
+            let (id, _, t0) = children.swap_remove(k);
+            if !status.success() {
+                bail!("the simulation of {id} failed ({status})");
             }
-            std::thread::sleep(std::time::Duration::from_millis(10));
+            let w = serde_json::json!({"wall_s": t0.elapsed().as_secs_f64(), "jobs": a.jobs});
+            let path = wall_file(&id);
+            std::fs::write(&path, w.to_string()).with_context(|| format!("{}", path.display()))?;
         }
-        i += batch.len();
     }
     let walls: Vec<f64> = runs
         .iter()
@@ -214,11 +213,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             v["wall_s"].as_f64().filter(|w| w.is_finite() && *w > 0.0)
         })
         .collect();
-    let sim_wall = if walls.is_empty() {
-        f64::NAN
-    } else {
-        walls.iter().sum::<f64>() / walls.len() as f64
-    };
+    let sim_wall = mean_or_nan(&walls);
     let (t_eq, t_prod) = (params.equilibration, params.production);
     let fit = FitSettings {
         models: vec![Model::Luding],
@@ -303,13 +298,6 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let Some(st) = LevelStats::of(&errs) else {
             continue;
         };
-        let mean = |v: &[f64]| {
-            if v.is_empty() {
-                f64::NAN
-            } else {
-                v.iter().sum::<f64>() / v.len() as f64
-            }
-        };
         let stage = stage_s / fitted.max(1) as f64;
         let w = sim_wall * (t_eq + tau) / (t_eq + t_prod) + stage;
         pts.push((tau, st.rms, w));
@@ -323,9 +311,9 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             num(st.mean_se),
             num(st.sd),
             num(st.rms),
-            num(mean(&sig)),
-            num(mean(&sig_jk)),
-            num(mean(&sig_jk4)),
+            num(mean_or_nan(&sig)),
+            num(mean_or_nan(&sig_jk)),
+            num(mean_or_nan(&sig_jk4)),
             num(w),
             num(stage),
         ]);
@@ -341,11 +329,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
     if let Some(path) = &a.svg {
         std::fs::write(path, svg(&pts)).with_context(|| format!("{}", path.display()))?;
     }
-    let mean_kin = if t_kin_rel.is_empty() {
-        f64::NAN
-    } else {
-        t_kin_rel.iter().sum::<f64>() / t_kin_rel.len() as f64
-    };
+    let mean_kin = mean_or_nan(&t_kin_rel);
     emit(
         a.format,
         &[
@@ -368,6 +352,15 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         Some(("prefixes", &table)),
     );
     Ok(())
+}
+
+/// The mean of `v` (NaN if empty).
+fn mean_or_nan(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
 }
 
 /// A minimal log-log SVG of the RMS error against simulated time.

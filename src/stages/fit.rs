@@ -246,14 +246,10 @@ pub fn fit_estimate(
     Ok((r, jk))
 }
 
-/// The full fit's temperature around which its jackknife is taken (`m g D`; NaN, so no
+/// The full fit's temperature around which its jackknife is taken (`m g D`; none, so no
 /// jackknife, when the fit did not converge).
-fn full_t(r: &FitResult) -> f64 {
-    if r.converged {
-        r.temperature
-    } else {
-        f64::NAN
-    }
+fn full_t(r: &FitResult) -> Option<f64> {
+    r.converged.then_some(r.temperature)
 }
 
 /// One fit, as written.

@@ -234,7 +234,8 @@ pub struct JackknifeErrors {
 }
 
 /// The jackknife errors of the fit of profile `p` in window `w` whose full fit gave
-/// `t_full` (`m g D`; the blocking check: see [`crate::analysis::jackknife`]). Each
+/// `t_full` (`m g D`; none without a converged full fit: then no errors; the blocking
+/// check: see [`crate::analysis::jackknife`]). Each
 /// leave-out profile is fitted as the full one — same bins, base and errors, its own mass
 /// above the base.
 pub fn jackknife_t(
@@ -242,12 +243,12 @@ pub fn jackknife_t(
     w: &Window,
     s: &FitSettings,
     eos: &Eos,
-    t_full: f64,
+    t_full: Option<f64>,
 ) -> JackknifeErrors {
     let b = p.block_snapshots.len();
-    if p.nu_blocks.len() != p.nu.len() || b < 4 {
+    let Some(t_full) = t_full.filter(|_| p.nu_blocks.len() == p.nu.len() && b >= 4) else {
         return JackknifeErrors::default();
-    }
+    };
     let est = |nu: &[f64]| {
         let r = fit_window(p, nu, w, layers_above(&p.edges, nu, w.first), s, eos).ok()?;
         r.converged.then_some(r.temperature)

@@ -113,15 +113,24 @@ pub fn rewrite_parquet(
         .set_key_value_metadata(Some(kv))
         .build();
     let tmp = path.with_extension("rewrite");
+    write_batches(&tmp, &batches, props);
+    std::fs::rename(&tmp, path).unwrap();
+}
+
+/// Write record `batches` (at least one) to a new Parquet file at `path` with `props`.
+pub fn write_batches(
+    path: &std::path::Path,
+    batches: &[arrow::record_batch::RecordBatch],
+    props: parquet::file::properties::WriterProperties,
+) {
     let mut w = parquet::arrow::ArrowWriter::try_new(
-        std::fs::File::create(&tmp).unwrap(),
+        std::fs::File::create(path).unwrap(),
         batches[0].schema(),
         Some(props),
     )
     .unwrap();
-    for batch in &batches {
+    for batch in batches {
         w.write(batch).unwrap();
     }
     w.close().unwrap();
-    std::fs::rename(&tmp, path).unwrap();
 }

@@ -637,16 +637,7 @@ fn snappy_parquet_from_pyarrow_pandas_duckdb_defaults_is_imported() {
     let props = WriterProperties::builder()
         .set_compression(Compression::SNAPPY)
         .build();
-    let mut w = parquet::arrow::ArrowWriter::try_new(
-        std::fs::File::create(&snappy).unwrap(),
-        batches[0].schema(),
-        Some(props),
-    )
-    .unwrap();
-    for b in &batches {
-        w.write(b).unwrap();
-    }
-    w.close().unwrap();
+    crate::common::write_batches(&snappy, &batches, props);
     let out = append_ok(&store, &snappy, &["--run", "snappy"]);
     assert!(out.contains("appended") && out.contains("60 rows"), "{out}");
     // Same content as the uncompressed file.

@@ -94,17 +94,19 @@ pub fn open(path: &Path, conv: Convert) -> Result<SnapshotIter> {
     // An omega column with no values (a smooth run exported by `query`, or by a DataFrame
     // tool's union of smooth and rough runs) is no spin data: the run is smooth. Known
     // from the row groups' null counts, or from a column of the null type.
-    let omega_all_null = builder.metadata().row_groups().iter().all(|rg| {
-        rg.columns().iter().any(|c| {
-            c.column_path().string() == "omega"
-                && c.statistics()
-                    .and_then(|st| st.null_count_opt())
-                    .is_some_and(|n| i64::try_from(n).is_ok_and(|n| n == rg.num_rows()))
-        })
-    });
+    let groups = builder.metadata().row_groups();
+    let omega_all_null = !groups.is_empty()
+        && groups.iter().all(|rg| {
+            rg.columns().iter().any(|c| {
+                c.column_path().string() == "omega"
+                    && c.statistics()
+                        .and_then(|st| st.null_count_opt())
+                        .is_some_and(|n| i64::try_from(n).is_ok_and(|n| n == rg.num_rows()))
+            })
+        });
     let omega = match schema.field_with_name("omega") {
         Ok(f) if matches!(f.data_type(), DataType::Null) => false,
-        Ok(_) if omega_all_null && builder.metadata().num_row_groups() > 0 => false,
+        Ok(_) if omega_all_null => false,
         Ok(f) if matches!(f.data_type(), DataType::Float64 | DataType::Float32) => true,
         Ok(f) => {
             return Err(inv(
