@@ -146,6 +146,9 @@ enum SimAction {
     Simulate,
     Resume,
     Link(String),
+    /// Failed in an earlier run (catalog status `failed`): not simulated again, since it
+    /// would stop the same way; left out of the analysis.
+    Failed(String),
 }
 
 fn scales_of(p: &Pipeline, set: &str) -> Scales {
@@ -159,11 +162,13 @@ fn scales_of(p: &Pipeline, set: &str) -> Scales {
 
 fn plan(runs: &BTreeMap<String, RunEntry>, scenes: &[PlannedScene]) -> Vec<(SimAction, String)> {
     let mut out = Vec::new();
-    // sim hash -> run id that provides it (complete, or to be simulated in this plan).
+    // sim hash -> run id that provides it (complete or failed, or to be simulated in this
+    // plan).
     let mut provider: BTreeMap<String, String> = BTreeMap::new();
     for s in scenes {
         if let Some(e) = runs.get(&s.run_id()) {
-            if e.status == RunStatus::Complete {
+            // A failed simulation provides too: a scene sharing it fails with it.
+            if matches!(e.status, RunStatus::Complete | RunStatus::Failed) {
                 provider
                     .entry(s.sim_hash.clone())
                     .or_insert_with(|| s.run_id());
@@ -174,6 +179,12 @@ fn plan(runs: &BTreeMap<String, RunEntry>, scenes: &[PlannedScene]) -> Vec<(SimA
         let id = s.run_id();
         let action = match runs.get(&id).map(|e| e.status) {
             Some(RunStatus::Complete) => SimAction::Keep,
+            Some(RunStatus::Failed) => SimAction::Failed(
+                runs[&id]
+                    .failure
+                    .clone()
+                    .unwrap_or_else(|| "no reason recorded".into()),
+            ),
             Some(RunStatus::Running) => {
                 provider
                     .entry(s.sim_hash.clone())
@@ -322,6 +333,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             SimAction::Simulate => "simulate".into(),
             SimAction::Resume => "resume from checkpoint".into(),
             SimAction::Link(src) => format!("share {src}"),
+            SimAction::Failed(_) => "failed".into(),
         };
         t.push(vec![
             Value::from(s.set.clone()),
@@ -392,6 +404,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         return Ok(());
     }
     let mut counts: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+    let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
     // 1. Simulations (child processes, up to --jobs at once), then links.
     let exe = std::env::current_exe()?;
     let jobs = a
@@ -426,6 +439,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut running: Vec<(usize, usize, Child)> = Vec::new();
     let mut queue = todo.into_iter().enumerate();
     let mut finished = 0;
+    // Scenes whose simulation failed in this run: (index, reason).
+    let mut sim_failed: Vec<(usize, String)> = Vec::new();
     loop {
         while running.len() < jobs {
             let Some((slot, (i, fresh))) = queue.next() else {
@@ -467,12 +482,22 @@ pub fn run(a: RunArgs) -> Result<()> {
             match running[k].2.try_wait()? {
                 Some(status) => {
                     let (slot, i, _) = running.remove(k);
-                    if !status.success() {
-                        failure = Some((i, status));
-                        break;
-                    }
                     frac[slot] = 1.0;
                     finished += 1;
+                    if !status.success() {
+                        // A run the child marked failed stops the same way every time:
+                        // said, counted, and the other scenes go on. Any other exit (a
+                        // crash, a kill, a full disk) stops the pipeline for a resume.
+                        match store.run(&actions[i].1) {
+                            Ok(e) if e.status == RunStatus::Failed => {
+                                sim_failed.push((i, e.failure.unwrap_or_default()));
+                            }
+                            _ => {
+                                failure = Some((i, status));
+                                break;
+                            }
+                        }
+                    }
                 }
                 None => k += 1,
             }
@@ -498,9 +523,69 @@ pub fn run(a: RunArgs) -> Result<()> {
         prog.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
     }
     prog.fraction(n_sims, 1.0);
-    counts.insert("simulate", (n_sims, actions.len() - n_sims));
+    // Failed scenes, earlier ones first: each is said, and counted under `simulate`.
+    let mut sim_failed: Vec<(usize, String)> = actions
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (act, _))| match act {
+            SimAction::Failed(why) => Some((i, why.clone())),
+            _ => None,
+        })
+        .chain(sim_failed)
+        .collect();
+    let failed_ids: BTreeSet<String> = sim_failed
+        .iter()
+        .map(|(i, _)| actions[*i].1.clone())
+        .collect();
+    // A scene that shares a failed simulation fails with it.
+    for (i, (act, _)) in actions.iter().enumerate() {
+        if let SimAction::Link(src) = act {
+            if failed_ids.contains(src) {
+                sim_failed.push((
+                    i,
+                    format!("it shares the simulation of {src}, which failed"),
+                ));
+            }
+        }
+    }
+    let n_earlier = actions
+        .iter()
+        .filter(|(a, _)| matches!(a, SimAction::Failed(_)))
+        .count();
+    let n_new = sim_failed.len() - n_earlier;
+    for (i, why) in &sim_failed {
+        let (act, id) = &actions[*i];
+        let when = if matches!(act, SimAction::Failed(_)) {
+            " (in an earlier run; it is not simulated again)"
+        } else {
+            ""
+        };
+        prog.note(&format!(
+            "warning: simulation of {id} (set {}, scene {}) failed{when}: {why}; it is left out \
+             of the analysis",
+            scenes[*i].set, scenes[*i].label
+        ));
+    }
+    let n_linked_failed = sim_failed
+        .iter()
+        .filter(|(i, _)| matches!(actions[*i].0, SimAction::Link(_)))
+        .count();
+    counts.insert(
+        "simulate",
+        (
+            n_sims - (n_new - n_linked_failed),
+            actions.len() - n_sims - n_earlier - n_linked_failed,
+        ),
+    );
+    if !sim_failed.is_empty() {
+        failed.insert("simulate", sim_failed.len());
+    }
+    let skip: BTreeSet<usize> = sim_failed.iter().map(|(i, _)| *i).collect();
     let mut linked = 0;
-    for ((act, id), s) in actions.iter().zip(&scenes) {
+    for (i, ((act, id), s)) in actions.iter().zip(&scenes).enumerate() {
+        if skip.contains(&i) {
+            continue;
+        }
         if let SimAction::Link(src) = act {
             let mut e = store.run(src)?;
             e.run = id.clone();
@@ -514,7 +599,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         counts.insert("share", (linked, 0));
     }
     // SI scales of each set on its runs' catalog entries (idempotent).
-    for ((_, id), s) in actions.iter().zip(&scenes) {
+    for (i, ((_, id), s)) in actions.iter().zip(&scenes).enumerate() {
+        if skip.contains(&i) {
+            continue;
+        }
         let mut e = store.run(id)?;
         let sc = scales_of(&p, &s.base_set);
         if e.scales != sc || e.param_set.as_deref() != Some(&s.set) {
@@ -528,13 +616,18 @@ pub fn run(a: RunArgs) -> Result<()> {
     // longer plans (another production, a temperature dropped): left out, and said.
     let labels = p.labels();
     let planned: BTreeSet<&str> = actions.iter().map(|(_, id)| id.as_str()).collect();
-    let (runs, superseded): (Vec<RunEntry>, Vec<RunEntry>) = Selection {
-        runs: vec![],
-        sets: labels.clone(),
-    }
-    .resolve(&store)?
-    .into_iter()
-    .partition(|e| in_analysis(e, &planned));
+    // The complete runs of its sets, by id (a set may have none: its scenes failed).
+    let mut in_sets: Vec<RunEntry> = store
+        .runs()?
+        .into_iter()
+        .filter(|e| {
+            e.status == RunStatus::Complete
+                && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
+        })
+        .collect();
+    in_sets.sort_by(|a, b| a.run.cmp(&b.run));
+    let (runs, superseded): (Vec<RunEntry>, Vec<RunEntry>) =
+        in_sets.into_iter().partition(|e| in_analysis(e, &planned));
     if let Some(line) = unplanned_note(&superseded) {
         diag!("run: {line}");
     }
@@ -557,7 +650,6 @@ pub fn run(a: RunArgs) -> Result<()> {
     counts.insert("bin", (b_done, b_skip));
     let (mut f_done, mut f_skip) = (0, 0);
     let mut fit_keys = Vec::new();
-    let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
     prog.begin(3, "fit", n_runs, "runs");
     for (i, (e, pk)) in runs.iter().zip(&profile_keys).enumerate() {
         let (rows, skipped) =

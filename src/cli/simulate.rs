@@ -1,7 +1,9 @@
 //! `frostbed simulate SCENE.toml`: run the EDMD engine and stream its output into the store.
 //!
 //! - Snapshots go to `snapshots/run=<id>/`, the per-sample summary to `summary/run=<id>/`,
-//!   and a `runs` catalog entry (status `running`, then `complete` with its content hash).
+//!   and a `runs` catalog entry (status `running`, then `complete` with its content hash,
+//!   or `failed` with the reason when the engine stops on an error a resume would repeat:
+//!   a clock that cannot advance).
 //! - At every checkpoint time the writers commit (the rows up to that time become durable
 //!   part files) and then the engine checkpoint, with the list of part files committed so
 //!   far, is written atomically to `<store>/.checkpoints/<run>/checkpoint.json`, beside the
@@ -20,8 +22,10 @@ use anyhow::{bail, Context, Result};
 use arrow::array::{ArrayRef, Float64Array, Int64Array};
 use arrow::record_batch::RecordBatch;
 use clap::Args;
-use frostbed::sim::{Checkpoint, Engine, Observer, Progress, Scene, SinkError, Snapshot, Summary};
-use frostbed::store::catalog::{RunEntry, Scales, SourceKind};
+use frostbed::sim::{
+    Checkpoint, Engine, Observer, Progress, Scene, SimError, SinkError, Snapshot, Summary,
+};
+use frostbed::store::catalog::{RunEntry, RunStatus, Scales, SourceKind};
 use frostbed::store::writer::{SnapshotWriter, TableWriter, WriterOptions};
 use frostbed::store::{RunLock, Store};
 use frostbed::version::ENGINE_CODE;
@@ -186,6 +190,16 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
             let lock = store
                 .lock_run(run)
                 .with_context(|| format!("--resume {run}"))?;
+            // Before anything is changed: only a run still `running` continues.
+            let entry = store.run(run).with_context(|| format!("--resume {run}"))?;
+            match entry.status {
+                RunStatus::Running => {}
+                RunStatus::Complete => bail!("--resume {run}: the run is already complete"),
+                RunStatus::Failed => bail!(
+                    "--resume {run}: the run failed ({}); resuming would stop the same way",
+                    entry.failure.as_deref().unwrap_or("no reason recorded")
+                ),
+            }
             let dir = checkpoint_dir(&store, run);
             let scene_path = dir.join("scene.toml");
             let text = std::fs::read_to_string(&scene_path).with_context(|| {
@@ -232,10 +246,6 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
                 "resuming run {run} from its checkpoint at t = {}",
                 engine.time()
             );
-            let entry = store.run(run).with_context(|| format!("--resume {run}"))?;
-            if entry.status == frostbed::store::catalog::RunStatus::Complete {
-                bail!("--resume {run}: the run is already complete");
-            }
             (run.clone(), engine, lock)
         }
         None => {
@@ -484,9 +494,21 @@ fn simulate(store: &Store, run: &str, mut engine: Engine, show: Show) -> Result<
         events0: engine.counters().events,
         t0: engine.time(),
     };
-    engine
-        .run(&mut sink)
-        .map_err(|e| anyhow::anyhow!("simulation of run {run}: {e}"))?;
+    match engine.run(&mut sink) {
+        Ok(()) => {}
+        Err(e @ SimError::Stalled { .. }) => {
+            // Deterministic: a resume would restore the last checkpoint and stop at the
+            // same instant. The run is marked failed, with its committed rows kept.
+            drop(sink);
+            let reason = e.to_string();
+            store.fail_run(run, &reason)?;
+            bail!(
+                "simulation of run {run}: {reason}; the run is marked `failed` in the catalog \
+                 (resuming would stop the same way)"
+            );
+        }
+        Err(e) => bail!("simulation of run {run}: {e}"),
+    }
     if show == Show::Bar {
         diag!();
     }

@@ -295,6 +295,15 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
         let task = tasks.iter().position(|x| x == &id);
         let (state, job) = match (entry.map(|e| e.status), task.and_then(|i| live.get(&i))) {
             (Some(RunStatus::Complete), _) => ("done".to_string(), Value::Null),
+            (Some(RunStatus::Failed), _) => (
+                format!(
+                    "failed: {}",
+                    entry
+                        .and_then(|e| e.failure.as_deref())
+                        .unwrap_or("no reason recorded")
+                ),
+                Value::Null,
+            ),
             (_, Some((j, st))) if st == "RUNNING" => ("running".into(), Value::from(j.clone())),
             (_, Some((j, _))) => ("pending".into(), Value::from(j.clone())),
             (_, None) if task.is_some() => ("failed".into(), Value::Null),

@@ -123,12 +123,25 @@ impl Selection {
                     .iter()
                     .find(|e| &e.run == r)
                     .ok_or_else(|| StoreError::UnknownRun(r.clone()))?;
-                if e.status != RunStatus::Complete {
-                    return Err(StageError::run(
-                        r,
-                        "status",
-                        "the run is not complete (still running, or killed: resume it with `frostbed simulate --resume`)",
-                    ));
+                match e.status {
+                    RunStatus::Complete => {}
+                    RunStatus::Running => {
+                        return Err(StageError::run(
+                            r,
+                            "status",
+                            "the run is not complete (still running, or killed: resume it with `frostbed simulate --resume`)",
+                        ))
+                    }
+                    RunStatus::Failed => {
+                        return Err(StageError::run(
+                            r,
+                            "status",
+                            format!(
+                                "the run failed ({}); its data is not analysed",
+                                e.failure.as_deref().unwrap_or("no reason recorded")
+                            ),
+                        ))
+                    }
                 }
                 out.push(e.clone());
             }

@@ -48,6 +48,10 @@ pub enum RunStatus {
     Running,
     /// All data present; `content_hash` is final.
     Complete,
+    /// The simulation stopped on an error that resuming would repeat (e.g. a clock that
+    /// cannot advance, [`crate::sim::SimError::Stalled`]); `failure` says why. The rows
+    /// committed before it are kept, but no stage reads them.
+    Failed,
 }
 
 /// The SI scales of a run: with them, reduced quantities convert to SI.
@@ -124,8 +128,11 @@ impl Param {
 pub struct RunEntry {
     /// Run id: `[A-Za-z][A-Za-z0-9_.-]*`, at most 100 characters.
     pub run: String,
-    /// `running` or `complete`.
+    /// `running`, `complete` or `failed`.
     pub status: RunStatus,
+    /// Why the run failed (status `failed`), else `None`.
+    #[serde(default)]
+    pub failure: Option<String>,
     /// Simulated or imported.
     pub source_kind: SourceKind,
     /// The input file(s) or the producing code, e.g. `LAMMPS 2Aug2023: dump.bed`.
@@ -223,6 +230,7 @@ impl RunEntry {
         RunEntry {
             run: run.to_string(),
             status: RunStatus::Running,
+            failure: None,
             source_kind,
             source: source.to_string(),
             source_format: source_format.to_string(),

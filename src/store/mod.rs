@@ -324,14 +324,33 @@ impl Store {
 
     /// Mark a run complete: hash its committed snapshots and update its catalog entry.
     pub fn complete_run(&self, run: &str) -> Result<RunEntry> {
-        let mut e = self.run(run)?;
-        let s = self.run_stats(run, e.with_omega)?;
+        let (mut e, s) = self.counted_entry(run)?;
         e.status = RunStatus::Complete;
         e.content_hash = Some(s.content_hash);
+        self.put_run(&e)?;
+        Ok(e)
+    }
+
+    /// A run's entry with the counts and time range of its committed snapshots, and those
+    /// snapshots' stats.
+    fn counted_entry(&self, run: &str) -> Result<(RunEntry, RunStats)> {
+        let mut e = self.run(run)?;
+        let s = self.run_stats(run, e.with_omega)?;
         e.n_rows = s.rows;
         e.n_snapshots = s.snapshots;
         e.t_first = s.t_range.map(|r| r.0);
         e.t_last = s.t_range.map(|r| r.1);
+        Ok((e, s))
+    }
+
+    /// Mark a run failed with `reason` (status `failed`): a simulation that stopped on an
+    /// error resuming would repeat. Its committed snapshots are counted (not hashed: they
+    /// are not a finished run), and no stage reads them.
+    pub fn fail_run(&self, run: &str, reason: &str) -> Result<RunEntry> {
+        let (mut e, _) = self.counted_entry(run)?;
+        e.status = RunStatus::Failed;
+        e.failure = Some(reason.to_string());
+        e.content_hash = None;
         self.put_run(&e)?;
         Ok(e)
     }

@@ -3,6 +3,7 @@
 mod cli_help;
 mod common;
 mod pipeline;
+mod pipeline_failed;
 mod pipeline_membership;
 mod report;
 mod sim;

@@ -102,3 +102,68 @@ fn a_driven_periodic_bed_with_a_smooth_floor_is_warned_about() {
         );
     }
 }
+
+/// A run whose clock stops is marked `failed` in the catalog, with the reason; `simulate`
+/// exits non-zero, `--resume` refuses it (it would stop the same way) and changes nothing,
+/// and a stage asked for it names the run and the reason.
+#[test]
+fn a_stalled_run_is_marked_failed_and_not_resumed() {
+    use crate::store_support::{ok, run, TempDir};
+    let dir = TempDir::new("stalled");
+    let store = dir.join("store");
+    let path = dir.join("floor.toml");
+    std::fs::write(
+        &path,
+        "seed = 1\n[system]\nn = 4\nwidth = 10\n[boundary]\nsides = \"walls\"\n\
+         floor_restitution = 0\n[particles]\ntc = 0.01\n[initial]\ntemperature = 1\n\
+         [run]\nproduction = 10\nsample_interval = 1\n",
+    )
+    .unwrap();
+    let out = run(
+        &store,
+        &[
+            "simulate",
+            path.to_str().unwrap(),
+            "--run",
+            "floor0",
+            "--quiet",
+        ],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("the clock stopped") && err.contains("marked `failed`"),
+        "{err}"
+    );
+    let show = ok(&store, &["runs", "show", "floor0", "--format", "json"]);
+    let e: serde_json::Value = serde_json::from_str(&show).unwrap();
+    assert_eq!(e["status"], "failed", "{show}");
+    assert!(
+        e["failure"].as_str().unwrap().contains("the clock stopped"),
+        "{show}"
+    );
+    assert!(e["content_hash"].is_null(), "{show}");
+    // The catalog column says so too.
+    let list = ok(&store, &["runs", "--format", "csv"]);
+    assert!(
+        list.lines().any(|l| l.starts_with("floor0,failed,")),
+        "{list}"
+    );
+    let entry = store.join("runs").join("floor0.parquet");
+    let before = std::fs::read(&entry).unwrap();
+    let out = run(&store, &["simulate", "--resume", "floor0", "--quiet"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("--resume floor0: the run failed") && err.contains("the clock stopped"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&entry).unwrap(), before, "the entry changed");
+    let out = run(&store, &["bin", "--run", "floor0"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("floor0") && err.contains("the run failed"),
+        "{err}"
+    );
+}
