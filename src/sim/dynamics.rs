@@ -62,6 +62,9 @@ pub struct Counters {
     pub cell_crossings: u64,
     /// Stale pair events.
     pub stale: u64,
+    /// Times the cell grid was grown ([`super::grid::SKY_LIMIT`]).
+    #[serde(default)]
+    pub regrids: u64,
 }
 
 /// Constants derived from the parameters, copied for the hot loop.

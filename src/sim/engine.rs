@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::dynamics::{Body, Core, Counters, Disk, Meta, Setup};
-use super::grid::Grid;
+use super::grid::{Grid, SKY_LIMIT};
 use super::init;
 use super::kernels::{fold_periodic, Q_DISK};
 use super::observer::{Observer, Phase, Progress, SinkError, Snapshot, Summary};
@@ -100,6 +100,10 @@ pub struct Checkpoint {
     pub counters: Counters,
     /// Global schedule.
     pub schedule: Schedule,
+    /// Rows of the cell grid when the run has grown it ([`SKY_LIMIT`]); absent while it
+    /// has the rows its parameters give.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid_rows: Option<u32>,
 }
 
 /// Current checkpoint format.
@@ -121,6 +125,8 @@ pub struct Engine {
     buf_omega: Vec<f64>,
     /// The instant of the last event and how many events in a row came at it.
     stall: (f64, u64),
+    /// Rows of the grid its parameters give, and the most it may grow to.
+    grid_rows: (u32, u32),
 }
 
 impl Engine {
@@ -180,6 +186,7 @@ impl Engine {
                 checkpoint: 1,
             },
             params,
+            grid_rows: None,
         };
         Self::from_checkpoint(cp)
     }
@@ -208,6 +215,15 @@ impl Engine {
             return bad("disks are not synchronised to the checkpoint time");
         }
         let grid = Grid::new(n, p.width, init::grid_height(&p)).map_err(SimError::Init)?;
+        let base_rows = grid.nrows;
+        let cap_rows = grid.cap_rows(n);
+        let grid = match cp.grid_rows {
+            None => grid,
+            Some(r) if r > base_rows && r <= cap_rows => {
+                Grid::with_rows(n, p.width, r).map_err(SimError::Checkpoint)?
+            }
+            Some(_) => return bad("grid_rows is outside the rows the run can have"),
+        };
         // Disks must be finite, inside the box and not crowd a cell (which only overlapping
         // disks can): a corrupt checkpoint is an error here, not a panic later.
         let z_top = p.ceiling.map_or(f64::INFINITY, |c| c.0 - 0.5);
@@ -264,6 +280,7 @@ impl Engine {
             buf: Default::default(),
             buf_omega: Vec::new(),
             stall: (f64::NAN, 0),
+            grid_rows: (base_rows, cap_rows),
         };
         e.synchronise();
         Ok(e)
@@ -298,6 +315,7 @@ impl Engine {
             rng: c.rng.clone(),
             counters: c.counters.clone(),
             schedule: self.schedule.clone(),
+            grid_rows: (c.grid.nrows != self.grid_rows.0).then_some(c.grid.nrows),
         })
     }
 
@@ -309,6 +327,12 @@ impl Engine {
     /// Current simulated time (`sqrt(D/g)`).
     pub fn time(&self) -> f64 {
         self.core.t
+    }
+
+    /// Rows of the cell grid (each `1 + 1e-6` `D` high) and the disks above it, in the
+    /// sky ([`SKY_LIMIT`]).
+    pub fn grid_rows_and_sky(&self) -> (u32, usize) {
+        (self.core.grid.nrows, self.core.grid.sky_len())
     }
 
     /// Event counters.
@@ -430,6 +454,9 @@ impl Engine {
                     };
                     obs.progress(&pr).map_err(SimError::Sink)?;
                 }
+                if self.core.grid.sky_len() > SKY_LIMIT && self.core.grid.nrows < self.grid_rows.1 {
+                    self.grow_grid();
+                }
             }
             self.core.t = tg;
             if ts <= tg {
@@ -448,6 +475,22 @@ impl Engine {
             if t_stop <= tg {
                 return Ok(());
             }
+        }
+    }
+
+    /// Grow the grid ([`SKY_LIMIT`]) and synchronise every disk into it.
+    fn grow_grid(&mut self) {
+        let t = self.core.t;
+        let z_max = self.core.disks().map(|d| d.at(t).1).fold(0.0, f64::max);
+        let rows = self.core.grid.grown_rows(z_max, self.grid_rows.1);
+        match Grid::with_rows(self.params.n, self.params.width, rows) {
+            Ok(grid) => {
+                self.core.grid = grid;
+                self.core.counters.regrids += 1;
+                self.synchronise();
+            }
+            // Cannot happen below the cap; stop trying rather than retry every event.
+            Err(_) => self.grid_rows.1 = self.core.grid.nrows,
         }
     }
 

@@ -20,6 +20,18 @@ pub const SLOTS: usize = 4;
 /// rather than aborting on a failed allocation.
 pub const MAX_CELLS: u64 = 1 << 27;
 
+/// Disks in the sky (above the cell grid, where every disk is a neighbour of every other)
+/// beyond which the engine grows the grid: a bed heated far above the temperature its
+/// grid was sized for (driving) would otherwise spend most of its time scanning the sky.
+/// The grid then gets rows up to twice the highest disk, at least twice as many as
+/// before, at most [`GRID_CELLS_PER_DISK`] cells per disk, and all disks are
+/// synchronised (as at a checkpoint). The moment depends on the trajectory alone, not on
+/// sampling or stops, and a checkpoint records the rows: runs stay exactly repeatable.
+pub const SKY_LIMIT: usize = 32;
+
+/// Most cells per disk that growing the grid may reach (20 bytes each).
+pub const GRID_CELLS_PER_DISK: u64 = 128;
+
 /// Most candidates a 3 x 3 block of cells can hold.
 pub const BLOCK: usize = 9 * SLOTS;
 
@@ -71,13 +83,26 @@ impl Grid {
     /// an error if it has more than [`MAX_CELLS`] cells or its cells cannot be numbered in
     /// 32 bits ([`Self::cell_id`]).
     pub fn new(n: usize, width: f64, height: f64) -> Result<Self, String> {
-        let (ncols, nrows) = Self::shape(width, height)?;
+        let (_, nrows) = Self::shape(width, height)?;
+        Self::with_rows(n, width, nrows)
+    }
+
+    /// A grid of width `width` (`D`) with `nrows` rows, for `n` disks; the same errors as
+    /// [`Self::new`].
+    pub fn with_rows(n: usize, width: f64, nrows: u32) -> Result<Self, String> {
+        let (ncols, _) = Self::shape(width, 1.0)?;
+        if nrows == 0 || u64::from(ncols) * u64::from(nrows) > MAX_CELLS {
+            return Err(format!(
+                "the bed is too large for the cell grid: {ncols} columns of {nrows} cells \
+                 exceed its limit of {MAX_CELLS} cells"
+            ));
+        }
         let w = width / ncols as f64;
         let h = MIN_CELL;
         let Some(row_bits) = row_bits(ncols, nrows) else {
             return Err(format!(
                 "the bed is too large for the cell grid: {ncols} columns of {nrows} cells \
-                 (width {width} D, height {height:.0} D) do not fit 32-bit cell numbers"
+                 (width {width} D) do not fit 32-bit cell numbers"
             ));
         };
         Ok(Grid {
@@ -260,6 +285,32 @@ impl Grid {
         }
     }
 
+    /// Number of disks in the sky.
+    pub fn sky_len(&self) -> usize {
+        self.sky.len()
+    }
+
+    /// Most rows this grid may grow to for `n` disks ([`GRID_CELLS_PER_DISK`],
+    /// [`MAX_CELLS`] and 32-bit cell numbers), never fewer than it has.
+    pub fn cap_rows(&self, n: usize) -> u32 {
+        let cells = GRID_CELLS_PER_DISK.saturating_mul(n as u64).min(MAX_CELLS);
+        let mut rows = (cells / u64::from(self.ncols)).min(u64::from(u32::MAX >> 1)) as u32;
+        while rows > self.nrows && row_bits(self.ncols, rows).is_none() {
+            rows /= 2;
+        }
+        rows.max(self.nrows)
+    }
+
+    /// Rows of the grown grid ([`SKY_LIMIT`]) when the highest disk is at `z_max` (`D`):
+    /// up to `2 z_max`, at least twice the rows it has, at most `cap` (from
+    /// [`Self::cap_rows`]).
+    pub fn grown_rows(&self, z_max: f64, cap: u32) -> u32 {
+        let want = (2.0 * z_max / self.h)
+            .ceil()
+            .clamp(0.0, f64::from(u32::MAX)) as u32;
+        want.max(self.nrows.saturating_mul(2)).min(cap)
+    }
+
     /// Heap bytes used by the grid.
     pub fn bytes(&self) -> usize {
         self.cells.capacity() * std::mem::size_of::<Cell>() + 4 * self.sky.capacity()
@@ -329,5 +380,26 @@ mod tests {
         // The largest allowed grid has a shape (not allocated here).
         assert!(Grid::shape(1024.5 * MIN_CELL, 131071.5 * MIN_CELL).is_ok());
         assert!(Grid::shape(1025.5 * MIN_CELL, 131071.5 * MIN_CELL).is_err());
+    }
+
+    #[test]
+    fn grown_rows_double_at_least_and_stop_at_the_cap() {
+        // 25 D wide (24 columns), 80 rows, 1000 disks: cap 128 000 cells = 5333 rows.
+        let g = Grid::new(1000, 25.0, 80.0).unwrap();
+        assert_eq!((g.ncols, g.nrows), (24, 80));
+        let cap = g.cap_rows(1000);
+        assert_eq!(cap, 128_000 / 24);
+        assert!(u64::from(cap) * 24 <= super::GRID_CELLS_PER_DISK * 1000);
+        // Just above the grid: twice the rows; far above: twice the highest disk; beyond
+        // the cap: the cap.
+        assert_eq!(g.grown_rows(90.0, cap), 180);
+        assert_eq!(g.grown_rows(500.0, cap), (1000.0 / g.h).ceil() as u32);
+        assert_eq!(g.grown_rows(1e9, cap), cap);
+        assert_eq!(g.grown_rows(f64::INFINITY, cap), cap);
+        // A cap below the rows it has is the rows it has.
+        let few = Grid::new(2, 25.0, 80.0).unwrap();
+        assert_eq!(few.cap_rows(2), 80);
+        assert!(Grid::with_rows(1000, 25.0, cap).is_ok());
+        assert!(Grid::with_rows(1000, 25.0, 0).is_err());
     }
 }

@@ -46,6 +46,7 @@ mod tree;
 pub use body::{Disk, EventKind};
 pub use dynamics::{Counters, EventInfo};
 pub use engine::{Checkpoint, Engine, Schedule, SimError, CHECKPOINT_FORMAT};
+pub use grid::{GRID_CELLS_PER_DISK, SKY_LIMIT};
 pub use observer::{
     NullObserver, Observer, OwnedSnapshot, Phase, Progress, Recorder, SinkError, Snapshot, Summary,
 };

@@ -9,6 +9,7 @@ mod report;
 mod sim;
 mod sim_determinism;
 mod sim_edges;
+mod sim_grid;
 mod sim_profile;
 mod sim_resume;
 mod slurm_emit;

@@ -183,7 +183,7 @@ fn rough_boundaries_need_rough_disks() {
 
 /// Checks every event: the disks involved must not overlap any neighbour by more than
 /// 1e-9 D nor poke through a boundary by more than 1e-9 D.
-struct OverlapWatch {
+pub(crate) struct OverlapWatch {
     z_max: f64,
     worst: f64,
     cell_error: f64,
@@ -212,7 +212,7 @@ impl Observer for OverlapWatch {
     }
 }
 
-fn watch(sc: &Scene) -> (OverlapWatch, Engine) {
+pub(crate) fn watch(sc: &Scene) -> (OverlapWatch, Engine) {
     let mut e = Engine::new(sc).unwrap();
     let mut w = OverlapWatch {
         z_max: 0.0,

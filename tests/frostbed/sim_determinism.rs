@@ -9,7 +9,7 @@ use frostbed::sim::{
 use crate::sim::{run_recorded, scene};
 
 /// FNV-1a over the bits of every sampled number.
-fn digest(snaps: &[OwnedSnapshot], sums: &[Summary]) -> u64 {
+pub(crate) fn digest(snaps: &[OwnedSnapshot], sums: &[Summary]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |v: u64| {
         for b in v.to_le_bytes() {
@@ -57,7 +57,7 @@ impl Observer for SaveAt {
     }
 }
 
-fn assert_resume_identical(sc: &Scene, at: f64) {
+pub(crate) fn assert_resume_identical(sc: &Scene, at: f64) {
     let mut a = Engine::new(sc).unwrap();
     let mut save = SaveAt {
         at,
@@ -167,18 +167,38 @@ fn same_seed_same_output_and_sampling_does_not_perturb() {
     let da = digest(&a.snapshots, &a.summaries);
     assert_eq!(da, digest(&b.snapshots, &b.summaries));
     assert_ne!(da, digest(&c.snapshots, &c.summaries));
-    // The sparse run's samples equal the dense run's at the same times, bit for bit.
-    for s in &d.snapshots {
-        let twin = a
+    assert_sparse_matches_dense(&d, &a);
+}
+
+/// Every sample of the sparsely sampled run equals the dense run's at the same time, bit
+/// for bit.
+pub(crate) fn assert_sparse_matches_dense(sparse: &Recorder, dense: &Recorder) {
+    assert!(!sparse.snapshots.is_empty());
+    for s in &sparse.snapshots {
+        let twin = dense
             .snapshots
             .iter()
             .find(|x| x.t.to_bits() == s.t.to_bits())
             .expect("common sample time");
         assert_eq!(
             digest(std::slice::from_ref(s), &[]),
-            digest(std::slice::from_ref(twin), &[])
+            digest(std::slice::from_ref(twin), &[]),
+            "t = {}",
+            s.t
         );
     }
+}
+
+/// The run of `sc` in stops of 0.37 time units.
+pub(crate) fn run_in_pieces(sc: &Scene) -> Recorder {
+    let mut e = Engine::new(sc).unwrap();
+    let mut rec = Recorder::default();
+    let mut t = 0.0;
+    while !e.finished() {
+        t += 0.37;
+        e.run_until(t, &mut rec).unwrap();
+    }
+    rec
 }
 
 #[test]
@@ -189,13 +209,7 @@ fn running_in_pieces_gives_the_same_trajectory() {
          [run]\nequilibration = 2\nproduction = 10\nsample_interval = 0.5\ncheckpoint_interval = 3\n",
     );
     let (_, whole) = run_recorded(&sc);
-    let mut e = Engine::new(&sc).unwrap();
-    let mut rec = Recorder::default();
-    let mut t = 0.0;
-    while !e.finished() {
-        t += 0.37;
-        e.run_until(t, &mut rec).unwrap();
-    }
+    let rec = run_in_pieces(&sc);
     assert_eq!(
         digest(&whole.snapshots, &whole.summaries),
         digest(&rec.snapshots, &rec.summaries)
