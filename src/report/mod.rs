@@ -164,6 +164,27 @@ pub fn write_report(
     })
 }
 
+/// A note naming the store's failed simulations (catalog status `failed`): no table and
+/// no figure holds them.
+pub(crate) fn failed_note(runs: &[crate::store::RunEntry]) -> Option<String> {
+    let failed: Vec<String> = runs
+        .iter()
+        .filter(|e| e.status == crate::store::RunStatus::Failed)
+        .map(|e| {
+            let set = e.param_set.as_deref().unwrap_or("no set");
+            let why = e.failure.as_deref().unwrap_or("no reason recorded");
+            format!("{} ({set}): {why}", e.run)
+        })
+        .collect();
+    (!failed.is_empty()).then(|| {
+        format!(
+            "{} simulation(s) in the store failed and are in no table or figure: {}.",
+            failed.len(),
+            failed.join("; ")
+        )
+    })
+}
+
 /// Remove `fig-*.svg` files of earlier reports that the page no longer references.
 fn remove_stale(out_dir: &Path, figures: &[FigureInfo]) {
     let Ok(rd) = std::fs::read_dir(out_dir) else {

@@ -46,7 +46,9 @@ pub(crate) fn build(
     sections.push(bed);
     sections.push(tfit_section(&inp, &mut out));
     sections.push(tc_section(&inp, &mut out));
-    sections.push(summary_section(&inp, zeta_seen, opts));
+    let mut summary = summary_section(&inp, zeta_seen, opts);
+    summary.notes.extend(super::failed_note(&runs));
+    sections.push(summary);
     (sections, out, inp.settings)
 }
 

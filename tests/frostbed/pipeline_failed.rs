@@ -1,7 +1,7 @@
 //! `frostbed run` with a scene whose simulation fails for good (its clock stops: a floor
 //! of restitution 0): the run is marked `failed`, the other scenes go on and are analysed,
-//! a scene sharing the failed simulation fails with it, and a second `run` does not
-//! simulate it again but says so again.
+//! a scene sharing the failed simulation fails with it, the report names it, and a second
+//! `run` does not simulate it again but says so again.
 
 use super::common::frostbed;
 use super::pipeline::{write, BASE};
@@ -96,7 +96,14 @@ fn a_failed_simulation_is_left_out_and_not_simulated_again() {
     let binned = binned.as_array().unwrap();
     assert_eq!(binned.len(), 1, "{binned:?}");
     assert!(binned[0]["run"].as_str().unwrap().starts_with("a-driven-"));
-    assert!(rep.join("index.html").exists());
+    // The report names it: no table or figure would.
+    let page = std::fs::read_to_string(rep.join("index.html")).unwrap();
+    assert!(
+        page.contains(
+            "1 simulation(s) in the store failed and are in no table or figure: a-T0.90-s3-"
+        ) && page.contains("(a): the clock stopped"),
+        "the report's note"
+    );
 
     // Again: nothing to do, nothing simulated, the failures said again.
     let out = frostbed(&args);
