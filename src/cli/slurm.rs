@@ -125,12 +125,22 @@ pub fn submit(
 FB={exe}
 STORE={root}
 IFS=$'\t' read -r RUN SET SCENE < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {tasks})
-STATUS=$("$FB" runs show "$RUN" --store "$STORE" --format json 2>/dev/null | sed -n 's/.*"status": *"\([a-z]*\)".*/\1/p' | head -n 1 || true)
-case "$STATUS" in
-  complete) echo "run $RUN is already complete" ;;
-  running)  exec "$FB" simulate --resume "$RUN" --store "$STORE" --quiet ;;
-  *)        exec "$FB" simulate "$SCENE" --run "$RUN" --param-set "$SET" --store "$STORE" --quiet ;;
+status() {{
+  "$FB" runs show "$RUN" --store "$STORE" --format json 2>/dev/null | sed -n 's/.*"status": *"\([a-z]*\)".*/\1/p' | head -n 1 || true
+}}
+case "$(status)" in
+  complete) echo "run $RUN is already complete"; exit 0 ;;
+  failed)   echo "run $RUN failed earlier (catalog status failed): not simulated again"; exit 0 ;;
+  running)  "$FB" simulate --resume "$RUN" --store "$STORE" --quiet && exit 0 ;;
+  *)        "$FB" simulate "$SCENE" --run "$RUN" --param-set "$SET" --store "$STORE" --quiet && exit 0 ;;
 esac
+# A run the engine marked failed would stop the same way again: the task succeeds, so that
+# the analysis runs (it leaves the run out and says so). Any other failure fails the task.
+if [ "$(status)" = failed ]; then
+  echo "run $RUN failed (catalog status failed): the analysis leaves it out"
+  exit 0
+fi
+exit 1
 "#,
         exe = quote(&exe),
         root = quote(&root),

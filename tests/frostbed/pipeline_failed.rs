@@ -28,19 +28,26 @@ fn stage(j: &serde_json::Value, name: &str) -> (u64, u64, u64) {
     (n("computed"), n("up_to_date"), n("failed"))
 }
 
-fn query(store: &str, sql: &str) -> serde_json::Value {
-    super::common::frostbed_json(&["query", sql, "--store", store, "--format", "json"])
-}
-
-#[test]
-fn a_failed_simulation_is_left_out_and_not_simulated_again() {
-    let dir = crate::store_support::TempDir::new("pipeline-failed");
+/// A fresh directory holding [`PIPE`] and its base scene (production 100); the pipeline's
+/// path.
+fn pipeline_dir(tag: &str) -> (crate::store_support::TempDir, String) {
+    let dir = crate::store_support::TempDir::new(tag);
     write(
         &dir.0,
         "base.toml",
         &BASE.replace("production = 400.0", "production = 100.0"),
     );
     let pipe = write(&dir.0, "pf.toml", PIPE);
+    (dir, pipe)
+}
+
+fn query(store: &str, sql: &str) -> serde_json::Value {
+    super::common::frostbed_json(&["query", sql, "--store", store, "--format", "json"])
+}
+
+#[test]
+fn a_failed_simulation_is_left_out_and_not_simulated_again() {
+    let (dir, pipe) = pipeline_dir("pipeline-failed");
     let store = dir.join("store");
     let st = store.to_str().unwrap();
     let rep = dir.join("report");
@@ -117,4 +124,65 @@ fn a_failed_simulation_is_left_out_and_not_simulated_again() {
         "{err}"
     );
     assert!(err.contains("run: nothing to do"), "{err}");
+}
+
+/// The Slurm array task of a simulation that fails for good succeeds, saying so, so that
+/// the analysis job (which waits for every task to succeed) runs and leaves it out. The
+/// emitted scripts are run here with `bash`, as Slurm would run them.
+#[test]
+fn a_slurm_task_whose_run_failed_lets_the_analysis_run() {
+    let (dir, pipe) = pipeline_dir("pipeline-failed-slurm");
+    let store = dir.join("store");
+    let emit = dir.join("emit");
+    let j = super::common::frostbed_json(&[
+        "run",
+        &pipe,
+        "--store",
+        store.to_str().unwrap(),
+        "--executor",
+        "slurm",
+        "--emit",
+        emit.to_str().unwrap(),
+        "--report-dir",
+        dir.join("report").to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(j["tasks"].as_u64(), Some(2), "{j}");
+    let tasks = std::fs::read_to_string(emit.join("tasks.tsv")).unwrap();
+    let failing = tasks
+        .lines()
+        .position(|l| l.starts_with("a-T0.90-s3-"))
+        .unwrap();
+    let bash = |script: &str, task: usize| {
+        let out = std::process::Command::new("bash")
+            .arg(emit.join(script))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string()
+            + &String::from_utf8_lossy(&out.stderr);
+        (out.status.success(), text)
+    };
+    for (task, want) in [
+        (
+            failing,
+            "failed (catalog status failed): the analysis leaves it out",
+        ),
+        (1 - failing, ""),
+        (
+            failing,
+            "failed earlier (catalog status failed): not simulated again",
+        ),
+    ] {
+        let (ok, text) = bash("sim.sbatch", task);
+        assert!(ok && text.contains(want), "task {task}: {text}");
+    }
+    let (ok, text) = bash("analysis.sbatch", 0);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("(set b, scene T0.90-s3) failed: it shares the simulation of a-T0.90-s3-"),
+        "{text}"
+    );
+    assert!(dir.join("report").join("index.html").exists());
 }
