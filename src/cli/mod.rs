@@ -17,6 +17,7 @@ pub mod progress;
 pub mod query;
 pub mod report;
 pub mod run;
+pub mod run_plan;
 pub mod run_report;
 pub mod run_result;
 pub mod runs;

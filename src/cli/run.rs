@@ -23,11 +23,12 @@ use clap::Args;
 use frostbed::pipeline::{Pipeline, PlannedScene};
 use frostbed::stages::shared::SharedPasses;
 use frostbed::stages::{self, Selection};
-use frostbed::store::{RunEntry, RunStatus, Scales, SourceKind, Store};
+use frostbed::store::{RunEntry, RunStatus, Scales, Store};
 use serde_json::{json, Value};
 
 use super::output::{emit, Format, Table};
 use super::progress::{self, Mode, Progress};
+use super::run_plan::{self, in_analysis, other_engine_note, plan, unplanned_note, SimAction};
 use super::store_args::StoreArgs;
 
 /// Run a pipeline.
@@ -139,18 +140,6 @@ pub enum Executor {
     Slurm,
 }
 
-/// What happens to one scene.
-#[derive(Debug, Clone, PartialEq)]
-enum SimAction {
-    Keep,
-    Simulate,
-    Resume,
-    Link(String),
-    /// Failed in an earlier run (catalog status `failed`): not simulated again, since it
-    /// would stop the same way; left out of the analysis.
-    Failed(String),
-}
-
 fn scales_of(p: &Pipeline, set: &str) -> Scales {
     let s = p.sets.iter().find(|s| s.label == set).expect("planned set");
     Scales {
@@ -158,100 +147,6 @@ fn scales_of(p: &Pipeline, set: &str) -> Scales {
         mass_kg: s.mass,
         gravity_m_s2: s.gravity,
     }
-}
-
-fn plan(runs: &BTreeMap<String, RunEntry>, scenes: &[PlannedScene]) -> Vec<(SimAction, String)> {
-    let mut out = Vec::new();
-    // sim hash -> run id that provides it (complete or failed, or to be simulated in this
-    // plan).
-    let mut provider: BTreeMap<String, String> = BTreeMap::new();
-    for s in scenes {
-        if let Some(e) = runs.get(&s.run_id()) {
-            // A failed simulation provides too: a scene sharing it fails with it.
-            if matches!(e.status, RunStatus::Complete | RunStatus::Failed) {
-                provider
-                    .entry(s.sim_hash.clone())
-                    .or_insert_with(|| s.run_id());
-            }
-        }
-    }
-    for s in scenes {
-        let id = s.run_id();
-        let action = match runs.get(&id).map(|e| e.status) {
-            Some(RunStatus::Complete) => SimAction::Keep,
-            Some(RunStatus::Failed) => SimAction::Failed(
-                runs[&id]
-                    .failure
-                    .clone()
-                    .unwrap_or_else(|| "no reason recorded".into()),
-            ),
-            Some(RunStatus::Running) => {
-                provider
-                    .entry(s.sim_hash.clone())
-                    .or_insert_with(|| id.clone());
-                SimAction::Resume
-            }
-            None => match provider.get(&s.sim_hash) {
-                Some(src) if src != &id => SimAction::Link(src.clone()),
-                _ => {
-                    provider.insert(s.sim_hash.clone(), id.clone());
-                    SimAction::Simulate
-                }
-            },
-        };
-        out.push((action, id));
-    }
-    out
-}
-
-/// A note when simulations kept by the plan were made by another engine build (or by one
-/// that did not record it): they are kept, since a scene's physics is its parameters, but
-/// the user should know.
-fn other_engine_note(
-    runs: &BTreeMap<String, RunEntry>,
-    actions: &[(SimAction, String)],
-) -> Option<String> {
-    let kept: Vec<&RunEntry> = actions
-        .iter()
-        .filter(|(a, _)| matches!(a, SimAction::Keep))
-        .filter_map(|(_, id)| runs.get(id))
-        .collect();
-    let other: Vec<&str> = kept
-        .iter()
-        .filter(|e| e.engine_code.as_deref() != Some(frostbed::version::ENGINE_CODE))
-        .map(|e| e.run.as_str())
-        .collect();
-    other.first().map(|first| {
-        format!(
-            "{} of {} kept simulations ({first}{}) were made by another engine build than this \
-             one ({}), or by one that did not record it (catalog column `engine_code`); they \
-             are kept and analysed with this build. To simulate them again, run the pipeline \
-             into a new store (`--store`)",
-            other.len(),
-            kept.len(),
-            if other.len() > 1 { ", …" } else { "" },
-            frostbed::version::ENGINE_CODE
-        )
-    })
-}
-
-/// Whether a run of the pipeline's sets enters its analysis: a planned scene, or a run
-/// appended to a set (`frostbed append`).
-fn in_analysis(e: &RunEntry, planned: &BTreeSet<&str>) -> bool {
-    planned.contains(e.run.as_str()) || e.source_kind == SourceKind::Imported
-}
-
-/// A note naming the simulations of the pipeline's sets that it no longer plans.
-fn unplanned_note(unplanned: &[RunEntry]) -> Option<String> {
-    let first = unplanned.first()?;
-    Some(format!(
-        "{} simulation(s) labelled with this pipeline's sets are not in its plan ({}{}: \
-         scenes it no longer has, e.g. another production or a dropped temperature); they \
-         are left out of its analysis and report",
-        unplanned.len(),
-        first.run,
-        if unplanned.len() > 1 { ", …" } else { "" }
-    ))
 }
 
 /// What a simulation child says on stderr: a progress report, or any other line.
@@ -523,64 +418,12 @@ pub fn run(a: RunArgs) -> Result<()> {
         prog.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
     }
     prog.fraction(n_sims, 1.0);
-    // Failed scenes, earlier ones first: each is said, and counted under `simulate`.
-    let mut sim_failed: Vec<(usize, String)> = actions
-        .iter()
-        .enumerate()
-        .filter_map(|(i, (act, _))| match act {
-            SimAction::Failed(why) => Some((i, why.clone())),
-            _ => None,
-        })
-        .chain(sim_failed)
-        .collect();
-    let failed_ids: BTreeSet<String> = sim_failed
-        .iter()
-        .map(|(i, _)| actions[*i].1.clone())
-        .collect();
-    // A scene that shares a failed simulation fails with it.
-    for (i, (act, _)) in actions.iter().enumerate() {
-        if let SimAction::Link(src) = act {
-            if failed_ids.contains(src) {
-                sim_failed.push((
-                    i,
-                    format!("it shares the simulation of {src}, which failed"),
-                ));
-            }
-        }
+    let (skip, computed, up_to_date) =
+        run_plan::failed_scenes(&actions, &scenes, sim_failed, n_sims, &mut prog);
+    counts.insert("simulate", (computed, up_to_date));
+    if !skip.is_empty() {
+        failed.insert("simulate", skip.len());
     }
-    let n_earlier = actions
-        .iter()
-        .filter(|(a, _)| matches!(a, SimAction::Failed(_)))
-        .count();
-    let n_new = sim_failed.len() - n_earlier;
-    for (i, why) in &sim_failed {
-        let (act, id) = &actions[*i];
-        let when = if matches!(act, SimAction::Failed(_)) {
-            " (in an earlier run; it is not simulated again)"
-        } else {
-            ""
-        };
-        prog.note(&format!(
-            "warning: simulation of {id} (set {}, scene {}) failed{when}: {why}; it is left out \
-             of the analysis",
-            scenes[*i].set, scenes[*i].label
-        ));
-    }
-    let n_linked_failed = sim_failed
-        .iter()
-        .filter(|(i, _)| matches!(actions[*i].0, SimAction::Link(_)))
-        .count();
-    counts.insert(
-        "simulate",
-        (
-            n_sims - (n_new - n_linked_failed),
-            actions.len() - n_sims - n_earlier - n_linked_failed,
-        ),
-    );
-    if !sim_failed.is_empty() {
-        failed.insert("simulate", sim_failed.len());
-    }
-    let skip: BTreeSet<usize> = sim_failed.iter().map(|(i, _)| *i).collect();
     let mut linked = 0;
     for (i, ((act, id), s)) in actions.iter().zip(&scenes).enumerate() {
         if skip.contains(&i) {
