@@ -30,7 +30,7 @@ pub enum BenchWhat {
     Profile(ProfileBench),
     /// Streaming write and full-scan read throughput of the Parquet store.
     Store(super::bench_store::BenchStoreArgs),
-    /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5).
+    /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5; a hot driven bed, grid grown or sized).
     Sim(SimBench),
     /// Analysis stages: bin throughput against DuckDB, bin memory at 1x and 10x, time per fit.
     Stages(super::bench_stages::BenchStagesArgs),
@@ -142,6 +142,7 @@ fn sim_bench(b: SimBench) -> Result<()> {
     } else {
         None
     };
+    let growth = frostbed::sim::bench::run_growth(&cfg)?;
     match b.format {
         Format::Table => {
             let mut s = format_table(&rows);
@@ -165,12 +166,22 @@ fn sim_bench(b: SimBench) -> Result<()> {
                     a.summary()
                 ));
             }
+            let [g, z] = &growth;
+            s.push_str(&format!(
+                "\na hot driven bed (kick width 1, e = 0.99), its grid grown at run time against \
+                 one sized for its temperature up front:\n{}collisions per CPU second, grown / \
+                 sized: {:.2}x (target >= 0.8x; before the grid grew, the grown bed's scene ran \
+                 about 12x slower, docs/sim-engine.md)\n",
+                format_table(&growth),
+                g.collisions_per_cpu_second / z.collisions_per_cpu_second
+            ));
             out(&s);
         }
         f => {
             if let Some(a) = &alt {
                 rows.extend(a.rounds.iter().flat_map(|(x, y)| [x.clone(), y.clone()]));
             }
+            rows.extend(growth);
             let mut t = Table::new(&[
                 "label",
                 "n",

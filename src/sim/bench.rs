@@ -1,5 +1,8 @@
 //! Collisions-per-second benchmark of the engine.
 //!
+//! [`run_growth`] compares a hot driven bed whose cell grid grows at run time with the same
+//! bed given a grid sized for its temperature up front.
+//!
 //! [`run_bench`] builds elastic, periodic beds on a lattice, heats them with a burst and a
 //! velocity-rescaling thermostat during equilibration, then measures a production stretch
 //! without thermostat. Rows report disk–disk collisions per second of wall time and of CPU
@@ -18,8 +21,8 @@ use std::time::Instant;
 use super::engine::{Engine, SimError};
 use super::observer::NullObserver;
 use super::scene::{
-    Boundary, Initial, Particles, Placement, Record, Run, Scene, Sides, System, Thermostat,
-    UnitSystem,
+    Boundary, Driving, Initial, Particles, Placement, Record, Run, Scene, Sides, System,
+    Thermostat, UnitSystem,
 };
 
 /// Reduced critical temperature `T_c* = (pi/4) mu / (nu_th Z(nu_th))`, `nu_th = pi/4`,
@@ -292,6 +295,66 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRow>, SimError> {
     Ok(rows)
 }
 
+/// The driven bed of the grid-growth comparison: `bench_scene`'s bed between side walls,
+/// restitution 0.99 everywhere (TC 1e-4), kicked every 0.1 with width 1 (it heats to
+/// T ~ 200 `m g D` whatever it starts at), no thermostat, starting at `t0`.
+fn driven_scene(case: &BenchCase, t0: f64, cfg: &BenchConfig) -> Scene {
+    let mut s = bench_scene(case, t0, cfg);
+    s.thermostat = None;
+    s.boundary = Boundary {
+        sides: Sides::Walls,
+        floor_restitution: 0.99,
+        wall_restitution: Some(0.99),
+        ..Boundary::default()
+    };
+    s.particles = Particles {
+        restitution: 0.99,
+        tc: 1e-4,
+        tangential_restitution: None,
+    };
+    s.driving = Some(Driving {
+        kick_interval: 0.1,
+        kick_width: 1.0,
+    });
+    // Long enough for any measurement, within the limit of 1e9 kicks of a disk.
+    s.run.production = 1e7;
+    s
+}
+
+/// The grid-growth comparison (docs/sim-engine.md, `SKY_LIMIT`): a hot driven bed (N =
+/// 1000, `mu = 40`) started at T = 2, whose grid is sized for T = 2 and grows as it
+/// heats, against the same bed started at the temperature the first one reached, whose
+/// first grid is sized for it. Each runs `cfg.equilibration` (at least 100) to its steady
+/// state, then is measured like the other cases. Equal collision rates mean that the
+/// grown grid costs nothing against one sized up front. Rows: grown, then sized.
+pub fn run_growth(cfg: &BenchConfig) -> Result<[BenchRow; 2], SimError> {
+    let tc = cfg.tc_star.unwrap_or_else(|| critical_temperature(40.0));
+    let warm = cfg.equilibration.max(100.0);
+    let row = |label: &str, t0: f64| -> Result<BenchRow, SimError> {
+        let case = BenchCase {
+            label: label.to_string(),
+            n: 1000,
+            mu: 40.0,
+            t_over_tc: t0 / tc,
+        };
+        let mut e = Engine::new(&driven_scene(&case, t0, cfg))?;
+        e.run_until(0.5 * warm, &mut NullObserver)?;
+        let c_half = e.counters().collisions;
+        e.run_until(warm, &mut NullObserver)?;
+        let rate = (e.counters().collisions - c_half) as f64 / (0.5 * warm);
+        let mut p = Prepared {
+            engine: e,
+            tc,
+            rate,
+            t_at: warm,
+        };
+        measure(&mut p, &case, wanted(&case, cfg))
+    };
+    let grown = row("drv-grown", 2.0)?;
+    let sized = row("drv-sized", grown.measured_t_over_tc * tc)?;
+    Ok([grown, sized])
+}
+
 /// The scaling comparison measured in alternation: two equilibrated beds, `small` and
 /// `large`, each measured for `1/rounds` of its collisions in turn, so that each round's
 /// ratio compares stretches measured seconds apart. On a shared machine the large bed's
@@ -397,7 +460,10 @@ pub fn format_table(rows: &[BenchRow]) -> String {
             r.label,
             r.n,
             r.mu,
-            r.t_over_tc,
+            // 3 significant digits, no trailing zeros: 0.5, 1, 2, 0.747.
+            format!("{:.3}", r.t_over_tc)
+                .trim_end_matches('0')
+                .trim_end_matches('.'),
             r.measured_t_over_tc,
             r.collisions,
             r.seconds,

@@ -577,6 +577,21 @@ fn bench_smoke_runs_and_reports() {
         "{r:?} {m}"
     );
     assert_eq!(alt.format().lines().count(), 4);
+    // The grid-growth pair: the bed started at T = 2 heats far above it and grows its grid
+    // past the one the second bed, started at the temperature the first reached, is given.
+    let [grown, sized] = frostbed::sim::bench::run_growth(&cfg).unwrap();
+    assert_eq!(
+        (grown.label.as_str(), sized.label.as_str()),
+        ("drv-grown", "drv-sized")
+    );
+    assert!(
+        grown.measured_t_over_tc > 20.0,
+        "{}",
+        format_table(std::slice::from_ref(&grown))
+    );
+    assert!((sized.t_over_tc / grown.measured_t_over_tc - 1.0).abs() < 1e-12);
+    assert!(grown.engine_bytes_per_disk > sized.engine_bytes_per_disk);
+    assert!(grown.collisions >= 10_000 && sized.collisions >= 10_000);
 }
 
 /// The full benchmark of issue 4 (minutes):
