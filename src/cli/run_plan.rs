@@ -130,37 +130,29 @@ pub fn failed_scenes(
     n_sims: usize,
     prog: &mut Progress,
 ) -> (BTreeSet<usize>, usize, usize) {
-    let sim_failed = new;
-    let mut sim_failed: Vec<(usize, String)> = actions
+    let n_new = new.len();
+    let mut failed: Vec<(usize, String)> = actions
         .iter()
         .enumerate()
         .filter_map(|(i, (act, _))| match act {
             SimAction::Failed(why) => Some((i, why.clone())),
             _ => None,
         })
-        .chain(sim_failed)
+        .chain(new)
         .collect();
-    let failed_ids: BTreeSet<String> = sim_failed
-        .iter()
-        .map(|(i, _)| actions[*i].1.clone())
-        .collect();
+    let failed_ids: BTreeSet<&str> = failed.iter().map(|(i, _)| actions[*i].1.as_str()).collect();
     // A scene that shares a failed simulation fails with it.
     for (i, (act, _)) in actions.iter().enumerate() {
         if let SimAction::Link(src) = act {
-            if failed_ids.contains(src) {
-                sim_failed.push((
+            if failed_ids.contains(src.as_str()) {
+                failed.push((
                     i,
                     format!("it shares the simulation of {src}, which failed"),
                 ));
             }
         }
     }
-    let n_earlier = actions
-        .iter()
-        .filter(|(a, _)| matches!(a, SimAction::Failed(_)))
-        .count();
-    let n_new = sim_failed.len() - n_earlier;
-    for (i, why) in &sim_failed {
+    for (i, why) in &failed {
         let (act, id) = &actions[*i];
         let when = if matches!(act, SimAction::Failed(_)) {
             " (in an earlier run; it is not simulated again)"
@@ -173,14 +165,9 @@ pub fn failed_scenes(
             scenes[*i].set, scenes[*i].label
         ));
     }
-    let n_linked_failed = sim_failed
-        .iter()
-        .filter(|(i, _)| matches!(actions[*i].0, SimAction::Link(_)))
-        .count();
-    let skip: BTreeSet<usize> = sim_failed.iter().map(|(i, _)| *i).collect();
-    (
-        skip,
-        n_sims - (n_new - n_linked_failed),
-        actions.len() - n_sims - n_earlier - n_linked_failed,
-    )
+    let skip: BTreeSet<usize> = failed.iter().map(|(i, _)| *i).collect();
+    // Of the scenes not simulated here, those that failed (earlier, or by sharing) are not
+    // up to date.
+    let up_to_date = actions.len() - n_sims - (skip.len() - n_new);
+    (skip, n_sims - n_new, up_to_date)
 }

@@ -215,9 +215,16 @@ struct Prepared {
 
 fn prepare(case: &BenchCase, cfg: &BenchConfig) -> Result<Prepared, SimError> {
     let tc = cfg.tc_star.unwrap_or_else(|| critical_temperature(case.mu));
-    let mut e = Engine::new(&bench_scene(case, case.t_over_tc * tc, cfg))?;
-    // Equilibrate; the second half gives the collision rate to size the measurement.
-    let t_eq = cfg.equilibration;
+    warm_up(
+        &bench_scene(case, case.t_over_tc * tc, cfg),
+        tc,
+        cfg.equilibration,
+    )
+}
+
+/// Run `scene` to `t_eq`; the second half gives the collision rate to size the measurement.
+fn warm_up(scene: &Scene, tc: f64, t_eq: f64) -> Result<Prepared, SimError> {
+    let mut e = Engine::new(scene)?;
     e.run_until(0.5 * t_eq, &mut NullObserver)?;
     let c_half = e.counters().collisions;
     e.run_until(t_eq, &mut NullObserver)?;
@@ -337,17 +344,7 @@ pub fn run_growth(cfg: &BenchConfig) -> Result<[BenchRow; 2], SimError> {
             mu: 40.0,
             t_over_tc: t0 / tc,
         };
-        let mut e = Engine::new(&driven_scene(&case, t0, cfg))?;
-        e.run_until(0.5 * warm, &mut NullObserver)?;
-        let c_half = e.counters().collisions;
-        e.run_until(warm, &mut NullObserver)?;
-        let rate = (e.counters().collisions - c_half) as f64 / (0.5 * warm);
-        let mut p = Prepared {
-            engine: e,
-            tc,
-            rate,
-            t_at: warm,
-        };
+        let mut p = warm_up(&driven_scene(&case, t0, cfg), tc, warm)?;
         measure(&mut p, &case, wanted(&case, cfg))
     };
     let grown = row("drv-grown", 2.0)?;
