@@ -118,7 +118,9 @@ impl AtomicFile {
     /// Start a file that will appear as `final_path`. The directory must exist.
     pub fn create(final_path: &Path) -> Result<Self> {
         let temp_path = temp_path(final_path);
+        // Readable too: a Parquet footer is checked and amended in place (`footer`).
         let file = File::options()
+            .read(true)
             .write(true)
             .create_new(true)
             .open(&temp_path)

@@ -480,7 +480,8 @@ pub fn stage_entry(
     };
     let mut w = ArrowWriter::try_new(atomic.take_writer(), schema, Some(props)).map_err(pw)?;
     w.write(&entry_batch(e)?).map_err(pw)?;
-    let inner = w.into_inner().map_err(pw)?;
+    let mut inner = w.into_inner().map_err(pw)?;
+    super::footer::finish_file(&mut inner, &temp)?;
     Ok((atomic, inner))
 }
 

@@ -64,6 +64,7 @@
 pub mod atomic;
 pub mod catalog;
 pub mod error;
+pub mod footer;
 pub mod hash;
 pub mod ingest;
 pub mod lock;
@@ -403,7 +404,8 @@ impl Store {
             }
             w.write(b).map_err(pw)?;
         }
-        let inner = w.into_inner().map_err(pw)?;
+        let mut inner = w.into_inner().map_err(pw)?;
+        footer::finish_file(&mut inner, &temp)?;
         file.commit_with(inner, true)
     }
 

@@ -274,13 +274,14 @@ impl TableWriter {
             return Ok(self.committed_rows);
         };
         let temp = f.atomic.temp_path().to_path_buf();
-        let w = f
+        let mut w = f
             .writer
             .into_inner()
             .map_err(|e| StoreError::ParquetWrite {
                 path: temp.clone(),
                 source: e,
             })?;
+        super::footer::finish_file(&mut w, &temp)?;
         let path = f.atomic.commit_with(w, true)?;
         self.committed_rows += f.rows as u64;
         self.committed_files.push(path);

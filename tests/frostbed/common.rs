@@ -134,3 +134,52 @@ pub fn write_batches(
     }
     w.close().unwrap();
 }
+
+/// Every Parquet file under `root`: no column's statistics are declared in the IEEE 754
+/// total order, which pyarrow ignores (`frostbed::store::footer`), and every float column
+/// has min/max statistics unless all its values are null. Returns how many files were checked.
+pub fn assert_float_statistics_readable(root: &std::path::Path) -> usize {
+    use parquet::basic::{ColumnOrder, SortOrder, Type};
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "parquet") {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(root, &mut files);
+    for f in &files {
+        let r = SerializedFileReader::new(std::fs::File::open(f).unwrap()).unwrap();
+        let md = r.metadata();
+        let schema = md.file_metadata().schema_descr();
+        let orders = md.file_metadata().column_orders().unwrap();
+        for (j, o) in orders.iter().enumerate() {
+            let col = schema.column(j);
+            if matches!(col.physical_type(), Type::DOUBLE | Type::FLOAT) {
+                assert_eq!(
+                    *o,
+                    ColumnOrder::TYPE_DEFINED_ORDER(SortOrder::SIGNED),
+                    "{}: column {}",
+                    f.display(),
+                    col.name()
+                );
+                for rg in md.row_groups() {
+                    let s = rg.column(j).statistics().unwrap();
+                    let all_null = s.null_count_opt() == Some(rg.num_rows() as u64);
+                    assert!(
+                        s.min_bytes_opt().is_some() || all_null,
+                        "{}: column {} has no min",
+                        f.display(),
+                        col.name()
+                    );
+                }
+            }
+        }
+    }
+    files.len()
+}

@@ -1,6 +1,7 @@
 //! Store: append (Parquet, CSV, LAMMPS), units, catalog, no-op re-appends, stage
 //! tables and the streaming-writer API.
 
+use crate::common::assert_float_statistics_readable;
 use crate::store_support::*;
 
 const N: usize = 20;
@@ -291,6 +292,7 @@ fn stage_tables_replace_rows_for_the_same_key_and_are_queryable() {
     assert!(store
         .replace_rows("../evil", &[], "k", schema.clone(), &[], &units)
         .is_err());
+    assert_eq!(assert_float_statistics_readable(&root.join("profiles")), 3);
 }
 
 #[test]
@@ -373,6 +375,9 @@ fn streaming_writer_api_commits_and_hashes_like_append() {
     assert!(get("frostbed.units").contains("\"vx\":\"sqrt(g D)\""));
     assert_eq!(get("frostbed.scene"), "{\"scene\":1}");
     assert_eq!(r.metadata().num_row_groups(), 4);
+    // Snapshots and catalog: float statistics every reader uses (`store::footer`).
+    assert_eq!(assert_float_statistics_readable(&root.join("snapshots")), 3);
+    assert_eq!(assert_float_statistics_readable(&root.join("runs")), 1);
 }
 
 /// A store that exists but holds nothing answers with no rows; a store directory that does

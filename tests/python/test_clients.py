@@ -138,6 +138,35 @@ def check_exact_rows(store):
             assert r[c] == p[c] == d[i] == q[c], (c, r[c], p[c], d[i], q[c])
 
 
+def check_float_statistics(store):
+    # Every snapshot column has min/max statistics that pyarrow and DuckDB use (the float
+    # columns are declared in the type-defined column order, src/store/footer.rs), and they
+    # are the row group's true min and max.
+    import pyarrow.parquet as pq
+    files = sorted((store / "snapshots").glob("*/*.parquet"))
+    assert files
+    for f in files:
+        pf = pq.ParquetFile(f)
+        md = pf.metadata
+        for g in range(md.num_row_groups):
+            data = pf.read_row_group(g)
+            for i in range(md.num_columns):
+                col = md.row_group(g).column(i)
+                st = col.statistics
+                assert st is not None and st.has_min_max, (f, g, col.path_in_schema)
+                vals = data.column(col.path_in_schema).to_pylist()
+                assert (st.min, st.max) == (min(vals), max(vals)), (f, g, col.path_in_schema)
+    # DuckDB: `stats_min_value`/`stats_max_value` are the statistics' current fields (it
+    # reads them in either column order; `stats_min`/`stats_max` are the deprecated fields,
+    # written for integers only).
+    rows = duckdb.connect().execute(
+        "SELECT path_in_schema, stats_min_value, stats_max_value "
+        f"FROM parquet_metadata('{glob(store, 'snapshots')}')").fetchall()
+    assert len(rows) == 6 * len(files)
+    for name, lo, hi in rows:
+        assert lo is not None and hi is not None, (name, lo, hi)
+
+
 def test_clients_read_every_table():
     with tempfile.TemporaryDirectory() as tmp:
         store = make_store(pathlib.Path(tmp))
@@ -148,6 +177,7 @@ def test_clients_read_every_table():
         assert counts["snapshots"] == 2 * 180 + 20000
         assert counts["summary"] == 200
         check_exact_rows(store)
+        check_float_statistics(store)
         print("clients agree:", counts)
 
 
