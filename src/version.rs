@@ -74,7 +74,12 @@ mod tests {
                 }
             }
         }
-        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        // The checkout as `cargo test` names it at run time (a build reused from another
+        // clone through a shared target directory carries that clone's path).
+        let root = std::env::var_os("CARGO_MANIFEST_DIR")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into());
+        let src = root.join("src");
         let mut files = Vec::new();
         walk(&src, &mut files);
         let outside: Vec<_> = files

@@ -45,7 +45,7 @@ fn cli_help_matches_the_golden_file() {
     ] {
         assert!(now.contains(&format!("$ frostbed {c} --help\n")), "{c}");
     }
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli-help.txt");
+    let path = crate::common::repo().join("docs/cli-help.txt");
     if std::env::var_os("FROSTBED_BLESS").is_some() {
         std::fs::write(&path, &now).expect("write docs/cli-help.txt");
         return;

@@ -3,6 +3,15 @@
 
 use std::process::{Command, Output};
 
+/// The checkout under test: `CARGO_MANIFEST_DIR` as `cargo test` sets it when the tests
+/// run, else as it was at build time. The two differ when clones share a target directory
+/// and cargo reuses a build made from another clone.
+pub fn repo() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into())
+}
+
 /// Run the `frostbed` binary with `args`.
 pub fn frostbed(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_frostbed"))

@@ -644,7 +644,7 @@ fn a_pipeline_without_compare_computes_no_comparison() {
 /// Every pipeline shipped in `pipelines/` parses and plans its scenes.
 #[test]
 fn shipped_pipelines_parse_and_plan() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines");
+    let dir = crate::common::repo().join("pipelines");
     let mut names = Vec::new();
     for e in std::fs::read_dir(&dir).unwrap().flatten() {
         let path = e.path();

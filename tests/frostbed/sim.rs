@@ -516,7 +516,7 @@ fn summary_only_and_omega_recording() {
 
 #[test]
 fn example_scenes_are_valid() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
+    let dir = crate::common::repo().join("data/scenes");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
