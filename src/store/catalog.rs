@@ -480,8 +480,7 @@ pub fn stage_entry(
     };
     let mut w = ArrowWriter::try_new(atomic.take_writer(), schema, Some(props)).map_err(pw)?;
     w.write(&entry_batch(e)?).map_err(pw)?;
-    let mut inner = w.into_inner().map_err(pw)?;
-    super::footer::finish_file(&mut inner, &temp)?;
+    let inner = super::footer::close(w, &temp)?;
     Ok((atomic, inner))
 }
 

@@ -36,6 +36,7 @@ use std::fs::File;
 use std::io::{self, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
+use parquet::arrow::ArrowWriter;
 use parquet::basic::ColumnOrder;
 use parquet::file::metadata::{ParquetMetaData, ParquetMetaDataReader};
 use parquet::file::statistics::Statistics;
@@ -47,13 +48,17 @@ const STRUCT: u8 = 0x0C;
 /// Thrift compact type id of a list.
 const LIST: u8 = 0x09;
 
-/// Flush `w`, the writer of a Parquet file just finished at `path` (a temporary name), and
-/// declare its NaN-free float columns in the type-defined order
-/// ([`declare_type_defined_order`]). Every Parquet file the store writes passes here.
-pub fn finish_file(w: &mut BufWriter<File>, path: &Path) -> Result<()> {
-    w.flush().map_err(|e| StoreError::io(path, e))?;
-    declare_type_defined_order(w.get_ref()).map_err(|e| StoreError::io(path, e))?;
-    Ok(())
+/// Finish the Parquet file `w` writes at `path` (a temporary name): write its footer,
+/// flush it, and declare its NaN-free float columns in the type-defined order
+/// ([`declare_type_defined_order`]). Every Parquet file the store writes ends here.
+pub fn close(w: ArrowWriter<BufWriter<File>>, path: &Path) -> Result<BufWriter<File>> {
+    let mut inner = w.into_inner().map_err(|e| StoreError::ParquetWrite {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    inner.flush().map_err(|e| StoreError::io(path, e))?;
+    declare_type_defined_order(inner.get_ref()).map_err(|e| StoreError::io(path, e))?;
+    Ok(inner)
 }
 
 /// In a finished Parquet file, declare every NaN-free float column whose order is
@@ -184,7 +189,6 @@ mod tests {
     use arrow::array::{Float32Array, Float64Array, Int64Array, RecordBatch};
     use arrow::datatypes::{DataType, Field, Schema};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-    use parquet::arrow::ArrowWriter;
     use parquet::basic::SortOrder;
     use parquet::file::properties::WriterProperties;
     use std::sync::Arc;

@@ -404,8 +404,7 @@ impl Store {
             }
             w.write(b).map_err(pw)?;
         }
-        let mut inner = w.into_inner().map_err(pw)?;
-        footer::finish_file(&mut inner, &temp)?;
+        let inner = footer::close(w, &temp)?;
         file.commit_with(inner, true)
     }
 

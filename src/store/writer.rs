@@ -274,14 +274,7 @@ impl TableWriter {
             return Ok(self.committed_rows);
         };
         let temp = f.atomic.temp_path().to_path_buf();
-        let mut w = f
-            .writer
-            .into_inner()
-            .map_err(|e| StoreError::ParquetWrite {
-                path: temp.clone(),
-                source: e,
-            })?;
-        super::footer::finish_file(&mut w, &temp)?;
+        let w = super::footer::close(f.writer, &temp)?;
         let path = f.atomic.commit_with(w, true)?;
         self.committed_rows += f.rows as u64;
         self.committed_files.push(path);
