@@ -112,7 +112,7 @@ fn compare_pass<'a>(
         } else {
             skip += 1;
         }
-        match stages::fit::fit_run_incremental(store, e, &c.fit, Some(&key), true) {
+        match stages::fit::fit_run_shared(store, e, &c.fit, Some(&key), true, shared) {
             Ok((rows, skipped)) => {
                 for w in rows.iter().filter_map(|r| r.not_converged()) {
                     prog.note(&w);
@@ -496,7 +496,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     prog.begin(3, "fit", n_runs, "runs");
     for (i, (e, pk)) in runs.iter().zip(&profile_keys).enumerate() {
         let (rows, skipped) =
-            match stages::fit::fit_run_incremental(&store, e, &p.fit, Some(pk), true) {
+            match stages::fit::fit_run_shared(&store, e, &p.fit, Some(pk), true, &mut passes) {
                 Ok(x) => x,
                 Err(err) => {
                     // One run's failure must not stop the study: report it and go on.
@@ -566,7 +566,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     counts.insert("frozen", (z_done, z_skip));
     if passes.reused > 0 {
         prog.note(&format!(
-            "run: {} pass(es) over snapshots (binning, cage test) reused from another run of the same simulation",
+            "run: {} pass(es) (binning, fit, cage test) reused from another run of the same simulation",
             passes.reused
         ));
     }

@@ -46,6 +46,7 @@ use serde_json::json;
 pub use super::fit_input::{
     fit_window, jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
 };
+use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{positive, settings_key, Result, StageError};
 use crate::analysis::fit::{FitOptions, FitResult};
@@ -405,6 +406,21 @@ pub fn fit_run_incremental(
     only_profile: Option<&str>,
     skip_existing: bool,
 ) -> Result<(Vec<FitRow>, usize)> {
+    let mut shared = SharedPasses::default();
+    fit_run_shared(store, entry, s, only_profile, skip_existing, &mut shared)
+}
+
+/// Like [`fit_run_incremental`], with each fit taken from `shared` when another run of the
+/// same simulation had its profile of the same binning fitted with the same settings (the
+/// fit is in reduced units; the SI columns are this run's).
+pub fn fit_run_shared(
+    store: &Store,
+    entry: &RunEntry,
+    s: &FitSettings,
+    only_profile: Option<&str>,
+    skip_existing: bool,
+    shared: &mut SharedPasses,
+) -> Result<(Vec<FitRow>, usize)> {
     s.check()?;
     let run = entry.run.as_str();
     let mut out = Vec::new();
@@ -455,17 +471,20 @@ pub fn fit_run_incremental(
         }
         let w = window(&p, s, run)?;
         for &model in &todo {
-            let eos = Eos::with_model(model);
-            let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos).map_err(|e| {
-                StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
-            })?;
             let settings = s.to_json(model);
+            let (r, jk) = shared.fit(entry, &p.settings_id, settings.clone(), || {
+                let eos = Eos::with_model(model);
+                let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos).map_err(|e| {
+                    StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
+                })?;
+                let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
+                Ok::<_, StageError>((r, jk))
+            })?;
             let settings_id = settings_key(
                 "fit",
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
-            let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
             write_row(store, entry, &key, &settings_id, &p, &w, (&r, &jk), s)?;
             out.push(FitRow {
                 run: run.to_string(),

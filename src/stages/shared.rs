@@ -3,8 +3,9 @@
 //! Scenes identical in reduced units share one simulation (the seed's sets 1–4:
 //! `Store::link_run`), each under its own run id, set label and SI scales. Their stage
 //! files differ in those labels, but the expensive passes over the snapshots — the binned
-//! profile ([`super::bin`]) and the cage test ([`super::frozen`]) — are functions of the
-//! snapshots and the settings alone. [`SharedPasses`] keeps their results for the length
+//! profile ([`super::bin`]) and the cage test ([`super::frozen`]) — and the fits of those
+//! profiles ([`super::fit`], in reduced units) are functions of the snapshots and the
+//! settings alone. [`SharedPasses`] keeps their results for the length
 //! of one `frostbed run`, keyed by the run's content hash (SHA-256 of its snapshot rows,
 //! [`crate::store::hash`]), its size and geometry, and the settings; a run without a
 //! content hash is never shared.
@@ -13,7 +14,9 @@ use std::collections::HashMap;
 
 use serde_json::json;
 
+use super::fit_input::JackknifeErrors;
 use crate::analysis::binning::ProfileEstimate;
+use crate::analysis::fit::FitResult;
 use crate::analysis::frozen::Mobility;
 use crate::store::RunEntry;
 
@@ -22,7 +25,8 @@ use crate::store::RunEntry;
 pub struct SharedPasses {
     profiles: HashMap<String, (ProfileEstimate, u64)>,
     mobility: HashMap<String, Mobility>,
-    /// Passes answered from the memo.
+    fits: HashMap<String, (FitResult, JackknifeErrors)>,
+    /// Passes (and fits) answered from the memo.
     pub reused: usize,
 }
 
@@ -68,6 +72,22 @@ impl SharedPasses {
             json!({"t_min": t_min.map(f64::to_bits), "s": settings}),
         );
         memo(&mut self.mobility, &mut self.reused, id, f)
+    }
+}
+
+impl SharedPasses {
+    /// The fit of `entry`'s profile binned with `profile_settings` (its settings id), with
+    /// `settings` (the fit's JSON, model included): result and jackknife errors, computed by
+    /// `f` once per simulation.
+    pub fn fit<E>(
+        &mut self,
+        entry: &RunEntry,
+        profile_settings: &str,
+        settings: serde_json::Value,
+        f: impl FnOnce() -> Result<(FitResult, JackknifeErrors), E>,
+    ) -> Result<(FitResult, JackknifeErrors), E> {
+        let id = identity(entry, json!({"profile": profile_settings, "fit": settings}));
+        memo(&mut self.fits, &mut self.reused, id, f)
     }
 }
 

@@ -86,9 +86,14 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     ]);
     assert_eq!(first["failed"].as_u64(), Some(0), "{first}");
     assert_eq!(first["shared_simulations"].as_array().unwrap().len(), 4);
-    // Each shared simulation is binned (twice: the profile and the comparison) and
-    // cage-tested once, for the first set that has it.
-    assert_eq!(first["shared_passes"].as_u64(), Some(4 * 3), "{first}");
+    // Each shared simulation is binned (twice: the profile and the comparison), fitted
+    // (three models in the fluid window, three in the bed window) and cage-tested once,
+    // for the first set that has it.
+    assert_eq!(
+        first["shared_passes"].as_u64(),
+        Some(4 * (2 + 6 + 1)),
+        "{first}"
+    );
     let c = counts(&first);
     assert_eq!(c["simulate"], (4, 4));
     assert_eq!(c["share"], (4, 0));
@@ -175,6 +180,38 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         let ratio = b["tc_est_j"].as_f64().unwrap() / a["tc_est_j"].as_f64().unwrap();
         assert!((ratio - 4.0).abs() < 1e-12, "{ratio}");
     }
+
+    // A fit taken from the other set's run of the same simulation is that run's own fit:
+    // `frostbed fit` of one set-b run alone (nothing shared) rewrites the same rows, every
+    // column but the fit's wall time.
+    let b_run = first_run(&st, "b");
+    let fits_of = |run: &str| {
+        let mut j = frostbed_json(&[
+            "query",
+            &format!("SELECT * FROM fits WHERE run = '{run}' AND window = 'fluid' ORDER BY model"),
+            "--store",
+            &st,
+            "--format",
+            "json",
+        ]);
+        for r in j.as_array_mut().unwrap() {
+            assert!(r.as_object_mut().unwrap().remove("wall_s").is_some());
+        }
+        j
+    };
+    let shared_fits = fits_of(&b_run);
+    assert_eq!(shared_fits.as_array().unwrap().len(), 3, "{shared_fits}");
+    let o = frostbed(&[
+        "fit",
+        "--run",
+        &b_run,
+        "--interface-exclusion",
+        "3",
+        "--store",
+        &st,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(fits_of(&b_run), shared_fits);
 
     // Nothing changed: no work, and it says so.
     let out = frostbed(&run_args(&pipe, &st, &rep));
