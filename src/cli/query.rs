@@ -38,14 +38,27 @@ pub struct QueryArgs {
     pub store: StoreArgs,
 }
 
+/// A float as text that reads back to the same value: positional from 1e-5 up to 1e16 (as
+/// JSON writers do), else in scientific notation, so that SI energies (about 1e-11 J) do
+/// not come out as 27 digits of zeros and figures. Both are Rust's shortest round-trip
+/// digits.
+fn float_text<F: std::fmt::Display + std::fmt::LowerExp + Into<f64> + Copy>(f: F) -> String {
+    let a = f.into().abs();
+    if !a.is_finite() || a == 0.0 || (1e-5..1e16).contains(&a) {
+        f.to_string()
+    } else {
+        format!("{f:e}")
+    }
+}
+
 fn cell(v: &AnyValue) -> String {
     match v {
         AnyValue::Null => String::new(),
         AnyValue::String(s) => s.to_string(),
         AnyValue::StringOwned(s) => s.to_string(),
         AnyValue::Boolean(b) => b.to_string(),
-        AnyValue::Float64(f) => f.to_string(),
-        AnyValue::Float32(f) => f.to_string(),
+        AnyValue::Float64(f) => float_text(*f),
+        AnyValue::Float32(f) => float_text(*f),
         AnyValue::Int64(i) => i.to_string(),
         AnyValue::Int32(i) => i.to_string(),
         AnyValue::UInt64(i) => i.to_string(),
@@ -228,4 +241,40 @@ pub fn run(args: QueryArgs) -> anyhow::Result<()> {
     let store = args.store.open_existing()?;
     let df = store.query(&args.sql)?;
     emit(df, args.format, args.out.as_deref())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::float_text;
+
+    #[test]
+    fn floats_read_back_exactly_and_tiny_or_huge_ones_are_scientific() {
+        let cases = [
+            (2.199747075187332e-11, "2.199747075187332e-11"),
+            (-1e-20, "-1e-20"),
+            (1e300, "1e300"),
+            (0.5, "0.5"),
+            (1.338238098950075, "1.338238098950075"),
+            (1e-5, "0.00001"),
+            (9.5e-6, "9.5e-6"),
+            (123456.0, "123456"),
+            (1e16, "1e16"),
+            (0.0, "0"),
+            (-0.0, "-0"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ];
+        for (v, text) in cases {
+            assert_eq!(float_text(v), text);
+            let back: f64 = text.parse().unwrap();
+            if v.is_nan() {
+                assert!(back.is_nan());
+            } else {
+                assert_eq!(back.to_bits(), v.to_bits(), "{text}");
+            }
+        }
+        // f32 values keep their own shortest digits.
+        assert_eq!(float_text(0.1f32), "0.1");
+        assert_eq!(float_text(3e-7f32), "3e-7");
+    }
 }
