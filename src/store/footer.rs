@@ -89,22 +89,19 @@ pub fn declare_type_defined_order(file: &File) -> io::Result<usize> {
         return Err(io::Error::other("no Parquet magic at the end of the file"));
     }
     let meta_len = u64::from(u32::from_le_bytes([end[0], end[1], end[2], end[3]]));
-    // The field header of the order list, then the list (`expected`); the struct stop
-    // after it is the footer's last byte.
-    let span = expected.len() as u64 + 1;
-    if meta_len < span + 1 || len < meta_len + 8 {
+    // The field header of the order list, then the list (`expected`), then the struct stop
+    // that ends the footer.
+    let span = expected.len() as u64 + 2;
+    if meta_len < span || len < meta_len + 8 {
         return Err(io::Error::other("footer shorter than its column orders"));
     }
-    let mut stop = [0u8; 1];
-    f.seek(SeekFrom::End(-9))?;
-    f.read_exact(&mut stop)?;
-    if stop[0] != 0 {
-        return Err(io::Error::other("footer does not end with a struct stop"));
-    }
-    let start = len - 9 - span;
+    let start = len - 8 - span;
     let mut tail = vec![0u8; span as usize];
     f.seek(SeekFrom::Start(start))?;
     f.read_exact(&mut tail)?;
+    if tail.pop() != Some(0) {
+        return Err(io::Error::other("footer does not end with a struct stop"));
+    }
     patch_tail(&mut tail, &expected, orders.len(), &fix)?;
     f.seek(SeekFrom::Start(start))?;
     f.write_all(&tail)?;
@@ -134,18 +131,18 @@ fn patch_tail(tail: &mut [u8], expected: &[u8], n: usize, fix: &[usize]) -> io::
 /// Whether no row group's min or max of column `j` is NaN (no statistics: nothing to
 /// mislead a reader).
 fn nan_free(md: &ParquetMetaData, j: usize) -> bool {
+    fn no_nan<T: Copy + Into<f64>>(min: Option<&T>, max: Option<&T>) -> bool {
+        [min, max]
+            .into_iter()
+            .flatten()
+            .all(|v| !(*v).into().is_nan())
+    }
     md.row_groups()
         .iter()
         .all(|rg| match rg.column(j).statistics() {
             None => true,
-            Some(Statistics::Double(s)) => ![s.min_opt(), s.max_opt()]
-                .into_iter()
-                .flatten()
-                .any(|v| v.is_nan()),
-            Some(Statistics::Float(s)) => ![s.min_opt(), s.max_opt()]
-                .into_iter()
-                .flatten()
-                .any(|v| v.is_nan()),
+            Some(Statistics::Double(s)) => no_nan(s.min_opt(), s.max_opt()),
+            Some(Statistics::Float(s)) => no_nan(s.min_opt(), s.max_opt()),
             Some(_) => false,
         })
 }
