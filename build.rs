@@ -14,6 +14,9 @@
 //!   re-run when it changes (they are expensive, and a scene's physics is its parameters);
 //!   the catalog records it, and `simulate --resume` refuses a checkpoint of another engine.
 //!
+//!   It also covers the `Cargo.lock` entries of the crates the engine draws its random
+//!   numbers through (`ENGINE_CRATES`): a new version of one may change the streams.
+//!
 //! Digest: 64-bit FNV-1a over `path \0 contents \0` of the files in sorted path order
 //! (change detection, not security), printed as 16 hex digits.
 
@@ -33,7 +36,35 @@ fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-fn digest(paths: &[PathBuf]) -> String {
+/// Crates whose code the engine's random draws run through (src/sim/streams.rs; the
+/// ziggurat's `exp` and `ln` go through num-traits).
+const ENGINE_CRATES: &[&str] = &[
+    "rand",
+    "rand_core",
+    "rand_distr",
+    "rand_xoshiro",
+    "num-traits",
+];
+
+/// The `[[package]]` entries of `names` in `Cargo.lock` (name, version, checksum), in file
+/// order.
+fn lock_entries(names: &[&str]) -> Vec<u8> {
+    let lock = std::fs::read_to_string("Cargo.lock").unwrap_or_default();
+    let mut out = Vec::new();
+    for entry in lock.split("[[package]]\n") {
+        let name = entry
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("name = \""))
+            .and_then(|l| l.strip_suffix('"'));
+        if name.is_some_and(|n| names.contains(&n)) {
+            out.extend_from_slice(entry.as_bytes());
+        }
+    }
+    out
+}
+
+fn digest(paths: &[PathBuf], extra: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bytes: &[u8]| {
         for &b in bytes {
@@ -49,6 +80,7 @@ fn digest(paths: &[PathBuf]) -> String {
         eat(&std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())));
         eat(&[0]);
     }
+    eat(extra);
     format!("{h:016x}")
 }
 
@@ -74,10 +106,13 @@ fn main() {
         })
         .cloned()
         .collect();
-    println!("cargo:rustc-env=FROSTBED_CODE={}", digest(&all));
+    println!("cargo:rustc-env=FROSTBED_CODE={}", digest(&all, &[]));
     println!(
         "cargo:rustc-env=FROSTBED_ANALYSIS_CODE={}",
-        digest(&analysis)
+        digest(&analysis, &[])
     );
-    println!("cargo:rustc-env=FROSTBED_ENGINE_CODE={}", digest(&engine));
+    println!(
+        "cargo:rustc-env=FROSTBED_ENGINE_CODE={}",
+        digest(&engine, &lock_entries(ENGINE_CRATES))
+    );
 }

@@ -571,7 +571,9 @@ mod tests {
     fn the_running_mean_is_the_windowed_mean() {
         // Bins of uneven widths: the sweep must agree with the mean over every bin whose
         // centre is within smooth/2, computed directly.
-        let mut rng = crate::sim::rng::Rng::new(3, 0);
+        use crate::sim::streams::{Draws, SimRng};
+        use rand::SeedableRng;
+        let mut rng = SimRng::seed_from_u64(3);
         let mut edges = vec![0.0];
         for _ in 0..300 {
             let last = *edges.last().unwrap();

@@ -203,7 +203,9 @@ mod tests {
     /// 1, 2, 1, 2 (the mean of `n SE²` over 100 000 trials scatters by about 0.3%).
     #[test]
     fn the_weighted_jackknife_of_a_mean_is_unbiased() {
-        let mut rng = crate::sim::rng::Rng::new(7, 0);
+        use crate::sim::streams::{Draws, SimRng};
+        use rand::SeedableRng;
+        let mut rng = SimRng::seed_from_u64(7);
         let w = vec![1.0; 6];
         let gs = groups(6, 4).unwrap();
         let (trials, mut weighted, mut equal) = (100_000, 0.0, 0.0);

@@ -148,7 +148,9 @@ fn fit_timing(fits: usize) -> anyhow::Result<(f64, f64, bool)> {
     let edges: Vec<f64> = (0..=200).map(|i| i as f64 * 0.35).collect();
     let mut exact = Vec::new();
     p.bin_means(&edges, &mut exact);
-    let mut rng = frostbed::sim::rng::Rng::new(11, 0);
+    use frostbed::sim::streams::{Draws, SimRng};
+    use rand::SeedableRng;
+    let mut rng = SimRng::seed_from_u64(11);
     let mut total = 0.0;
     let mut worst_rel: f64 = 0.0;
     let mut all_conv = true;

@@ -21,13 +21,14 @@
 //! Overlap safety: a pair that is (by round-off) overlapping and approaching collides at
 //! once; a "collision" whose partners turn out not to approach changes no velocity.
 
+use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 pub(crate) use super::body::{Body, Disk, EventKind, Meta};
 use super::grid::{Grid, BLOCK};
 use super::kernels::{boundary_spin, collide, fall_time, pair_time, rise_time};
-use super::rng::Rng;
 use super::scene::{Sides, SimParams};
+use super::streams::SimRng;
 use super::tree::EventTree;
 
 /// What one processed event was (for observers that watch every event).
@@ -167,7 +168,7 @@ pub(crate) struct Core {
     pub next_kick: Option<Vec<f64>>,
     pub tree: EventTree,
     pub grid: Grid,
-    pub rng: Rng,
+    pub rng: SimRng,
     pub t: f64,
     pub counters: Counters,
     /// External id of each internal slot (internal order is spatial, see `synchronise`).
@@ -519,7 +520,8 @@ impl Core {
     fn kick(&mut self, i: usize, t: f64) {
         self.advance(i, t);
         let (interval, width) = self.s.kick.expect("kick event without driving");
-        let (a, b) = self.rng.normal_pair();
+        let a: f64 = StandardNormal.sample(&mut self.rng);
+        let b: f64 = StandardNormal.sample(&mut self.rng);
         let d = &mut self.b[i].d;
         d.vx += width * a;
         d.vz += width * b;

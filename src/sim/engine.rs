@@ -12,6 +12,7 @@
 //!
 //! Units: reduced (`D`, `m`, `g = 1`, times `sqrt(D/g)`, energies `m g D`).
 
+use rand_distr::{Distribution, StandardNormal, Uniform};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -20,8 +21,8 @@ use super::grid::{Grid, SKY_LIMIT};
 use super::init;
 use super::kernels::{fold_periodic, Q_DISK};
 use super::observer::{Observer, Phase, Progress, SinkError, Snapshot, Summary};
-use super::rng::Rng;
 use super::scene::{Scene, SceneError, SimParams};
+use super::streams::{stream, SimRng, Stream};
 use super::tree::EventTree;
 
 /// Errors of the engine.
@@ -94,8 +95,8 @@ pub struct Checkpoint {
     pub omega: Option<Vec<f64>>,
     /// Next kick time of each disk (`sqrt(D/g)`), driven runs only.
     pub next_kick: Option<Vec<f64>>,
-    /// Kick random-number generator.
-    pub rng: Rng,
+    /// Kick random-number generator ([`Stream::Kicks`]), its exact state.
+    pub rng: SimRng,
     /// Event counters.
     pub counters: Counters,
     /// Global schedule.
@@ -138,7 +139,7 @@ impl Engine {
     /// Build the initial state for validated reduced parameters.
     pub fn from_params(params: SimParams) -> Result<Engine, SimError> {
         let n = params.n;
-        let mut rng0 = Rng::new(params.seed, 0);
+        let mut rng0 = stream(params.seed, Stream::Initial);
         let pos = init::place(&params, &mut rng0).map_err(SimError::Init)?;
         let periodic = params.sides == super::scene::Sides::Periodic;
         let burst_t = params
@@ -163,13 +164,23 @@ impl Engine {
             Some(t) => {
                 // Equipartition: I w^2 / 2 = T / 2 per disk, I = q (D/2)^2 m.
                 let sd = (t / (Q_DISK * 0.25)).sqrt();
-                (0..n).map(|_| sd * rng0.normal_pair().0).collect()
+                (0..n)
+                    .map(|_| {
+                        let a: f64 = StandardNormal.sample(&mut rng0);
+                        sd * a
+                    })
+                    .collect()
             }
             None => vec![0.0; n],
         });
-        let next_kick = params
-            .driving
-            .map(|(dt, _)| (0..n).map(|_| rng0.uniform() * dt).collect());
+        let next_kick = match params.driving {
+            Some((dt, _)) => {
+                let phase = Uniform::new(0.0, dt)
+                    .map_err(|e| SimError::Init(format!("driving.kick_interval = {dt}: {e}")))?;
+                Some((0..n).map(|_| phase.sample(&mut rng0)).collect())
+            }
+            None => None,
+        };
         let cp = Checkpoint {
             format: CHECKPOINT_FORMAT,
             t: 0.0,
@@ -178,7 +189,7 @@ impl Engine {
             t_last: vec![LONG_AGO; n],
             omega,
             next_kick,
-            rng: Rng::new(params.seed, 1),
+            rng: stream(params.seed, Stream::Kicks),
             counters: Counters::default(),
             schedule: Schedule {
                 sample: 0,

@@ -4,8 +4,10 @@
 //! Lengths in `D`, velocities in `sqrt(g D)`, temperatures in `m g D`.
 
 use super::grid::{Grid, BLOCK};
-use super::rng::Rng;
+use rand_distr::{Distribution, StandardNormal, Uniform};
+
 use super::scene::{Placement, Sides, SimParams};
+use super::streams::SimRng;
 
 /// Lattice spacing of the initial square lattice (`D`).
 pub const LATTICE_SPACING: f64 = 1.01;
@@ -41,7 +43,7 @@ fn random_height(p: &SimParams) -> f64 {
 }
 
 /// Disk centres `(x, z)` for the scene's placement.
-pub fn place(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
+pub fn place(p: &SimParams, rng: &mut SimRng) -> Result<Vec<(f64, f64)>, String> {
     match p.placement {
         Placement::Lattice => lattice(p),
         Placement::Random => random(p, rng),
@@ -86,12 +88,18 @@ fn lattice(p: &SimParams) -> Result<Vec<(f64, f64)>, String> {
         .collect())
 }
 
-fn random(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
+fn random(p: &SimParams, rng: &mut SimRng) -> Result<Vec<(f64, f64)>, String> {
     let l = p.width;
     let periodic = p.sides == Sides::Periodic;
     let h = random_height(p);
     let (xa, xw) = if periodic { (0.0, l) } else { (0.5, l - 1.0) };
     let mut grid = Grid::new(p.n, l, h + 2.0)?;
+    let range = |what: &str, lo: f64, hi: f64| {
+        Uniform::new_inclusive(lo, hi)
+            .map_err(|e| format!("initial.placement = \"random\": {what} range [{lo}, {hi}]: {e}"))
+    };
+    let xs = range("x", xa, xa + xw)?;
+    let zs = range("z", 0.5, 0.5 + (h - 0.5).max(0.0))?;
     let mut out: Vec<(f64, f64)> = Vec::with_capacity(p.n);
     let max_tries = 1000 * p.n as u64 + 10_000;
     let mut tries = 0u64;
@@ -104,8 +112,8 @@ fn random(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
                 p.n
             ));
         }
-        let x = xa + rng.uniform() * xw;
-        let z = 0.5 + rng.uniform() * (h - 0.5).max(0.0);
+        let x = xs.sample(rng);
+        let z = zs.sample(rng);
         let (col, row) = grid.locate(x, z);
         let mut cand = [0u32; BLOCK];
         let k = grid.gather(col, row, periodic, &mut cand);
@@ -127,11 +135,12 @@ fn random(p: &SimParams, rng: &mut Rng) -> Result<Vec<(f64, f64)>, String> {
 
 /// Maxwellian velocities at kinetic temperature `t` (`m g D`), rescaled so that
 /// `sum (vx^2 + vz^2) / 2 = N t` exactly; the mean `vx` is removed for periodic sides.
-pub fn burst(n: usize, t: f64, periodic: bool, rng: &mut Rng) -> Vec<(f64, f64)> {
+pub fn burst(n: usize, t: f64, periodic: bool, rng: &mut SimRng) -> Vec<(f64, f64)> {
     let sd = t.sqrt();
     let mut v: Vec<(f64, f64)> = (0..n)
         .map(|_| {
-            let (a, b) = rng.normal_pair();
+            let a: f64 = StandardNormal.sample(rng);
+            let b: f64 = StandardNormal.sample(rng);
             (sd * a, sd * b)
         })
         .collect();

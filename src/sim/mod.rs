@@ -17,7 +17,9 @@
 //! - internal: `kernels` (free flight, stable roots, collision rules), `body` (a disk's
 //!   state and bookkeeping line), `dynamics`
 //!   (prediction and processing), `sync` (synchronisation points, self-checks), `tree` (event queue), `grid` (cell lists), `prefetch` (cache hints for large beds),
-//!   `init`, `rng`.
+//!   `init`;
+//! - [`streams`]: the generator (rand_xoshiro's xoshiro256++), a seed's independent
+//!   streams, and the draws of tests and synthetic data.
 //!
 //! The engine has no storage or CLI dependencies and never touches files.
 //!
@@ -37,9 +39,9 @@ mod init;
 pub mod kernels;
 pub mod observer;
 mod prefetch;
-pub mod rng;
 pub mod scene;
 mod scene_check;
+pub mod streams;
 mod sync;
 mod tree;
 

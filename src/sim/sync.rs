@@ -143,7 +143,9 @@ mod tests {
 
     #[test]
     fn in_place_permutation_matches_a_copy() {
-        let mut rng = crate::sim::rng::Rng::new(5, 0);
+        use crate::sim::streams::{Draws, SimRng};
+        use rand::SeedableRng;
+        let mut rng = SimRng::seed_from_u64(5);
         for n in [0usize, 1, 2, 7, 100, 1000] {
             // A random permutation (Fisher-Yates) and its naive application.
             let mut order: Vec<usize> = (0..n).collect();

@@ -183,7 +183,8 @@ impl EventTree {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::rng::Rng;
+    use crate::sim::streams::{Draws, SimRng};
+    use rand::{Rng, SeedableRng};
 
     /// Event times held outside the tree, with each particle's index as its hint.
     struct Times(Vec<f64>);
@@ -226,7 +227,7 @@ mod tests {
                     times.0[k] = (k as f64 * 7.3) % 11.0;
                     tree.update(&times, k);
                 }
-                let mut rng = Rng::new(3, n as u64);
+                let mut rng = SimRng::seed_from_u64(3 ^ n as u64);
                 for _ in 0..5_000 {
                     // Half the time the current winner, as in the engine (which re-predicts
                     // the disk whose event it just processed).

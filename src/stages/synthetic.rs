@@ -13,8 +13,9 @@
 
 use crate::eos::Eos;
 use crate::profile::Profile;
-use crate::sim::rng::Rng;
+use crate::sim::streams::{Draws, SimRng as Rng};
 use crate::store::{RunEntry, Scales, SourceKind, Store, WriterOptions};
+use rand::SeedableRng;
 
 use super::{Result, StageError};
 
@@ -98,7 +99,7 @@ pub fn write_run(store: &Store, run: &str, spec: &SyntheticSpec, eos: &Eos) -> R
     let _lock = store.begin_run(&entry)?;
     let mut w = store.snapshot_writer(run, false, None, WriterOptions::default())?;
     let ids: Vec<i64> = (0..spec.n as i64).collect();
-    let mut rng = Rng::new(spec.seed, 0x5157);
+    let mut rng = Rng::seed_from_u64(spec.seed ^ 0x5157);
     let mut pool = Vec::new();
     for k in 0..spec.snapshots {
         let t = k as f64 * spec.dt;

@@ -236,8 +236,8 @@ const GOLDEN_SCENES: [&str; 2] = [
 /// change is intended, replace them with the values the failure prints, and say why in the
 /// commit.
 const GOLDEN: [(u64, u64, u64); 2] = [
-    (0x33dd, 0x1b3c, 0x4a95_972a_f184_e8b3),
-    (0xa6b9, 0x59d5, 0x9c8c_644d_2295_1033),
+    (0x33af, 0x1b2c, 0x61cc_f614_c159_d3d1),
+    (0xc24a, 0x6d0f, 0x895d_a250_ea09_7e04),
 ];
 
 #[test]

@@ -5,8 +5,9 @@ use super::*;
 use crate::analysis::report;
 use crate::eos::{Eos, Model};
 use crate::profile::Profile;
-use crate::sim::rng::Rng;
+use crate::sim::streams::{Draws, SimRng};
 use crate::theory::{Critical, NU_TH_DEFAULT};
+use rand::SeedableRng;
 use std::f64::consts::FRAC_PI_4;
 
 const MU: f64 = 40.0;
@@ -43,7 +44,7 @@ fn noise_sigma(nu: &[f64]) -> Vec<f64> {
 }
 
 fn noisy(nu: &[f64], sigma: &[f64], seed: u64) -> Vec<f64> {
-    let mut rng = Rng::new(seed, 0xF17);
+    let mut rng = SimRng::seed_from_u64(seed ^ 0xF17);
     nu.iter()
         .zip(sigma)
         .map(|(v, s)| v + s * rng.normal_pair().0)
