@@ -437,3 +437,81 @@ fn bad_inputs_fail_specifically_and_leave_the_store_unchanged() {
     }
     assert_eq!(scalar_i64(&store, "SELECT count(*) FROM snapshots"), 40);
 }
+
+/// The seed corpora of the ingest fuzz targets (`fuzz/seeds/{csv,lammps,parquet}`,
+/// docs/fuzzing.md) are this module's corpus: every bad case above, by format, plus good
+/// files of each format. The checked-in seeds must equal what the corpus makes now; after
+/// an intended change of the corpus, rewrite them with
+/// `FROSTBED_BLESS=1 cargo test --release --test frostbed store_corpus::fuzz_seeds`.
+#[test]
+fn fuzz_seeds_are_the_corpus() {
+    let d = TempDir::new("seeds");
+    let mut files: Vec<(String, Vec<u8>)> = corpus(&d.0)
+        .into_iter()
+        .map(|c| (c.name.to_string(), c.content))
+        .collect();
+    let good = make_data(3, N, 9, 0.0);
+    files.push(("good.csv".into(), csv_text(&good, true).into_bytes()));
+    files.push((
+        "good.dump".into(),
+        lammps_text(&good, 0.0, 0.0).into_bytes(),
+    ));
+    let pq = d.join("good.parquet");
+    write_parquet(&pq, &good);
+    files.push(("good.parquet".into(), std::fs::read(&pq).unwrap()));
+    // Spins, columns in another order, an ignored column, CRLF line ends.
+    let mut spun = String::from("id,t,z,x,vz,vx,omega,type\r\n");
+    for (t, rows) in &good {
+        for (k, (id, x, z, vx, vz)) in rows.iter().enumerate() {
+            spun.push_str(&format!(
+                "{id},{t},{z},{x},{vz},{vx},{},1\r\n",
+                0.1 * k as f64
+            ));
+        }
+    }
+    files.push(("spins.csv".into(), spun.into_bytes()));
+    let one = make_data(1, 4, 2, 1.5);
+    files.push(("one.csv".into(), csv_text(&one, true).into_bytes()));
+    files.push(("one.dump".into(), lammps_text(&one, 0.0, 0.0).into_bytes()));
+    let seeds = crate::common::repo().join("fuzz/seeds");
+    let bless = std::env::var_os("FROSTBED_BLESS").is_some();
+    let mut want: Vec<std::path::PathBuf> = Vec::new();
+    for (name, bytes) in files {
+        let dir = match name.rsplit('.').next() {
+            Some("csv") | Some("txt") => "csv",
+            Some("dump") => "lammps",
+            Some("parquet") => "parquet",
+            _ => continue,
+        };
+        let path = seeds.join(dir).join(&name);
+        if bless {
+            std::fs::create_dir_all(seeds.join(dir)).unwrap();
+            std::fs::write(&path, &bytes).unwrap();
+        } else {
+            let have = std::fs::read(&path).unwrap_or_default();
+            assert!(
+                have == bytes,
+                "{} differs from the corpus case {name}. If the corpus changed on purpose: \
+                 FROSTBED_BLESS=1 cargo test --release --test frostbed store_corpus::fuzz_seeds",
+                path.display()
+            );
+        }
+        want.push(path);
+    }
+    want.sort();
+    let mut have: Vec<std::path::PathBuf> = ["csv", "lammps", "parquet"]
+        .iter()
+        .flat_map(|dir| std::fs::read_dir(seeds.join(dir)).into_iter().flatten())
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    have.sort();
+    if bless {
+        for stale in have.iter().filter(|p| !want.contains(p)) {
+            std::fs::remove_file(stale).unwrap();
+        }
+    } else {
+        assert_eq!(have, want, "fuzz/seeds has files the corpus does not make");
+    }
+    assert!(want.len() > 20, "{} seeds", want.len());
+}

@@ -1,0 +1,1 @@
+SELECT run, avg(0.5 * (vx * vx + vz * vz)) AS t_kin, stddev(z) AS sz FROM snapshots WHERE z < 5.0 AND t >= 0.5 GROUP BY run HAVING count(*) > 3

@@ -1,0 +1,1 @@
+WITH s AS (SELECT run, floor(z / 0.5) AS bin, count(*) AS c FROM snapshots GROUP BY run, bin) SELECT * FROM s UNION ALL SELECT run, 0, 0 FROM runs

@@ -1,0 +1,1 @@
+SELECT r.run, count(*) AS n FROM runs r JOIN snapshots s ON r.run = s.run GROUP BY r.run ORDER BY n DESC

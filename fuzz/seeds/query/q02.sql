@@ -1,0 +1,1 @@
+SELECT * FROM snapshots WHERE run = 'imp-0123456789abcdef'

@@ -1,0 +1,1 @@
+SELECT boundary FROM runs

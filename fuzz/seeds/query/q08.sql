@@ -1,0 +1,1 @@
+SELECT content_hash FROM runs WHERE run = 'same'

@@ -1,0 +1,1 @@
+SELECT count(*) AS n FROM snapshots WHERE run = 'csvrun'

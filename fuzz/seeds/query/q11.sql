@@ -1,0 +1,1 @@
+SELECT count(*) FROM (SELECT run, t, id, count(*) AS c FROM snapshots GROUP BY run, t, id) WHERE c > 1

@@ -1,0 +1,1 @@
+SELECT count(*) FROM (SELECT t, id, count(*) AS c FROM snapshots WHERE run = 's1' GROUP BY t, id) WHERE c > 1

@@ -1,0 +1,1 @@
+SELECT count(*) FROM profiles WHERE run = 'r1' AND settings = 'bw=0.5'

@@ -1,0 +1,1 @@
+SELECT diameter_m, energy_unit_j, width_m, seed, scene_json, time_unit_s FROM runs

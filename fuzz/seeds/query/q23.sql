@@ -1,0 +1,1 @@
+SELECT key, bin, nu, nu_blocks, block_snapshots FROM profiles WHERE NOT area ORDER BY key, bin

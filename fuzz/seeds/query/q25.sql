@@ -1,0 +1,1 @@
+SELECT run, count(*) AS n FROM snapshots GROUP BY run

@@ -1,0 +1,1 @@
+SELECT run, count(*) AS n, count(omega) AS n_omega, sum(omega) AS s FROM snapshots GROUP BY run ORDER BY run

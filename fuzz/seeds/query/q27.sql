@@ -1,0 +1,1 @@
+SELECT run, count(*) AS rows, max(t) AS t_max FROM snapshots GROUP BY run

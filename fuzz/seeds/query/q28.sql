@@ -1,0 +1,1 @@
+SELECT run, count(*) FROM read_parquet('frostbed-data/snapshots/*/*.parquet', hive_partitioning = true) GROUP BY run

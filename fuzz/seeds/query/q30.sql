@@ -1,0 +1,1 @@
+SELECT run, engine_code FROM runs

@@ -1,0 +1,1 @@
+SELECT run, id FROM snapshots WHERE t = 0 ORDER BY run, id

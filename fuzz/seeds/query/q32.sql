@@ -1,0 +1,1 @@
+SELECT run, model, chi2 FROM fits

@@ -1,0 +1,1 @@
+SELECT run, model, t_fit, t_fit_err, t_ratio, redchi FROM fits

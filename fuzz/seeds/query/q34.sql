@@ -1,0 +1,1 @@
+SELECT run, param_set, n_particles, mu, status, source_kind, n_rows, temperature FROM runs

@@ -1,0 +1,1 @@
+SELECT run, status FROM runs ORDER BY run

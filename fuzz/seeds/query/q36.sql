@@ -1,0 +1,1 @@
+SELECT run, tc_j FROM frozen ORDER BY run

@@ -1,0 +1,1 @@
+SELECT runs, energy_unit_j FROM regressions WHERE measure = 'mobility' AND t_source = 'fit'

@@ -1,0 +1,1 @@
+SELECT set, measure, t_source, slope, tc_est, tc_est_j, energy_unit_j FROM regressions ORDER BY measure, t_source, set

@@ -1,0 +1,1 @@
+SELECT settings_id, model FROM fits

@@ -1,0 +1,1 @@
+SELECT slope, slope_si, tc_est_j FROM regressions WHERE measure = 'mobility' AND t_source = 'fit'

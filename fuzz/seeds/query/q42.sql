@@ -1,0 +1,1 @@
+SELECT sum(nu) AS s FROM profiles WHERE run = 'r1'

@@ -1,0 +1,1 @@
+SELECT t, id, x, z, vx, vz, omega FROM snapshots WHERE run = 'smooth'

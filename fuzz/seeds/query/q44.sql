@@ -1,0 +1,1 @@
+SELECT t, x, z FROM snapshots WHERE id = 4 ORDER BY t

@@ -1,0 +1,1 @@
+SELECT t, x, z, vx FROM snapshots WHERE id = 5 ORDER BY t

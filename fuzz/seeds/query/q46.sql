@@ -1,0 +1,1 @@
+SELECT t_fit_err, t_fit_err_jk, t_fit_err_jk4 FROM fits WHERE model = 'luding' AND window = 'fluid'

@@ -1,0 +1,1 @@
+SELECT width_d, boundary, source FROM runs

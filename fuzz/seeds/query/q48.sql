@@ -1,0 +1,1 @@
+SELECT with_omega FROM runs WHERE run = 'rough'

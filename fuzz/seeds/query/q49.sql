@@ -1,0 +1,1 @@
+SELECT x, z FROM snapshots WHERE t = 0.5 AND id = 7

@@ -1,0 +1,1 @@
+SELECT x, z, vz FROM snapshots WHERE t = 0.25 AND id = 3

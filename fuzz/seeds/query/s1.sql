@@ -1,0 +1,1 @@
+SELECT CAST(x AS INT) AS xi, CASE WHEN vx > 0 THEN 'up' ELSE 'down' END AS d, coalesce(omega, 0.0) FROM snapshots WHERE run IN (SELECT run FROM runs WHERE param_set LIKE 'fu%')

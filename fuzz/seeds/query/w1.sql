@@ -1,0 +1,1 @@
+SELECT id, x, row_number() OVER (PARTITION BY run ORDER BY z) AS k FROM snapshots LIMIT 5 OFFSET 2
