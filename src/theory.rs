@@ -11,12 +11,20 @@
 //! - `d zeta_f/dT = -mu/T_c` below `T_c` (reduced: `-h0`; SI: per joule);
 //! - inversely, measured frozen layers `zeta` at `T*` put the top of the crystal at the
 //!   density `nu` with `nu Z(nu) = (pi/4)(mu - zeta)/T*` ([`front_density`]): the threshold
-//!   that the measurement implies, to compare with `nu_th`.
+//!   that the measurement implies, to compare with `nu_th`;
+//! - a measured slope `b = d zeta_f/dT*` is an **effective freezing pressure**
+//!   `p_f = -b = beta P D^2` at the top of the crystal (the fluid above it holds
+//!   `p_f T*` layers), compared with the hard-disk coexistence pressures
+//!   ([`COEXISTENCE`]); each EOS puts it at the density [`freezing_density`].
 //!
 //! ## References
 //! - A. E. Koser and P. V. Quinn, arXiv:1011.5213, Eqs. 13–16 (see `docs/theory.md` for
 //!   why our `h0` differs from the seed's 26.8097).
 //! - D. C. Hong, Physica A 271, 192 (1999).
+//! - E. P. Bernard and W. Krauth, Phys. Rev. Lett. 107, 155704 (2011); M. Engel,
+//!   J. A. Anderson, S. C. Glotzer, M. Isobe, E. P. Bernard and W. Krauth, Phys. Rev. E 87,
+//!   042134 (2013): the hard-disk liquid–hexatic coexistence and the hexatic–solid
+//!   transition ([`COEXISTENCE`]).
 
 use crate::eos::{Eos, EosError};
 use crate::units::SiScale;
@@ -125,9 +133,64 @@ pub fn front_density(eos: &Eos, mu: f64, zeta: f64, t_reduced: f64) -> Option<f6
         .map(|p| p.nu)
 }
 
+/// A hard-disk phase boundary: its pressure `beta P D^2` (`D` the diameter, so the
+/// literature's `beta P (2 sigma)^2` with `sigma` the radius) and its densities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseBoundary {
+    /// Short name (`liquid-hexatic`, `hexatic-solid`).
+    pub name: &'static str,
+    /// Pressure `beta P D^2` (dimensionless).
+    pub pressure: f64,
+    /// Area fraction of the denser-fluid side (`nu`, dimensionless).
+    pub nu_lo: f64,
+    /// Area fraction of the denser side (`nu`, dimensionless; `nu_lo` for a continuous one).
+    pub nu_hi: f64,
+    /// Where the values come from.
+    pub reference: &'static str,
+}
+
+/// The hard-disk phase boundaries, from the large-system Monte Carlo equations of state of
+/// Bernard & Krauth (2011) and Engel et al. (2013) (module references):
+/// - liquid–hexatic: first order, coexistence between `nu = 0.700` and `0.716`, across
+///   which their tabulated pressure runs through a Mayer–Wood loop between 9.180 and 9.192
+///   (N = 1024²); its plateau is `beta P D^2 = 9.185`;
+/// - hexatic–solid: continuous, at `nu = 0.720`, where their pressure is 9.228 (Bernard &
+///   Krauth, ± 0.0003) and 9.231 (Engel et al., MPMC, ± 0.0008).
+pub const COEXISTENCE: [PhaseBoundary; 2] = [
+    PhaseBoundary {
+        name: "liquid-hexatic",
+        pressure: 9.185,
+        nu_lo: 0.700,
+        nu_hi: 0.716,
+        reference: "Bernard & Krauth, PRL 107, 155704 (2011); Engel et al., PRE 87, 042134 (2013)",
+    },
+    PhaseBoundary {
+        name: "hexatic-solid",
+        pressure: 9.23,
+        nu_lo: 0.720,
+        nu_hi: 0.720,
+        reference: "Bernard & Krauth, PRL 107, 155704 (2011); Engel et al., PRE 87, 042134 (2013)",
+    },
+];
+
+/// The density at which equation of state `eos` carries the pressure `p = beta P D^2`
+/// (dimensionless): the solution of `nu Z(nu) = (pi/4) p`. For an effective freezing
+/// pressure `p_f` this is the threshold `nu_th` that reproduces the measured slope
+/// (`h0(nu_th) = p_f`). `None` for `p <= 0`, non-finite `p`, or a pressure the EOS cannot
+/// carry (the P4-only model ends at a pressure maximum).
+pub fn freezing_density(eos: &Eos, p: f64) -> Option<f64> {
+    if !(p.is_finite() && p > 0.0) {
+        return None;
+    }
+    crate::profile::solve_pressure(eos, PI / 4.0 * p)
+        .ok()
+        .map(|pt| pt.nu)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eos::Model;
 
     #[test]
     fn the_front_density_of_the_theory_layers_is_the_threshold() {
@@ -146,6 +209,27 @@ mod tests {
         assert_eq!(front_density(&eos, 40.0, 40.0, 1.0), None);
         assert_eq!(front_density(&eos, 40.0, 10.0, 0.0), None);
         assert_eq!(front_density(&eos, 40.0, f64::NAN, 1.0), None);
+    }
+
+    #[test]
+    fn the_freezing_density_of_a_theory_slope_is_its_threshold() {
+        // Identity: p_f = -d zeta_f/dT* = h0(nu_th) gives back nu_th, for every model.
+        for model in [Model::Luding, Model::Henderson, Model::Enskog] {
+            let eos = Eos::with_model(model);
+            for nu_th in [0.3, 0.70, 0.72, 0.74] {
+                let c = Critical::new(&eos, 20.0, nu_th).unwrap();
+                let nu = freezing_density(&eos, -c.slope_reduced).unwrap();
+                assert!((nu - nu_th).abs() < 1e-10, "{model:?} {nu_th}: {nu}");
+            }
+        }
+        let eos = Eos::default();
+        assert_eq!(freezing_density(&eos, 0.0), None);
+        assert_eq!(freezing_density(&eos, f64::NAN), None);
+        // The global EOS puts the coexistence pressures inside the transition region.
+        for b in COEXISTENCE {
+            let nu = freezing_density(&eos, b.pressure).unwrap();
+            assert!((0.68..0.73).contains(&nu), "{}: {nu}", b.name);
+        }
     }
 
     #[test]

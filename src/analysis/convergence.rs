@@ -70,6 +70,31 @@ impl LevelStats {
     }
 }
 
+/// Does an error bar match the scatter it claims? Over repeated estimates `values` with
+/// reported standard errors `errors` (same length, at least two, all finite and errors
+/// positive): the ratio of the sample SD of the values to the mean reported error, and the
+/// ratio's standard error. Its relative variance is the sample SD's, `1/(2(n − 1))` for
+/// Gaussian scatter, plus the mean error's, `CV²/n` (`CV` the errors' coefficient of
+/// variation; delta method). For errors with `k` degrees of freedom the expected ratio is
+/// `1/c4(k + 1)` (1.017 for `k = 15`), not 1: the mean of a sample SD is below the SD.
+pub fn scatter_ratio(values: &[f64], errors: &[f64]) -> Option<(f64, f64)> {
+    let n = values.len();
+    let ok = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if n < 2 || errors.len() != n || !ok(values) || !ok(errors) || errors.iter().any(|e| *e <= 0.0)
+    {
+        return None;
+    }
+    let v = LevelStats::of(values)?;
+    let e = LevelStats::of(errors)?;
+    let nf = n as f64;
+    let ratio = v.sd / e.mean;
+    let cv = e.sd / e.mean;
+    Some((
+        ratio,
+        ratio * (1.0 / (2.0 * (nf - 1.0)) + cv * cv / nf).sqrt(),
+    ))
+}
+
 /// How [`tau_for`] reached its answer.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TauMethod {
@@ -190,6 +215,18 @@ impl TauMethod {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_scatter_ratio_is_the_sd_over_the_mean_error() {
+        // Values 1, 2, 3 (SD 1) with errors 0.5, 1, 1.5 (mean 1, CV 0.5): ratio 1,
+        // relative variance 1/4 + 0.25/3.
+        let (r, se) = scatter_ratio(&[1.0, 2.0, 3.0], &[0.5, 1.0, 1.5]).unwrap();
+        assert!((r - 1.0).abs() < 1e-15, "{r}");
+        assert!((se - (0.25f64 + 0.25 / 3.0).sqrt()).abs() < 1e-15, "{se}");
+        assert_eq!(scatter_ratio(&[1.0], &[1.0]), None);
+        assert_eq!(scatter_ratio(&[1.0, 2.0], &[1.0, 0.0]), None);
+        assert_eq!(scatter_ratio(&[1.0, 2.0], &[1.0]), None);
+    }
+
     use super::*;
 
     fn stats(mean: f64, sd: f64) -> LevelStats {

@@ -59,7 +59,7 @@ pub enum Command {
     Runs(runs::RunsArgs),
     /// Run a pipeline: simulate, bin, fit, frozen, regress; only what is missing or stale.
     Run(Box<run::RunArgs>),
-    /// Studies: `study convergence SCENE` (T_fit error against run time).
+    /// Studies: `study convergence SCENE` (T_fit error against run time), `study calibration` (fit error bars on synthetic runs).
     Study(study::StudyCmd),
     /// Stage: bin snapshot heights into density profiles (table `profiles`).
     Bin(Box<stages::BinArgs>),

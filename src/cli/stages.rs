@@ -459,6 +459,9 @@ pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
         "tc_est",
         "tc_est_err",
         "tc",
+        "p_f",
+        "p_f_err",
+        "nu_f_luding",
     ]);
     for r in &rs {
         let l = r.line.as_ref();
@@ -477,6 +480,9 @@ pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
             opt(l.map(|l| l.root)),
             opt(l.and_then(|l| l.root_err)),
             num(r.tc),
+            opt(r.p_f().map(|p| p.0)),
+            opt(r.p_f().and_then(|p| p.1)),
+            opt(r.nu_f(frostbed::eos::Model::Luding)),
         ]);
     }
     emit(

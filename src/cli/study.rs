@@ -12,7 +12,17 @@
 //! potential energy, not kinetic energy). Fits that do not converge are left out and
 //! counted. `mean_sigma` is the mean error the fit reports; `mean_sigma_jk` and
 //! `mean_sigma_jk4` are the mean jackknife errors over blocks and over quarters
-//! ([`frostbed::stages::fit::jackknife_t`]).
+//! ([`frostbed::stages::fit::jackknife_t`]). Whether the reported error matches the scatter:
+//! `pull_sd`, the SD over the seeds of `(T_fit − T_kin)/sqrt(t_fit_err² + t_kin_err²)`
+//! (`T_kin`'s own block error counted), and `scatter_ratio ± scatter_ratio_se`, the SD of
+//! `T_fit/T_kin` over its mean combined error
+//! ([`frostbed::analysis::convergence::scatter_ratio`]; 1.02 expected for 16-block errors).
+//!
+//! `frostbed study calibration` checks the same on particle-level synthetic runs, where the
+//! temperature is known: trials of independent snapshots drawn from the exact global-EOS
+//! profile at 1.5 `T_c`, `T_c` and 0.3 `T_c`, appended, binned and fitted
+//! ([`frostbed::stages::calibration`]), with the mean pull, pull SD, coverage and scatter
+//! ratio per temperature (docs/stages.md, "Error bars").
 //!
 //! Wall time is each simulation's own wall time (start to exit of its child, with `--jobs`
 //! sharing the cores; kept in `<store>/.study/<run>.wall.json`, so a later study of the
@@ -28,7 +38,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use frostbed::analysis::convergence::{tau_for, LevelStats};
+use frostbed::analysis::convergence::{scatter_ratio, tau_for, LevelStats};
 use frostbed::eos::Model;
 use frostbed::sim::Scene;
 use frostbed::stages::bin::{estimate, BinSettings};
@@ -50,6 +60,38 @@ pub struct StudyCmd {
 pub enum StudyWhat {
     /// T_fit error against simulated time and wall time, from repeated seeds.
     Convergence(ConvergenceArgs),
+    /// Whether fit's error bars match their scatter, on particle-level synthetic runs.
+    Calibration(CalibrationArgs),
+}
+
+/// `study calibration`.
+#[derive(Debug, Args)]
+pub struct CalibrationArgs {
+    /// Trials per temperature.
+    #[arg(long, default_value_t = 200)]
+    pub trials: usize,
+    /// Disks per snapshot.
+    #[arg(long, default_value_t = 400)]
+    pub n: usize,
+    /// Layers mu = N D / L.
+    #[arg(long, default_value_t = 20.0)]
+    pub mu: f64,
+    /// Snapshots per run (independent draws).
+    #[arg(long, default_value_t = 64)]
+    pub snapshots: usize,
+    /// Time blocks of the errors (bin --blocks).
+    #[arg(long, default_value_t = 16)]
+    pub blocks: usize,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Scratch directory for the trials' stores (each removed after its fit);
+    /// default: a directory in the system's temporary directory.
+    #[arg(long)]
+    pub scratch: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// `study convergence`.
@@ -80,7 +122,101 @@ pub struct ConvergenceArgs {
 pub fn run(c: StudyCmd) -> Result<()> {
     match c.what {
         StudyWhat::Convergence(a) => convergence(a),
+        StudyWhat::Calibration(a) => calibration(a),
     }
+}
+
+fn calibration(a: CalibrationArgs) -> Result<()> {
+    use frostbed::stages::calibration::{calibrate, default_cases, student_sd, CalibrationSpec};
+    if a.trials < 2 {
+        bail!("--trials must be at least 2");
+    }
+    let spec = CalibrationSpec {
+        n: a.n,
+        mu: a.mu,
+        snapshots: a.snapshots,
+        trials: a.trials,
+        seed: a.seed,
+        bin: BinSettings {
+            blocks: a.blocks,
+            ..Default::default()
+        },
+    };
+    spec.bin.check()?;
+    let scratch = a.scratch.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("frostbed-calibration-{}", std::process::id()))
+    });
+    let fit = FitSettings {
+        models: vec![Model::Luding],
+        ..Default::default()
+    };
+    let eos = frostbed::eos::Eos::with_model(Model::Luding);
+    let mut table = Table::new(&[
+        "t_over_tc",
+        "t",
+        "window",
+        "fitted",
+        "mean_pull",
+        "mean_pull_se",
+        "pull_sd",
+        "student_sd",
+        "within_1sigma",
+        "within_2sigma",
+        "scatter_ratio",
+        "scatter_ratio_se",
+        "bias_pct",
+        "median_bins",
+    ]);
+    for case in default_cases(&fit) {
+        let row = calibrate(&scratch, &spec, &case, &eos, |k| {
+            if (k + 1) % 50 == 0 {
+                diag!(
+                    "study: T = {} T_c: {} of {} trials",
+                    case.t_over_tc,
+                    k + 1,
+                    a.trials
+                );
+            }
+        })?;
+        if let Some(f) = &row.first_failure {
+            diag!(
+                "study: T = {} T_c: {} of {} trials without a fit; the first: {f}",
+                case.t_over_tc,
+                row.trials - row.fitted,
+                row.trials
+            );
+        }
+        table.push(vec![
+            num(row.t_over_tc),
+            num(row.t),
+            Value::from(case.window),
+            Value::from(format!("{}/{}", row.fitted, row.trials)),
+            num(row.mean_pull.0),
+            num(row.mean_pull.1),
+            num(row.pull_sd),
+            num(row.err_dof.map_or(f64::NAN, student_sd)),
+            num(row.coverage.0),
+            num(row.coverage.1),
+            num(row.scatter_ratio.0),
+            num(row.scatter_ratio.1),
+            num(100.0 * row.bias),
+            Value::from(row.median_bins),
+        ]);
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    emit(
+        a.format,
+        &[
+            ("n", Value::from(a.n)),
+            ("mu", num(a.mu)),
+            ("snapshots", Value::from(a.snapshots)),
+            ("blocks", Value::from(a.blocks)),
+            ("trials", Value::from(a.trials)),
+            ("seed", Value::from(a.seed)),
+        ],
+        Some(("temperatures", &table)),
+    );
+    Ok(())
 }
 
 fn convergence(a: ConvergenceArgs) -> Result<()> {
@@ -237,7 +373,7 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         if est.t_kin_err.is_finite() && est.t_kin > 0.0 {
             t_kin_rel.push(est.t_kin_err / est.t_kin);
         }
-        t_full.push((e.clone(), est.t_kin));
+        t_full.push((e.clone(), est.t_kin, est.t_kin_err));
     }
     let mut table = Table::new(&[
         "tau",
@@ -251,6 +387,9 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         "mean_sigma",
         "mean_sigma_jk",
         "mean_sigma_jk4",
+        "pull_sd",
+        "scatter_ratio",
+        "scatter_ratio_se",
         "wall_s",
         "stage_s",
     ]);
@@ -264,7 +403,10 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
         let (mut stage_s, mut fitted) = (0.0, 0usize);
         let mut not_converged = 0usize;
         let mut snaps = 0;
-        for (e, t_kin) in &t_full {
+        // Pulls of T_fit against T_kin and the combined relative error of their ratio,
+        // counting T_kin's own block error.
+        let (mut pulls, mut ratios, mut ratio_errs) = (Vec::new(), Vec::new(), Vec::new());
+        for (e, t_kin, t_kin_err) in &t_full {
             let id = &e.run;
             let s = BinSettings {
                 // Production only, also when the scene records its equilibration.
@@ -281,7 +423,8 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
                 }
             };
             snaps = est.snapshots;
-            let (r, jk) = frostbed::stages::fit::fit_estimate(&est, &fit, Model::Luding, id)?;
+            let o = frostbed::stages::fit::fit_estimate(&est, &fit, Model::Luding, id)?;
+            let (r, jk) = (o.result, o.jackknife);
             stage_s += t0.elapsed().as_secs_f64();
             fitted += 1;
             if !r.converged {
@@ -292,12 +435,23 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             }
             errs.push(r.temperature / t_kin - 1.0);
             sig.extend(r.temperature_err.map(|e| e / r.temperature));
+            if let Some(sf) = r
+                .temperature_err
+                .filter(|s| *s > 0.0 && t_kin_err.is_finite())
+            {
+                pulls.push((r.temperature - t_kin) / sf.hypot(*t_kin_err));
+                let q = r.temperature / t_kin;
+                ratios.push(q - 1.0);
+                ratio_errs.push(q * (sf / r.temperature).hypot(t_kin_err / t_kin));
+            }
             sig_jk.extend(jk.blocks.map(|e| e / r.temperature));
             sig_jk4.extend(jk.quarters.map(|e| e / r.temperature));
         }
         let Some(st) = LevelStats::of(&errs) else {
             continue;
         };
+        let pull_sd = LevelStats::of(&pulls).map_or(f64::NAN, |p| p.sd);
+        let (ratio, ratio_se) = scatter_ratio(&ratios, &ratio_errs).unwrap_or((f64::NAN, f64::NAN));
         let stage = stage_s / fitted.max(1) as f64;
         let w = sim_wall * (t_eq + tau) / (t_eq + t_prod) + stage;
         pts.push((tau, st.rms, w));
@@ -314,6 +468,9 @@ fn convergence(a: ConvergenceArgs) -> Result<()> {
             num(mean_or_nan(&sig)),
             num(mean_or_nan(&sig_jk)),
             num(mean_or_nan(&sig_jk4)),
+            num(pull_sd),
+            num(ratio),
+            num(ratio_se),
             num(w),
             num(stage),
         ]);

@@ -43,6 +43,7 @@
 
 use serde_json::json;
 
+pub use super::fit_errors::{fit_profile, ErrorMethod, FitOutcome};
 pub use super::fit_input::{
     fit_window, jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
 };
@@ -212,13 +213,13 @@ impl FitSettings {
 }
 
 /// Fit an in-memory profile estimate (nothing is read or written): the window and
-/// model as [`fit_run`], for one model, with its jackknife errors ([`jackknife_t`]).
+/// model as [`fit_run`], for one model, with its errors ([`fit_profile`]).
 pub fn fit_estimate(
     est: &crate::analysis::binning::ProfileEstimate,
     s: &FitSettings,
     model: Model,
     run: &str,
-) -> Result<(FitResult, JackknifeErrors)> {
+) -> Result<FitOutcome> {
     let bins = &est.bins;
     if bins.is_empty() {
         return Err(StageError::run(run, "profile", "no bins"));
@@ -241,16 +242,8 @@ pub fn fit_estimate(
     };
     let w = window(&p, s, run)?;
     let eos = Eos::with_model(model);
-    let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos)
-        .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))?;
-    let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
-    Ok((r, jk))
-}
-
-/// The full fit's temperature around which its jackknife is taken (`m g D`; none, so no
-/// jackknife, when the fit did not converge).
-fn full_t(r: &FitResult) -> Option<f64> {
-    r.converged.then_some(r.temperature)
+    fit_profile(&p, &w, s, &eos)
+        .map_err(|e| StageError::run(run, &format!("fit ({})", model.name()), e.to_string()))
 }
 
 /// One fit, as written.
@@ -274,6 +267,10 @@ pub struct FitRow {
     pub t_kin: (f64, f64),
     /// Jackknife errors of `T_fit` (`m g D`), see [`jackknife_t`].
     pub t_err_jk: JackknifeErrors,
+    /// Degrees of freedom of `t_fit_err` (blocks − 1), see [`fit_profile`].
+    pub t_err_dof: Option<usize>,
+    /// How the errors were computed.
+    pub error_method: ErrorMethod,
 }
 
 /// The jackknife error over quarters must exceed the reported error by this factor before
@@ -469,23 +466,22 @@ pub fn fit_run_shared(
         if todo.is_empty() {
             continue;
         }
-        let w = window(&p, s, run)?;
+        let w0 = window(&p, s, run)?;
         for &model in &todo {
             let settings = s.to_json(model);
-            let (r, jk) = shared.fit(entry, &p.settings_id, settings.clone(), || {
+            let o = shared.fit(entry, &p.settings_id, settings.clone(), || {
                 let eos = Eos::with_model(model);
-                let r = fit_window(&p, &p.nu, &w, w.mu, s, &eos).map_err(|e| {
+                fit_profile(&p, &w0, s, &eos).map_err(|e| {
                     StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
-                })?;
-                let jk = jackknife_t(&p, &w, s, &eos, full_t(&r));
-                Ok::<_, StageError>((r, jk))
+                })
             })?;
             let settings_id = settings_key(
                 "fit",
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
-            write_row(store, entry, &key, &settings_id, &p, &w, (&r, &jk), s)?;
+            write_row(store, entry, &key, &settings_id, &p, &o, s)?;
+            let w = o.window;
             out.push(FitRow {
                 run: run.to_string(),
                 key,
@@ -493,9 +489,11 @@ pub fn fit_run_shared(
                 window: w,
                 region: s.window,
                 z_window: (p.edges[w.first], p.edges[w.end]),
-                result: r,
+                result: o.result,
                 t_kin: p.t_kin,
-                t_err_jk: jk,
+                t_err_jk: o.jackknife,
+                t_err_dof: o.err_dof,
+                error_method: o.method,
             });
         }
     }
@@ -509,10 +507,10 @@ fn write_row(
     key: &str,
     settings_id: &str,
     p: &StoredProfile,
-    w: &Window,
-    (r, jk): (&FitResult, &JackknifeErrors),
+    o: &FitOutcome,
     s: &FitSettings,
 ) -> Result<()> {
+    let (r, jk, w) = (&o.result, &o.jackknife, &o.window);
     let energy = entry.scales.energy_j();
     let mut b = TableBuilder::new();
     b.str("key", vec![key.into()])
@@ -525,6 +523,8 @@ fn write_row(
         .f64("mu", "1", vec![entry.mu])
         .f64("t_fit", "m g D", vec![r.temperature])
         .f64_opt("t_fit_err", "m g D", vec![r.temperature_err])
+        .i64_opt("t_fit_err_dof", "1", vec![o.err_dof.map(|d| d as i64)])
+        .str("error_method", vec![o.method.name().into()])
         .f64_opt("t_fit_err_jk", "m g D", vec![jk.blocks])
         .f64_opt("t_fit_err_jk4", "m g D", vec![jk.quarters])
         .f64_opt("t_fit_j", "J", vec![energy.map(|e| e * r.temperature)])

@@ -131,6 +131,8 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
     let n = p.nu.len();
     let lo = |i: usize| p.edges[i];
     let hi = |i: usize| p.edges[i + 1];
+    // Top of the ordered region (`D`), when the fluid window starts above one.
+    let mut ordered_top = None;
     let mut first = match s.z_lo {
         Some(z) => (0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n),
         None => {
@@ -151,6 +153,7 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
                 };
                 if let Some(k) = (0..n).rev().find(|&i| smooth(i) >= s.ordered_nu) {
                     let z = hi(k) + s.interface_exclusion;
+                    ordered_top = Some(hi(k));
                     f = f.max((0..n).find(|&i| lo(i) >= z - 1e-12).unwrap_or(n));
                 }
             }
@@ -174,6 +177,21 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
         end += 1;
     }
     if end < first + 3 {
+        if let Some(top) = ordered_top {
+            return Err(StageError::run(
+                run,
+                "fit window",
+                format!(
+                    "too little fluid for an honest error: the ordered region (2 D-averaged nu >= {}) \
+                     reaches z = {top} D, and above it and its {} D interface exclusion only {} \
+                     usable bin(s) remain (3 needed); fit the whole bed with the global EOS \
+                     (--ordered-nu 1) or compare the models over it (--window bed --area)",
+                    s.ordered_nu,
+                    s.interface_exclusion,
+                    end - first
+                ),
+            ));
+        }
         return Err(StageError::run(
             run,
             "fit window",

@@ -22,7 +22,9 @@
 
 pub mod bin;
 pub mod bin_kernel;
+pub mod calibration;
 pub mod fit;
+pub mod fit_errors;
 pub mod fit_input;
 pub mod frozen;
 pub mod regress;

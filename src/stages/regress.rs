@@ -9,6 +9,15 @@
 //! error), the theory slope `-mu/T_c` and the percent difference
 //! `100 (b - b_theory)/|b_theory|`.
 //!
+//! **Effective freezing pressure.** The slope of the counted layers is also written as
+//! `p_f = -slope` with its error (`p_f`, `p_f_err`): by force balance the fluid above the
+//! crystal holds `p_f T*` layers, so `p_f` is `beta P D^2` at the top of the crystal
+//! ([`crate::theory`]). Beside it, `nu_f_luding`, `nu_f_henderson` and `nu_f_enskog` give the
+//! density at which each EOS carries that pressure ([`crate::theory::freezing_density`]):
+//! the threshold `nu_th` whose theory slope the measure reproduces. Compare them with the
+//! hard-disk phase boundaries ([`crate::theory::COEXISTENCE`]). For `eq16` these only restate
+//! the temperature comparison.
+//!
 //! The measures: `mobility` and `density` count the frozen layers in the bed
 //! ([`super::frozen`]). `eq16` is the seed's own procedure (A. E. Koser and P. V. Quinn,
 //! its Sec. 4 and Fig. 7: "To calculate the number of frozen layers for each
@@ -37,7 +46,9 @@ use serde_json::json;
 use super::table::{write, TableBuilder};
 use super::{f64_col, settings_key, str_col, Result, Selection, StageError};
 use crate::analysis::ols::{fit_line, Line};
+use crate::eos::{Eos, Model};
 use crate::store::Store;
+use crate::theory::freezing_density;
 
 /// Name of the table written by this stage.
 pub const TABLE: &str = "regressions";
@@ -144,7 +155,22 @@ pub fn staleness(
     Ok((now, stored))
 }
 
+/// The models whose freezing density `regressions` gives (`nu_f_<model>`).
+pub const FREEZING_MODELS: [Model; 3] = [Model::Luding, Model::Henderson, Model::Enskog];
+
 impl Regression {
+    /// Effective freezing pressure `p_f = -slope` (`beta P D^2`, dimensionless) and its
+    /// standard error (module docs).
+    pub fn p_f(&self) -> Option<(f64, Option<f64>)> {
+        self.line.as_ref().map(|l| (-l.slope, l.slope_err))
+    }
+
+    /// The density at which `model` carries `p_f` ([`crate::theory::freezing_density`]).
+    pub fn nu_f(&self, model: Model) -> Option<f64> {
+        let (p, _) = self.p_f()?;
+        freezing_density(&Eos::with_model(model), p)
+    }
+
     /// Percent difference of the slope from theory.
     pub fn pct_diff(&self) -> Option<f64> {
         self.line
@@ -344,7 +370,12 @@ fn write_set(store: &Store, label: &str, key: &str, rs: &[Regression]) -> Result
             rs.iter().map(|r| r.slope_theory).collect(),
         )
         .f64_opt("pct_diff", "%", rs.iter().map(|r| r.pct_diff()).collect())
-        .f64_opt("energy_unit_j", "J", si(&|r| r.energy_j))
+        .f64_opt("p_f", "1", si(&|r| Some(r.p_f()?.0)))
+        .f64_opt("p_f_err", "1", si(&|r| r.p_f()?.1));
+    for m in FREEZING_MODELS {
+        b.f64_opt(&format!("nu_f_{}", m.name()), "1", si(&|r| r.nu_f(m)));
+    }
+    b.f64_opt("energy_unit_j", "J", si(&|r| r.energy_j))
         .f64_opt(
             "slope_si",
             "1/J",

@@ -14,9 +14,8 @@ use std::collections::HashMap;
 
 use serde_json::json;
 
-use super::fit_input::JackknifeErrors;
+use super::fit_errors::FitOutcome;
 use crate::analysis::binning::ProfileEstimate;
-use crate::analysis::fit::FitResult;
 use crate::analysis::frozen::Mobility;
 use crate::store::RunEntry;
 
@@ -25,7 +24,7 @@ use crate::store::RunEntry;
 pub struct SharedPasses {
     profiles: HashMap<String, (ProfileEstimate, u64)>,
     mobility: HashMap<String, Mobility>,
-    fits: HashMap<String, (FitResult, JackknifeErrors)>,
+    fits: HashMap<String, FitOutcome>,
     /// Passes (and fits) answered from the memo.
     pub reused: usize,
 }
@@ -77,15 +76,15 @@ impl SharedPasses {
 
 impl SharedPasses {
     /// The fit of `entry`'s profile binned with `profile_settings` (its settings id), with
-    /// `settings` (the fit's JSON, model included): result and jackknife errors, computed by
+    /// `settings` (the fit's JSON, model included): result, window and errors, computed by
     /// `f` once per simulation.
     pub fn fit<E>(
         &mut self,
         entry: &RunEntry,
         profile_settings: &str,
         settings: serde_json::Value,
-        f: impl FnOnce() -> Result<(FitResult, JackknifeErrors), E>,
-    ) -> Result<(FitResult, JackknifeErrors), E> {
+        f: impl FnOnce() -> Result<FitOutcome, E>,
+    ) -> Result<FitOutcome, E> {
         let id = identity(entry, json!({"profile": profile_settings, "fit": settings}));
         memo(&mut self.fits, &mut self.reused, id, f)
     }

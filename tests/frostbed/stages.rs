@@ -1,5 +1,5 @@
 //! Analysis stages on synthetic data with a known truth: mass conservation of `bin`,
-//! the calibration of `fit`'s error bars over 60 seeded trials, `regress` on known
+//! the calibration of `fit`'s error bars over 300 seeded trials, `regress` on known
 //! lines, and the stage rules (re-runs replace, settings coexist, clear errors).
 
 use std::f64::consts::FRAC_PI_4;
@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use frostbed::eos::{Eos, Model};
 use frostbed::stages::bin::{bin_run, BinSettings};
-use frostbed::stages::fit::{fit_run, profiles_of, FitSettings};
+use frostbed::stages::fit::{profiles_of, FitSettings};
 use frostbed::stages::synthetic::{write_run, SyntheticSpec};
 use frostbed::stages::table::{write, TableBuilder};
 use frostbed::stages::{regress, Selection};
@@ -147,56 +147,149 @@ fn bin_engines_agree_and_the_cut_drops_whole_snapshots() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// Over >= 50 seeded synthetic runs, fit recovers T within its own error bars as often
-/// as Gaussian statistics say: within 2σ in >= 90% and within 1σ in 55–80% of trials.
+/// The error bars of `fit` match the scatter they claim, on particle-level synthetic runs
+/// through store → `bin` → `fit` (the small version of `frostbed study calibration`):
+/// `TRIALS` trials at `T_c` (default window) and as many at 0.3 `T_c` (whole bed), pooled.
+///
+/// Bounds. With errors from `B = 16` blocks the pulls follow Student's `t_15` (SD
+/// `σ0 = sqrt(15/13)`, `P(|t| <= 1) = 0.6669`, `P(|t| <= 2) = 0.9361`). Each of five
+/// statistics gets a two-sided tail of 2e-4 (`z = 3.72`), so the test flakes less than
+/// once in 1000 runs:
+/// - the pull SD: `s²/σ0²` has mean 1 and variance `2/(n−1) + κ/n` (κ = 6/(ν−4), the
+///   excess kurtosis of `t_15`, which widens the χ² bound);
+/// - the mean pull: `|mean| <= z σ0/sqrt(n)`;
+/// - the 1σ and 2σ coverage: binomial, `p ± z sqrt(p(1−p)/n)`;
+/// - and a fifth at the same `z`, the scatter of `T_fit` over its mean error (see below).
+///
+/// With the former errors (the curvature scaled by the reduced χ²) the pulls pass the
+/// first four bounds (SD 1.21: they have too little power at 300 trials) and fail the
+/// fifth (CHANGELOG.md).
 #[test]
 fn fit_error_bars_are_calibrated() {
-    let (dir, store) = temp_store("calib");
+    use frostbed::stages::calibration::{calibrate, default_cases, CalibrationSpec};
+    const TRIALS: usize = 150;
+    let dir = std::env::temp_dir().join(format!("frostbed-calib-{}", std::process::id()));
     let eos = Eos::with_model(Model::Luding);
-    let tc = tc40();
-    let temps = [0.6 * tc, tc, 1.7 * tc];
-    let trials = 60;
-    let (mut in1, mut in2) = (0, 0);
+    let spec = CalibrationSpec {
+        trials: TRIALS,
+        seed: 7000,
+        ..Default::default()
+    };
     let settings = FitSettings {
         models: vec![Model::Luding],
         ..Default::default()
     };
-    let mut pulls = Vec::new();
-    let (mut jk, mut jk4) = (Vec::new(), Vec::new());
-    for k in 0..trials {
-        let t = temps[k % temps.len()];
-        let run = format!("syn-cal-{k}");
-        let e = write_run(&store, &run, &spec(t, 48, 1000 + k as u64), &eos).unwrap();
-        bin_run(&store, &e, &BinSettings::default()).unwrap();
-        let f = fit_run(&store, &e, &settings).unwrap();
-        assert_eq!(f.len(), 1);
-        let r = &f[0].result;
-        assert!(r.converged, "trial {k}: {}", r.status);
-        let sd = r.temperature_err.expect("an error bar");
-        let pull = (r.temperature - t) / sd;
-        pulls.push(pull);
-        // Snapshots are independent: the jackknife over blocks agrees with the error bar.
-        let e = f[0].t_err_jk;
-        jk.push(e.blocks.expect("a jackknife error") / sd);
-        jk4.push(e.quarters.expect("a jackknife error over quarters") / sd);
-        in1 += usize::from(pull.abs() <= 1.0);
-        in2 += usize::from(pull.abs() <= 2.0);
+    let (mut n, mut sum, mut sum2, mut in1, mut in2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut dofs, mut ratios) = (Vec::new(), Vec::new());
+    for case in &default_cases(&settings)[1..] {
+        let r = calibrate(&dir, &spec, case, &eos, |_| {}).unwrap();
+        eprintln!("calibration at {} T_c: {r:?}", case.t_over_tc);
+        assert_eq!(r.fitted, TRIALS, "{:?}", r.first_failure);
+        dofs.push(r.err_dof);
+        ratios.push(r.scatter_ratio);
+        let k = r.fitted as f64;
+        // Pool: the per-case pulls have (mean, sd) = r.mean_pull.0, r.pull_sd.
+        sum += k * r.mean_pull.0;
+        sum2 += (k - 1.0) * r.pull_sd.powi(2) + k * r.mean_pull.0.powi(2);
+        in1 += k * r.coverage.0;
+        in2 += k * r.coverage.1;
+        n += k;
     }
-    let (f1, f2) = (in1 as f64 / trials as f64, in2 as f64 / trials as f64);
-    let mean = pulls.iter().sum::<f64>() / trials as f64;
-    let sd = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (trials - 1) as f64).sqrt();
-    eprintln!("calibration over {trials} trials: within 1σ {f1:.3}, within 2σ {f2:.3}; pulls mean {mean:+.3}, sd {sd:.3}");
-    assert!(f2 >= 0.90, "within 2σ: {f2}");
-    assert!((0.55..=0.80).contains(&f1), "within 1σ: {f1}");
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
+    let _ = std::fs::remove_dir_all(&dir);
+    let z = 3.72;
+    let (nu, sigma0) = (15.0, (15.0f64 / 13.0).sqrt());
+    let mean = sum / n;
+    let sd = ((sum2 - n * mean * mean) / (n - 1.0)).sqrt();
+    let kurt = 6.0 / (nu - 4.0);
+    let spread = z * (2.0 / (n - 1.0) + kurt / n).sqrt();
+    let (lo, hi) = (
+        sigma0 * (1.0 - spread).sqrt(),
+        sigma0 * (1.0 + spread).sqrt(),
+    );
+    eprintln!(
+        "pooled over {n} trials: pull mean {mean:+.3}, SD {sd:.3} (bounds {lo:.3}–{hi:.3}), \
+         within 1σ {:.3}, within 2σ {:.3}",
+        in1 / n,
+        in2 / n
+    );
+    assert!((lo..=hi).contains(&sd), "pull SD {sd} outside [{lo}, {hi}]");
+    let m_bound = z * sigma0 / n.sqrt();
+    assert!(mean.abs() <= m_bound, "mean pull {mean} beyond ±{m_bound}");
+    for (got, p) in [(in1 / n, 0.6669), (in2 / n, 0.9361)] {
+        let b = z * (p * (1.0 - p) / n).sqrt();
+        assert!((got - p).abs() <= b, "coverage {got} outside {p} ± {b}");
+    }
+    // The scatter of T_fit over its mean error, averaged over the two cases: the most
+    // sensitive statistic (the mean error does not carry the error's own sampling noise).
+    // Its expectation is E[σ]/E[SE] ≈ 1/0.983 for 15 degrees of freedom, and its standard
+    // error is the cases' own, combined.
+    let ratio = ratios.iter().map(|r| r.0).sum::<f64>() / ratios.len() as f64;
+    let se = ratios.iter().map(|r| r.1 * r.1).sum::<f64>().sqrt() / ratios.len() as f64;
+    let expect = 1.0 / 0.983;
+    eprintln!("scatter / mean error {ratio:.3} ± {se:.3} (expected {expect:.3})");
+    assert!(
+        (ratio - expect).abs() <= z * se,
+        "scatter / mean error {ratio} outside {expect} ± {}",
+        z * se
+    );
+    // The bounds above are those of 16-block errors.
+    assert_eq!(dofs, [Some(15), Some(15)]);
+}
+
+/// At 0.3 `T_c` of a `mu = 20` bed the default fluid window leaves too few bins above the
+/// ordered region: `fit` says so, names the alternatives and writes nothing; the whole bed
+/// (`--ordered-nu 1`, the window the calibration covers there) fits, with a block error.
+#[test]
+fn fit_says_when_the_fluid_is_too_thin_for_an_honest_error() {
+    let (dir, store) = temp_store("thin");
+    let eos = Eos::with_model(Model::Luding);
+    let tc = Critical::new(&eos, 20.0, NU_TH_DEFAULT).unwrap().tc_reduced;
+    let syn = SyntheticSpec {
+        n: 400,
+        mu: 20.0,
+        t: 0.3 * tc,
+        snapshots: 64,
+        dt: 1.0,
+        seed: 3,
+        pool: None,
+        param_set: None,
     };
-    let (m16, m4) = (median(&mut jk), median(&mut jk4));
-    eprintln!("jackknife / reported error, median: 16 blocks {m16:.3}, quarters {m4:.3}");
-    assert!((0.8..=1.25).contains(&m16), "jackknife over blocks: {m16}");
-    assert!((0.6..=1.4).contains(&m4), "jackknife over quarters: {m4}");
-    std::fs::remove_dir_all(dir).ok();
+    write_run(&store, "syn-cold", &syn, &eos).unwrap();
+    let d = dir.to_str().unwrap();
+    let out = frostbed(&["bin", "--store", d]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = frostbed(&["fit", "--store", d, "--model", "luding"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    for want in [
+        "syn-cold",
+        "too little fluid for an honest error",
+        "--ordered-nu 1",
+        "--window bed --area",
+    ] {
+        assert!(err.contains(want), "missing {want:?} in: {err}");
+    }
+    assert!(!store.table_dir("fits").exists(), "a failed fit wrote rows");
+    let v = frostbed_json(&[
+        "fit",
+        "--store",
+        d,
+        "--model",
+        "luding",
+        "--ordered-nu",
+        "1",
+        "--format",
+        "json",
+    ]);
+    let row = &v["fits"][0];
+    let t = row["t_fit"].as_f64().unwrap();
+    let e = row["t_fit_err"].as_f64().unwrap();
+    assert!(e > 0.0 && (t - syn.t).abs() < 5.0 * e, "{row}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn fake_run(store: &Store, run: &str, set: &str, energy: Option<f64>) -> RunEntry {
