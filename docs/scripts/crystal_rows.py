@@ -1,5 +1,5 @@
 """Crystal rows at the bottom of the Koser-Quinn set-5 beds, and a density measure of the
-frozen layers from the disk-slice area fraction (docs/pipelines.md, "Why the slopes miss").
+frozen layers from the disk-slice area fraction (docs/reproduce-koser-quinn.md).
 
     python3 docs/scripts/crystal_rows.py STORE [SET]
 

@@ -5,7 +5,7 @@ fixed, T scanned over T_kin * exp(+-0.25) (101 values), weighted by 16-block err
 
     python3 docs/scripts/full_profile_fit.py FROSTBED STORE W RUN_PREFIX...
 
-e.g. `python3 docs/scripts/full_profile_fit.py target/release/frostbed /tmp/kq 1.0
+e.g. `python3 docs/scripts/full_profile_fit.py target/release/frostbed kq-data 1.0
 set5-T0.60-s1 set5-T0.90-s1`. Prints chi^2 and T_fit/T_kin - 1 per model, then the
 luding residuals of the last run. Needs polars and numpy.
 """
