@@ -2,8 +2,10 @@
 # The report in a real headless browser. Builds a small store with `frostbed simulate`
 # (three short SI-unit runs of one parameter set, below and above T_c) and the stages,
 # writes `frostbed report`, loads its index.html in headless Chromium and checks, from
-# the DOM dumped after the load event, that every <img> decoded (naturalWidth > 0):
-# the page's own inline script writes the counts into <p id="image-check">.
+# the DOM dumped after the load event, that every <img> decoded (naturalWidth > 0), and
+# that in a window 1200 px wide the summary panel starts within the first 800 px (on the
+# first screen): the page's own inline script writes both into <p id="image-check">.
+# The store has bed-window fits too, so the seed's Fig. 1 (whole-bed figures) is loaded.
 # Installs Debian's chromium if it is missing. About 30 s on 2 cores after the build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,10 +70,17 @@ for r in cold mid hot; do
     "$B" simulate "$W/$r.toml" --store "$S" --run "$r" --param-set ci-mu20 --quiet > "$W/sim-$r.log" 2>&1 &
 done
 for job in $(jobs -p); do wait "$job" || fail "frostbed simulate failed: $(cat "$W"/sim-*.log)"; done
-for stage in bin fit frozen regress; do
-    "$B" "$stage" --store "$S" --format json > "$W/$stage.json" 2> "$W/$stage.err" \
-        || fail "frostbed $stage failed: $(cat "$W/$stage.err")"
-done
+stage() { # name args…
+    local name="$1"; shift
+    "$B" "$@" --store "$S" --format json > "$W/$name.json" 2> "$W/$name.err" \
+        || fail "frostbed $* failed: $(cat "$W/$name.err")"
+}
+stage bin bin
+stage bin-wide bin --area --bin-width 4
+stage fit fit
+stage fit-bed fit --window bed
+stage frozen frozen
+stage regress regress
 echo "   $((SECONDS - t0)) s"
 
 echo "== report"
@@ -84,7 +93,7 @@ n_img=$(grep -o '<img ' "$W/report/index.html" | wc -l)
 
 echo "== headless chromium"
 chromium --headless --no-sandbox --disable-gpu --no-first-run --no-default-browser-check \
-    --user-data-dir="$W/chromium-profile" --virtual-time-budget=10000 \
+    --user-data-dir="$W/chromium-profile" --virtual-time-budget=10000 --window-size=1200,900 \
     --dump-dom "file://$W/report/index.html" > "$W/dom.html" 2> "$W/chromium.log" \
     || fail "chromium failed: $(tail -5 "$W/chromium.log")"
 check=$(grep -o '<p id="image-check"[^>]*>[^<]*' "$W/dom.html" || true)
@@ -96,4 +105,12 @@ echo "   ${check#*>}"
 [ "$total" -eq "$n_img" ] || fail "the browser saw $total images, index.html has $n_img"
 [ "$total" -gt 0 ] || fail "no image in the page"
 [ "$loaded" -eq "$total" ] || fail "only $loaded of $total images loaded in chromium"
-echo "report-check: OK: $loaded of $total images loaded"
+n_bed=$(grep -o '"whole-bed"' "$W/report.json" | wc -l)
+[ "$n_bed" -eq 3 ] || fail "$n_bed whole-bed figures, want one per run (3)"
+width=$(sed -n 's/.*data-viewport-width="\([0-9]*\)".*/\1/p' <<< "$check")
+top=$(sed -n 's/.*data-summary-top="\([0-9]*\)".*/\1/p' <<< "$check")
+[ "$width" = 1200 ] || fail "the window is ${width:-?} px wide, not 1200"
+[ -n "$top" ] || fail "no summary panel (<section id=\"summary\">) in the DOM"
+echo "   summary panel at $top px in a $width px wide window"
+[ "$top" -lt 800 ] || fail "the summary panel starts at $top px, below the first 800 px"
+echo "report-check: OK: $loaded of $total images loaded, summary panel at $top px"

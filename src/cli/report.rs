@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use frostbed::report::{write_report, ReportOptions};
+use frostbed::report::{write_report, Density, ReportOptions};
 use serde_json::Value;
 
 use super::output::{emit, Format, Table};
@@ -26,6 +26,10 @@ pub struct ReportArgs {
     /// Run of the bed figure [default: the coldest run below T_c].
     #[arg(long, value_name = "ID")]
     pub snapshot_run: Option<String>,
+    /// Draw centre counts in the profile figures instead of slice-area fractions (the
+    /// default; profiles binned without --area have centre counts only).
+    #[arg(long)]
+    pub centres: bool,
     /// Link to the repository's docs/ from the page (relative to the output directory).
     #[arg(long, default_value = "../docs", value_name = "HREF")]
     pub docs_href: String,
@@ -45,6 +49,11 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
         snapshot_run: a.snapshot_run.clone(),
         docs_href: a.docs_href.clone(),
         runs: Vec::new(),
+        density: if a.centres {
+            Density::Centres
+        } else {
+            Density::Area
+        },
     };
     let s = write_report(&store, &a.out, &opts)?;
     for n in &s.notes {

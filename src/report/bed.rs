@@ -12,7 +12,7 @@ use std::collections::HashMap;
 
 use plotters::prelude::*;
 
-use super::plot::{legend, plain, sig, svg, FigResult, ENSKOG};
+use super::plot::{figure, plain, sig, Entry, FigResult, Key, FROZEN};
 use crate::analysis::frozen::CageTracker;
 use crate::stages::frozen::for_each_snapshot;
 use crate::stages::StageError;
@@ -157,7 +157,15 @@ pub fn bed_figure(b: &Bed, t_fit: f64, tc: f64) -> FigResult<String> {
             sig(b.zeta(), 4)
         ),
     ];
-    svg(size, |root| {
+    // The legend goes in a strip below the bed (it never covers disks).
+    let entries = [
+        Entry::new(
+            Key::Dot(MOBILE),
+            format!("mobile ({})", b.frozen.len() - n_f),
+        ),
+        Entry::new(Key::Dot(FROZEN), format!("frozen ({n_f})")),
+    ];
+    figure(size, &entries, |root| {
         let (head, body) = root.split_vertically(TITLE);
         for (k, l) in lines.iter().enumerate() {
             head.draw_text(
@@ -199,18 +207,13 @@ pub fn bed_figure(b: &Bed, t_fit: f64, tc: f64) -> FigResult<String> {
                 .filter(move |(_, &f)| f == frozen)
                 .map(|((&x, &z), _)| (x, z))
         };
-        c.draw_series(disks(false).map(|p| Circle::new(p, r, MOBILE.filled())))?
-            .label(format!("mobile ({})", b.frozen.len() - n_f))
-            .legend(|(x, y)| Circle::new((x + 8, y), 6, MOBILE.filled()));
-        c.draw_series(disks(true).map(|p| Circle::new(p, r, ENSKOG.filled())))?
-            .label(format!("frozen ({n_f})"))
-            .legend(|(x, y)| Circle::new((x + 8, y), 6, ENSKOG.filled()));
+        c.draw_series(disks(false).map(|p| Circle::new(p, r, MOBILE.filled())))?;
+        c.draw_series(disks(true).map(|p| Circle::new(p, r, FROZEN.filled())))?;
         c.draw_series(
             b.x.iter()
                 .zip(&b.z)
                 .map(|(&x, &z)| Circle::new((x, z), r, WHITE.stroke_width(1))),
         )?;
-        legend(&mut c, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }

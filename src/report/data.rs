@@ -52,6 +52,8 @@ impl<T> Loaded<T> {
 pub struct FitRec {
     /// Run id.
     pub run: String,
+    /// Parameter set (`unlabelled` if none).
+    pub set: String,
     /// Settings id.
     pub settings_id: String,
     /// The binned profile fitted.
@@ -87,6 +89,8 @@ pub struct FitRec {
     pub region: String,
     /// Whether the optimiser converged.
     pub converged: bool,
+    /// Whether the fit's data were slice-area fractions (`fit --area`, the bed window).
+    pub area: bool,
 }
 
 /// One binned profile of `profiles` (all its bins, in order).
@@ -104,6 +108,10 @@ pub struct ProfileRec {
     pub nu: Vec<f64>,
     /// Block standard error of `nu` per bin (1).
     pub nu_err: Vec<f64>,
+    /// Exact slice-area fraction per bin (1; NaN when binned without `--area`).
+    pub nu_area: Vec<f64>,
+    /// Block standard error of `nu_area` (1; NaN when binned without `--area`).
+    pub nu_area_err: Vec<f64>,
     /// Equilibration cut (`sqrt(D/g)`), if any.
     pub t_min: Option<f64>,
 }
@@ -125,6 +133,8 @@ pub struct FrozenRec {
     pub mu: f64,
     /// Theory `T_c` (`m g D`).
     pub tc: f64,
+    /// Theory `T_c` in J (NaN without SI scales).
+    pub tc_j: f64,
     /// Fitted temperature and its error (`m g D`).
     pub t_fit: (f64, f64),
     /// Kinetic temperature and its error (`m g D`).
@@ -304,9 +314,12 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
     let mu = f64_or_nan(df, "mu")?;
     let region = str_or(df, "window", "fluid")?;
     let conv = str_or(df, "converged", "true")?;
+    let set = str_or(df, "param_set", crate::stages::regress::UNLABELLED)?;
+    let area = str_or(df, "area", "false")?;
     Ok((0..df.height())
         .map(|i| FitRec {
             run: run[i].clone(),
+            set: set[i].clone(),
             settings_id: sid[i].clone(),
             profile_key: pk[i].clone(),
             model: model[i].clone(),
@@ -324,6 +337,7 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             mu: mu[i],
             region: region[i].clone(),
             converged: conv[i] == "true",
+            area: area[i] == "true",
         })
         .collect())
 }
@@ -336,6 +350,7 @@ fn profiles_of(df: &DataFrame, keys: &[&str]) -> Result<BTreeMap<String, Profile
     let (lo, hi) = (f64_col(df, "z_lo")?, f64_col(df, "z_hi")?);
     let (nu, err) = (f64_col(df, "nu")?, f64_col(df, "nu_err")?);
     let t_min = f64_or_nan(df, "t_min")?;
+    let (area, area_err) = (f64_or_nan(df, "nu_area")?, f64_or_nan(df, "nu_area_err")?);
     let mut idx: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (i, k) in key.iter().enumerate() {
         if keys.contains(&k.as_str()) {
@@ -357,6 +372,8 @@ fn profiles_of(df: &DataFrame, keys: &[&str]) -> Result<BTreeMap<String, Profile
                 edges,
                 nu: ix.iter().map(|&i| nu[i]).collect(),
                 nu_err: ix.iter().map(|&i| err[i]).collect(),
+                nu_area: ix.iter().map(|&i| area[i]).collect(),
+                nu_area_err: ix.iter().map(|&i| area_err[i]).collect(),
                 t_min: (!t_min[i0].is_nan()).then_some(t_min[i0]),
             },
         );
@@ -371,7 +388,7 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
     let set = str_or(df, "param_set", crate::stages::regress::UNLABELLED)?;
     let model = str_or(df, "model", "luding")?;
     let g = |n: &str| f64_or_nan(df, n);
-    let (mu, tc) = (g("mu")?, g("tc")?);
+    let (mu, tc, tc_j) = (g("mu")?, g("tc")?, g("tc_j")?);
     let (tf, tfe, tk, tke) = (g("t_fit")?, g("t_fit_err")?, g("t_kin")?, g("t_kin_err")?);
     let (zm, zme, zd, zq) = (
         g("zeta_mobility")?,
@@ -394,6 +411,7 @@ fn frozen_of(df: &DataFrame) -> Result<Vec<FrozenRec>, StageError> {
             model: model[i].clone(),
             mu: mu[i],
             tc: tc[i],
+            tc_j: tc_j[i],
             t_fit: (tf[i], tfe[i]),
             t_kin: (tk[i], tke[i]),
             zeta_mobility: (zm[i], zme[i]),
@@ -564,6 +582,7 @@ pub fn load(store: &Store, preferred: &[String], runs: &[String]) -> Inputs {
     let keys: Vec<&str> = fits
         .rows()
         .iter()
+        .chain(&bed_fits)
         .map(|f| f.profile_key.as_str())
         .chain(frozen.rows().iter().map(|f| f.profile_key.as_str()))
         .collect();

@@ -1,13 +1,17 @@
 //! # The report's figures (SVG, drawn with plotters)
 //!
-//! Every figure is a function of typed rows ([`super::data`]) that returns the SVG text.
+//! Every figure is a function of typed rows ([`super::data`]) that returns the SVG text,
+//! with its legend below the plot (never over the data) and one colour per EOS model
+//! ([`model_color`]) in every figure.
 //! Axes carry their units: lengths in `D`, temperatures in `m g D` (reduced) or J (SI),
 //! frozen layers in layers of `L/D` disks. Text is plain SVG `<text>` (no font files:
 //! the browser lays it out).
 //!
-//! - [`profile_fit`]: measured `nu(z)` of one run with block errors, and the fitted model
-//!   curves recomputed with [`Profile`]: the EOS profile of mass `mu_window` with its base
-//!   at `z0`, at `T_fit`, as bin means over the fit window (the seed's Figs. 1–6);
+//! - [`profile_fit`]: measured `nu(z)` of one run with block errors (slice-area fractions
+//!   by default, [`Density`]), and the fitted model curves recomputed with [`Profile`]:
+//!   the EOS profile of mass `mu_window` with its base at `z0`, at `T_fit`, as bin means
+//!   over the fit window (the seed's Figs. 2–6; Fig. 1, the whole bed, is
+//!   [`super::whole_bed`]);
 //! - [`zeta_vs_t`]: frozen layers against `T_fit` for one parameter set, with the theory
 //!   `mu (1 - T/T_c)` and the OLS lines of `regressions` (the seed's Fig. 7);
 //! - [`tfit_vs_tkin`]: fitted against kinetic temperature, with the identity;
@@ -20,8 +24,8 @@ use plotters::prelude::*;
 
 use super::data::{FitRec, FrozenRec, ProfileRec, RegRec};
 use super::plot::{
-    chart, dot_key, legend, line_key, plain, pm, sig, span, svg, Axes, FigResult, DATA, ENSKOG,
-    GLOBAL, IDEAL, SECOND, THEORY, WINDOW,
+    chart, clip, figure, plain, pm, sig, span, Axes, Chart, Entry, FigResult, Key, DATA, ENSKOG,
+    GLOBAL, IDEAL, OTHER_MODEL, SECOND, THEORY, WINDOW,
 };
 use crate::eos::{Eos, Model};
 use crate::profile::Profile;
@@ -38,7 +42,7 @@ pub fn model_label(model: &str) -> &str {
 }
 
 /// Drawing order of the models: the global EOS first, so the others show on top.
-fn model_rank(model: &str) -> u8 {
+pub fn model_rank(model: &str) -> u8 {
     match model {
         "luding" => 0,
         "enskog" => 1,
@@ -47,12 +51,72 @@ fn model_rank(model: &str) -> u8 {
     }
 }
 
-fn model_color(model: &str) -> RGBColor {
+/// The colour of a model, the same in every figure.
+pub fn model_color(model: &str) -> RGBColor {
     match model {
         "luding" => GLOBAL,
         "enskog" => ENSKOG,
         "ideal" => IDEAL,
-        _ => SECOND,
+        _ => OTHER_MODEL,
+    }
+}
+
+/// The key of a model's curve: the P4-only model dashed (it lies on the global EOS in
+/// the fluid), the others solid.
+pub fn model_key(model: &str) -> Key {
+    let c = model_color(model);
+    if model == "enskog" {
+        Key::Dashed(c)
+    } else {
+        Key::Line(c)
+    }
+}
+
+/// Draw a model curve with its key, cut at the edge of the plot.
+pub(crate) fn draw_model_line(c: &mut Chart, model: &str, pts: &[(f64, f64)]) -> FigResult<()> {
+    let (x, y) = (c.x_range(), c.y_range());
+    for part in clip(pts, (x.start, x.end), (y.start, y.end)) {
+        match model_key(model) {
+            Key::Dashed(col) => {
+                c.draw_series(DashedLineSeries::new(part, 6, 4, col.stroke_width(2)))?;
+            }
+            _ => {
+                c.draw_series(LineSeries::new(part, model_color(model).stroke_width(2)))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Which density a profile figure draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Density {
+    /// Exact slice-area fractions (`nu_area`, binned with `--area`): bounded by close
+    /// packing. Profiles binned without `--area` fall back to centre counts, with a note.
+    #[default]
+    Area,
+    /// Centre counts per bin as an area fraction, `(pi/4) n D²` (`nu`): in the crystal
+    /// they alias its rows and exceed close packing.
+    Centres,
+}
+
+/// The measured density of a profile to draw: values, errors and whether they are slice
+/// areas. A fit to slice areas draws slice areas whatever is asked (they are its data).
+pub fn measured(p: &ProfileRec, want: Density, fit_area: bool) -> (&[f64], &[f64], bool) {
+    let has_area = p.nu_area.iter().any(|v| v.is_finite());
+    if has_area && (fit_area || want == Density::Area) {
+        (&p.nu_area, &p.nu_area_err, true)
+    } else {
+        (&p.nu, &p.nu_err, false)
+    }
+}
+
+/// The y-axis label of a measured density.
+pub fn density_label(area: bool) -> &'static str {
+    if area {
+        "area fraction ν, disk slices (1)"
+    } else {
+        "area fraction ν = (π/4) n D², centre counts (1)"
     }
 }
 
@@ -82,13 +146,34 @@ pub fn model_curve(fit: &FitRec, edges: &[f64]) -> Result<Vec<(f64, f64)>, Strin
         .collect())
 }
 
-/// The seed's Figs. 1–6 for one run: `nu(z)` with error bars, the fitted model curves and
-/// the fit window. Returns the SVG and notes on curves that could not be computed.
+/// Measured points with vertical error bars.
+pub(crate) fn draw_measured(c: &mut Chart, z: &[f64], v: &[f64], e: &[f64]) -> FigResult<()> {
+    let pts = || {
+        z.iter()
+            .zip(v.iter().zip(e))
+            .filter(|(z, (v, _))| z.is_finite() && v.is_finite())
+    };
+    c.draw_series(
+        pts()
+            .filter(|(_, (_, e))| e.is_finite())
+            .map(|(&z, (&v, &e))| {
+                ErrorBar::new_vertical(z, v - e, v, v + e, DATA.stroke_width(1), 3)
+            }),
+    )?;
+    c.draw_series(pts().map(|(&z, (&v, _))| Circle::new((z, v), 2, DATA.filled())))?;
+    Ok(())
+}
+
+/// The seed's Figs. 2–6 for one run: `nu(z)` with error bars (slice-area fractions unless
+/// `want` is [`Density::Centres`] or the profile has none), the fitted model curves over
+/// the fit window (shaded), and the legend below. Returns the SVG, whether slice areas
+/// were drawn, and notes on curves that could not be computed.
 pub fn profile_fit(
     run: &str,
     p: &ProfileRec,
     fits: &[&FitRec],
-) -> FigResult<(String, Vec<String>)> {
+    want: Density,
+) -> FigResult<(String, bool, Vec<String>)> {
     let mids: Vec<f64> = p.edges.windows(2).map(|e| 0.5 * (e[0] + e[1])).collect();
     let top =
         p.nu.iter()
@@ -98,21 +183,22 @@ pub fn profile_fit(
     let mut curves = Vec::new();
     let mut fits: Vec<&FitRec> = fits.to_vec();
     fits.sort_by_key(|f| model_rank(&f.model));
+    let (nu, nu_err, area) = measured(p, want, fits.iter().any(|f| f.area));
     for f in fits.iter().copied() {
         match model_curve(f, &p.edges) {
             Ok(c) => curves.push((f, c)),
             Err(e) => notes.push(format!("{} curve of run {run}: {e}", model_label(&f.model))),
         }
     }
-    let ymax =
-        p.nu.iter()
-            .zip(&p.nu_err)
-            .map(|(v, e)| v + if e.is_finite() { *e } else { 0.0 })
-            .chain(curves.iter().flat_map(|(_, c)| c.iter().map(|q| q.1)))
-            .fold(0.0f64, |a, b| if b.is_finite() { a.max(b) } else { a });
+    let ymax = nu
+        .iter()
+        .zip(nu_err)
+        .map(|(v, e)| v + if e.is_finite() { *e } else { 0.0 })
+        .chain(curves.iter().flat_map(|(_, c)| c.iter().map(|q| q.1)))
+        .fold(0.0f64, |a, b| if b.is_finite() { a.max(b) } else { a });
+    let ytop = 1.06 * ymax.max(1e-3);
     let global = fits.iter().find(|f| f.model == "luding").or(fits.first());
     let title = match global {
-        // Short enough for the figure's width; the legend names each model's T_fit.
         Some(g) => format!(
             "{run}: T_kin = {}, T_fit = {} m g D ({})",
             pm(g.t_kin, g.t_kin_err, 4),
@@ -121,15 +207,41 @@ pub fn profile_fit(
         ),
         None => format!("run {run}"),
     };
-    let text = svg((760, 460), |root| {
+    let mut entries = Vec::new();
+    if let Some(g) = global {
+        entries.push(Entry::new(
+            Key::Band(WINDOW),
+            format!("fit window {}–{} D", plain(&g.window.0), plain(&g.window.1)),
+        ));
+    }
+    entries.push(Entry::new(
+        Key::Dot(DATA),
+        if area {
+            "measured ν, slice areas (± block SE)"
+        } else {
+            "measured ν, centre counts (± block SE)"
+        },
+    ));
+    for (f, _) in &curves {
+        entries.push(Entry::new(
+            model_key(&f.model),
+            format!(
+                "{}: T_fit = {}, χ²/dof = {}",
+                model_label(&f.model),
+                pm(f.t_fit, f.t_fit_err, 4),
+                sig(f.redchi, 3)
+            ),
+        ));
+    }
+    let text = figure((760, 440), &entries, |root| {
         let mut c = chart(
             root,
             &Axes {
                 title: &title,
                 x: (0.0, top.max(1.0)),
-                y: (0.0, 1.4 * ymax.max(1e-3)),
+                y: (0.0, ytop),
                 x_desc: "height z (D)",
-                y_desc: "area fraction ν (1)",
+                y_desc: density_label(area),
                 x_sci: false,
                 y_sci: false,
             },
@@ -137,56 +249,17 @@ pub fn profile_fit(
         if let Some(g) = global {
             let (lo, hi) = g.window;
             c.draw_series(std::iter::once(Rectangle::new(
-                [(lo, 0.0), (hi, 1.4 * ymax.max(1e-3))],
+                [(lo, 0.0), (hi, ytop)],
                 WINDOW.mix(0.25).filled(),
-            )))?
-            .label(format!("fit window {}–{} D", plain(&lo), plain(&hi)))
-            .legend(|(x, y)| {
-                Rectangle::new([(x, y - 5), (x + 22, y + 5)], WINDOW.mix(0.5).filled())
-            });
+            )))?;
         }
-        c.draw_series(
-            mids.iter()
-                .zip(p.nu.iter().zip(&p.nu_err))
-                .filter(|(_, (v, e))| v.is_finite() && e.is_finite())
-                .map(|(&z, (&v, &e))| {
-                    ErrorBar::new_vertical(z, v - e, v, v + e, DATA.stroke_width(1), 3)
-                }),
-        )?;
-        c.draw_series(
-            mids.iter()
-                .zip(&p.nu)
-                .filter(|(_, v)| v.is_finite())
-                .map(|(&z, &v)| Circle::new((z, v), 2, DATA.filled())),
-        )?
-        .label("measured ν (block errors)")
-        .legend(dot_key(DATA));
+        draw_measured(&mut c, &mids, nu, nu_err)?;
         for (f, pts) in &curves {
-            let col = model_color(&f.model);
-            let label = format!(
-                "{}: T_fit = {}, χ²/dof = {}",
-                model_label(&f.model),
-                pm(f.t_fit, f.t_fit_err, 4),
-                sig(f.redchi, 3)
-            );
-            if f.model == "enskog" {
-                c.draw_series(DashedLineSeries::new(
-                    pts.iter().copied(),
-                    6,
-                    4,
-                    col.stroke_width(2),
-                ))?
-                .label(label)
-                .legend(line_key(col));
-            } else {
-                c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
-                    .label(label)
-                    .legend(line_key(col));
-            }
+            draw_model_line(&mut c, &f.model, pts)?;
         }
-        legend(&mut c, SeriesLabelPosition::UpperRight)
+        Ok(())
     })?;
-    Ok((text, notes))
+    Ok((text, area, notes))
 }
 
 /// The seed's Fig. 7 for one parameter set: `zeta_f` (mobility ± SE, density) against
@@ -220,7 +293,47 @@ pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<
         sig(mu, 4),
         sig(tc, 5)
     );
-    svg((760, 480), |root| {
+    // Lines of the regressions (through three runs or more: fewer leave no error).
+    let lines: Vec<(&str, RGBColor, &RegRec)> = [("mobility", DATA), ("density", SECOND)]
+        .into_iter()
+        .filter_map(|(m, col)| {
+            regs.iter()
+                .find(|r| r.measure == m && r.t_source == "fit")
+                .filter(|r| r.slope.0.is_finite() && r.intercept.is_finite() && r.n >= 3.0)
+                .map(|r| (m, col, *r))
+        })
+        .collect();
+    let mut entries = Vec::new();
+    let theory = tc.is_finite() && mu.is_finite();
+    if theory {
+        entries.push(Entry::new(
+            Key::Line(THEORY),
+            format!("theory μ (1 − T/T_c), slope {} /(m g D)", sig(-mu / tc, 4)),
+        ));
+    }
+    for (m, col, r) in &lines {
+        entries.push(Entry::new(
+            Key::Dashed(*col),
+            format!(
+                "OLS {m}: slope {} /(m g D), n = {}",
+                pm(r.slope.0, r.slope.1, 4),
+                r.n
+            ),
+        ));
+    }
+    entries.push(Entry::new(
+        Key::Dot(DATA),
+        "ζ_f by mobility (cage test), ± SE",
+    ));
+    entries.push(Entry::new(
+        Key::Triangle(SECOND),
+        "ζ_f by density (ν > ν_th)",
+    ));
+    entries.push(Entry::new(
+        Key::Cross(THEORY),
+        "Eq. 16 at T_kin (measure eq16, t_source fit: not a count)",
+    ));
+    figure((760, 460), &entries, |root| {
         let mut c = chart(
             root,
             &Axes {
@@ -233,40 +346,24 @@ pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<
                 y_sci: false,
             },
         )?;
-        if tc.is_finite() && mu.is_finite() {
+        if theory {
             let pts = vec![(0.0, mu), (tc, 0.0), (xmax, 0.0)];
-            c.draw_series(LineSeries::new(pts, THEORY.stroke_width(2)))?
-                .label(format!(
-                    "theory μ (1 − T/T_c), slope {} /(m g D)",
-                    sig(-mu / tc, 4)
-                ))
-                .legend(line_key(THEORY));
+            c.draw_series(LineSeries::new(pts, THEORY.stroke_width(2)))?;
         }
-        for (measure, col) in [("mobility", DATA), ("density", SECOND)] {
-            let Some(r) = regs
-                .iter()
-                .find(|r| r.measure == measure && r.t_source == "fit")
-            else {
-                continue;
-            };
+        for (_, col, r) in &lines {
             let (b, a) = (r.slope.0, r.intercept);
-            // Through fewer than three runs a line has no error: not drawn as a result.
-            if !(b.is_finite() && a.is_finite()) || r.n < 3.0 {
-                continue;
-            }
             let x_end = if b < 0.0 {
                 (-a / b).clamp(0.0, xmax)
             } else {
                 xmax
             };
-            let pts = vec![(0.0, a), (x_end, a + b * x_end)];
-            c.draw_series(DashedLineSeries::new(pts, 8, 4, col.stroke_width(1)))?
-                .label(format!(
-                    "OLS {measure}: slope {} /(m g D), n = {}",
-                    pm(b, r.slope.1, 4),
-                    r.n
-                ))
-                .legend(line_key(col));
+            for part in clip(
+                &[(0.0, a), (x_end, a + b * x_end)],
+                (0.0, xmax),
+                (0.0, ymax.max(1.0)),
+            ) {
+                c.draw_series(DashedLineSeries::new(part, 8, 4, col.stroke_width(1)))?;
+            }
         }
         c.draw_series(
             rows.iter()
@@ -283,24 +380,17 @@ pub fn zeta_vs_t(set: &str, rows: &[&FrozenRec], regs: &[&RegRec]) -> FigResult<
         c.draw_series(
             rows.iter()
                 .map(|r| Circle::new((r.t_fit.0, r.zeta_mobility.0), 4, DATA.filled())),
-        )?
-        .label("ζ_f by mobility (cage test), ± SE")
-        .legend(dot_key(DATA));
+        )?;
         c.draw_series(
             rows.iter()
                 .map(|r| TriangleMarker::new((r.t_fit.0, r.zeta_density), 5, SECOND.filled())),
-        )?
-        .label("ζ_f by density (ν > ν_th)")
-        .legend(|(x, y)| TriangleMarker::new((x + 11, y), 5, SECOND.filled()));
-        let seed = THEORY.stroke_width(2);
+        )?;
         c.draw_series(
             rows.iter()
                 .filter(|r| r.zeta_eq16_kin.is_finite())
-                .map(|r| Cross::new((r.t_fit.0, r.zeta_eq16_kin), 4, seed)),
-        )?
-        .label("Eq. 16 at T_kin (measure eq16, t_source fit: not a count)")
-        .legend(move |(x, y)| Cross::new((x + 11, y), 4, seed));
-        legend(&mut c, SeriesLabelPosition::UpperRight)
+                .map(|r| Cross::new((r.t_fit.0, r.zeta_eq16_kin), 4, THEORY.stroke_width(2))),
+        )?;
+        Ok(())
     })
 }
 
@@ -321,7 +411,15 @@ pub fn tfit_vs_tkin(fits: &[&FitRec]) -> FigResult<String> {
     let mut models: Vec<&str> = fits.iter().map(|f| f.model.as_str()).collect();
     models.sort_by_key(|m| (model_rank(m), m.to_string()));
     models.dedup();
-    svg((640, 560), |root| {
+    let mut entries = vec![Entry::new(Key::Line(THEORY), "identity T_fit = T_kin")];
+    for m in &models {
+        let n = fits.iter().filter(|f| f.model == *m).count();
+        entries.push(Entry::new(
+            Key::Dot(model_color(m)),
+            format!("{} ({n} runs)", model_label(m)),
+        ));
+    }
+    figure((640, 540), &entries, |root| {
         let mut c = chart(
             root,
             &Axes {
@@ -337,9 +435,7 @@ pub fn tfit_vs_tkin(fits: &[&FitRec]) -> FigResult<String> {
         c.draw_series(LineSeries::new(
             vec![(lo, lo), (hi, hi)],
             THEORY.stroke_width(1),
-        ))?
-        .label("identity T_fit = T_kin")
-        .legend(line_key(THEORY));
+        ))?;
         for m in models {
             let col = model_color(m);
             let rows: Vec<&&FitRec> = fits.iter().filter(|f| f.model == m).collect();
@@ -369,11 +465,9 @@ pub fn tfit_vs_tkin(fits: &[&FitRec]) -> FigResult<String> {
             c.draw_series(
                 rows.iter()
                     .map(|f| Circle::new((f.t_kin, f.t_fit), size, col.filled())),
-            )?
-            .label(format!("{} ({} runs)", model_label(m), rows.len()))
-            .legend(dot_key(col));
+            )?;
         }
-        legend(&mut c, SeriesLabelPosition::UpperLeft)
+        Ok(())
     })
 }
 
@@ -411,59 +505,95 @@ pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
     mus.sort_by(|a, b| a.0.total_cmp(&b.0));
     mus.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-9 * b.0);
     let same_mu = |r: &RegRec, mu: f64| (r.mu - mu).abs() <= 1e-9 * mu;
-    // A line T = k E from the origin, cut where it leaves the plot (not pinned to a corner).
-    let ray = move |k: f64| {
-        let x = if k * xmax > ymax { ymax / k } else { xmax };
-        vec![(0.0, 0.0), (x, k * x)]
-    };
+    let (xmax, ymax) = (xmax.max(1e-30), ymax.max(1e-30));
+    let ray = |k: f64| clip(&[(0.0, 0.0), (xmax, k * xmax)], (0.0, xmax), (0.0, ymax));
     // Dash patterns tell the systems (one per mu) apart.
     let dashes = [(8u32, 4u32), (3, 3), (12, 3), (2, 6)];
-    svg((680, 520), |root| {
+    let measures = [(&mob, DATA, "mobility"), (&den, SECOND, "density")];
+    // One least-squares line through the origin per system (mu): theory makes the
+    // proportionality constant depend on mu, so one line across systems means nothing.
+    let through_origin = |rows: &[&RegRec], mu: f64| {
+        let (sxy, sxx) = rows
+            .iter()
+            .filter(|r| same_mu(r, mu) && r.tc_est_j.0.is_finite())
+            .fold((0.0, 0.0), |(a, b), r| {
+                (
+                    a + r.energy_unit_j * r.tc_est_j.0,
+                    b + r.energy_unit_j.powi(2),
+                )
+            });
+        (sxx > 0.0).then(|| sxy / sxx)
+    };
+    let mut entries = Vec::new();
+    for (k, (mu, tc)) in mus.iter().enumerate() {
+        let label = format!(
+            "theory T_c = (μ/h0) m g D = {} m g D (μ = {mu})",
+            sig(*tc, 5)
+        );
+        entries.push(Entry::new(
+            if k == 0 {
+                Key::Line(THEORY)
+            } else {
+                Key::Dashed(THEORY)
+            },
+            label,
+        ));
+    }
+    entries.push(Entry::new(Key::Cross(THEORY), "theory T_c of each set"));
+    for (rows, col, what) in measures {
+        if !rows.iter().any(|r| r.tc_est_j.0.is_finite()) {
+            continue;
+        }
+        entries.push(Entry::new(
+            Key::Dot(col),
+            format!("estimate −a/b ({what}, T_fit)"),
+        ));
+        for (mu, _) in &mus {
+            if let Some(k) = through_origin(rows, *mu) {
+                entries.push(Entry::new(
+                    Key::Dashed(col),
+                    format!(
+                        "through the origin: T_c = {} m g D ({what}, μ = {mu})",
+                        sig(k, 4)
+                    ),
+                ));
+            }
+        }
+    }
+    figure((680, 500), &entries, |root| {
         let mut c = chart(
             root,
             &Axes {
                 title: "critical temperature against m g D, per parameter set",
-                x: (0.0, xmax.max(1e-30)),
-                y: (0.0, ymax.max(1e-30)),
+                x: (0.0, xmax),
+                y: (0.0, ymax),
                 x_desc: "energy unit m g D (J)",
                 y_desc: "critical temperature T_c (J)",
                 x_sci: true,
                 y_sci: true,
             },
         )?;
-        for (k, (mu, tc)) in mus.iter().enumerate() {
+        for (k, (_, tc)) in mus.iter().enumerate() {
             let (size, gap) = dashes[k % dashes.len()];
-            let width = if k == 0 { 2 } else { 1 };
-            let label = format!(
-                "theory T_c = (μ/h0) m g D = {} m g D (μ = {mu})",
-                sig(*tc, 5),
-            );
-            if k == 0 {
-                c.draw_series(LineSeries::new(ray(*tc), THEORY.stroke_width(width)))?
-                    .label(label)
-                    .legend(line_key(THEORY));
-            } else {
-                c.draw_series(DashedLineSeries::new(
-                    ray(*tc),
-                    size,
-                    gap,
-                    THEORY.stroke_width(2),
-                ))?
-                .label(label)
-                .legend(line_key(THEORY));
+            for part in ray(*tc) {
+                if k == 0 {
+                    c.draw_series(LineSeries::new(part, THEORY.stroke_width(2)))?;
+                } else {
+                    c.draw_series(DashedLineSeries::new(
+                        part,
+                        size,
+                        gap,
+                        THEORY.stroke_width(2),
+                    ))?;
+                }
             }
         }
         c.draw_series(
             mob.iter()
                 .map(|r| Cross::new((r.energy_unit_j, r.tc_j), 5, THEORY.stroke_width(2))),
-        )?
-        .label("theory T_c of each set")
-        .legend(|(x, y)| Cross::new((x + 11, y), 5, THEORY.stroke_width(2)));
-        for (rows, col, what) in [(&mob, DATA, "mobility"), (&den, SECOND, "density")] {
+        )?;
+        for (rows, col, _) in measures {
             let shown: Vec<&&RegRec> = rows.iter().filter(|r| r.tc_est_j.0.is_finite()).collect();
-            if shown.is_empty() {
-                continue;
-            }
             c.draw_series(shown.iter().filter(|r| r.tc_est_j.1.is_finite()).map(|r| {
                 let (t, e) = r.tc_est_j;
                 ErrorBar::new_vertical(r.energy_unit_j, t - e, t, t + e, col.stroke_width(1), 5)
@@ -472,40 +602,17 @@ pub fn tc_vs_energy(regs: &[&RegRec]) -> FigResult<String> {
                 shown
                     .iter()
                     .map(|r| Circle::new((r.energy_unit_j, r.tc_est_j.0), 4, col.filled())),
-            )?
-            .label(format!("estimate −a/b ({what}, T_fit)"))
-            .legend(dot_key(col));
-            // One least-squares line through the origin per system (mu): theory makes the
-            // proportionality constant depend on mu, so one line across systems means nothing.
+            )?;
             for (k, (mu, _)) in mus.iter().enumerate() {
-                let (sxy, sxx) =
-                    shown
-                        .iter()
-                        .filter(|r| same_mu(r, *mu))
-                        .fold((0.0, 0.0), |(a, b), r| {
-                            (
-                                a + r.energy_unit_j * r.tc_est_j.0,
-                                b + r.energy_unit_j.powi(2),
-                            )
-                        });
-                if sxx > 0.0 {
-                    let slope = sxy / sxx;
+                if let Some(slope) = through_origin(rows, *mu) {
                     let (size, gap) = dashes[k % dashes.len()];
-                    c.draw_series(DashedLineSeries::new(
-                        ray(slope),
-                        size,
-                        gap,
-                        col.stroke_width(1),
-                    ))?
-                    .label(format!(
-                        "through the origin: T_c = {} m g D ({what}, μ = {mu})",
-                        sig(slope, 4),
-                    ))
-                    .legend(line_key(col));
+                    for part in ray(slope) {
+                        c.draw_series(DashedLineSeries::new(part, size, gap, col.stroke_width(1)))?;
+                    }
                 }
             }
         }
-        legend(&mut c, SeriesLabelPosition::UpperLeft)
+        Ok(())
     })
 }
 

@@ -110,6 +110,7 @@ mod tests {
             model: "luding".into(),
             mu: 40.0,
             tc,
+            tc_j: f64::NAN,
             t_fit: (t, 0.01),
             t_kin: (t, 0.01),
             zeta_mobility: (zeta, 0.1),

@@ -1,10 +1,15 @@
-//! # The report page: sections, tables and the image check
+//! # The report page: summary first, then the figures, provenance last
 //!
 //! One self-contained `index.html` (inline CSS, no external resources) that references
-//! the figures as `<img src="fig-….svg">`. An inline script writes, after the `load`
-//! event, how many of its images decoded (`naturalWidth > 0`) into
-//! `<p id="image-check" data-loaded="k" data-total="n">`, which a headless browser's
-//! `--dump-dom` shows (`.ci/report-check.sh`).
+//! the figures as `<img src="fig-….svg">`. Its order answers first: a title line, the
+//! summary panel (`<section id="summary">`, [`super::summary`]), the sections of figures,
+//! and the provenance (settings ids, versions, the store) in a collapsed `<details>`.
+//!
+//! An inline script writes, after the `load` event, into
+//! `<p id="image-check" data-loaded="k" data-total="n" data-summary-top="y"
+//! data-viewport-width="w">`: how many of its images decoded (`naturalWidth > 0`), and
+//! where the summary panel starts (px from the top of the page) in a window `w` px wide.
+//! A headless browser's `--dump-dom` shows them (`.ci/report-check.sh`).
 
 use std::fmt::Write;
 
@@ -49,18 +54,27 @@ pub struct Section {
     pub intro: String,
     /// Figures.
     pub figures: Vec<Fig>,
+    /// More figures, in a collapsed block after the others.
+    pub more_figures: Vec<Fig>,
     /// Notes: why something is not shown (plain text).
     pub notes: Vec<String>,
     /// More HTML after the figures (tables).
     pub extra: String,
 }
 
-const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
-h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
+const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:1.2em auto;padding:0 1em;color:#222;line-height:1.4}\
+h1{font-size:1.5em;margin:.2em 0}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
+p.lede{margin:.2em 0 .8em;color:#444}\
+section.panel{border:1px solid #bbb;border-radius:4px;padding:.2em 1em .6em;background:#fafcff}section.panel h2{margin-top:.4em}\
 figure{display:inline-block;margin:.6em;vertical-align:top;max-width:100%}figure img{max-width:100%;height:auto;border:1px solid #ddd}\
 figcaption{font-size:.9em;color:#444;max-width:760px}.note{background:#fff6d6;border-left:4px solid #e0b000;padding:.4em .7em;margin:.5em 0}\
-table{border-collapse:collapse;font-size:.9em;margin:.6em 0}td,th{border:1px solid #ccc;padding:.25em .5em;text-align:right}\
-th{background:#f3f3f3}td.l,th.l{text-align:left}code{background:#f3f3f3;padding:0 .2em}";
+table{border-collapse:collapse;font-size:.9em;margin:.6em 0}td,th{border:1px solid #ccc;padding:.25em .5em;text-align:right;vertical-align:top}\
+th{background:#f3f3f3}td.l,th.l{text-align:left}code{background:#f3f3f3;padding:0 .2em}\
+table.summary td code{word-break:break-all;background:none}.d{color:#555;font-size:.92em}\
+ul.criteria{padding-left:1.2em;margin:.4em 0}ul.criteria li{margin:.25em 0}\
+.verdict{display:inline-block;min-width:5.5em;text-align:center;font-weight:bold;border-radius:3px;padding:0 .3em;margin-right:.3em}\
+.holds{background:#d7f0d7;color:#185c18}.fails{background:#f7d4d4;color:#8a1c1c}.untested{background:#e8e8e8;color:#444}\
+details{margin:.6em 0}summary{cursor:pointer;font-weight:bold}";
 
 const IMAGE_CHECK: &str = r#"<p id="image-check" hidden></p>
 <script>
@@ -70,61 +84,93 @@ window.addEventListener('load', function () {
   var p = document.getElementById('image-check');
   p.setAttribute('data-loaded', String(ok));
   p.setAttribute('data-total', String(imgs.length));
+  var panel = document.getElementById('summary');
+  if (panel) {
+    p.setAttribute('data-summary-top', String(Math.round(panel.getBoundingClientRect().top + window.scrollY)));
+  }
+  p.setAttribute('data-viewport-width', String(window.innerWidth));
   p.textContent = 'images loaded: ' + ok + ' of ' + imgs.length;
 });
 </script>"#;
 
-/// The whole page.
+/// One section as HTML.
+fn section_html(h: &mut String, s: &Section, class: &str) {
+    let _ = write!(
+        h,
+        "<section id=\"{}\"{class}>\n<h2>{}</h2>\n",
+        esc(&s.id),
+        esc(&s.title)
+    );
+    if !s.intro.is_empty() {
+        let _ = writeln!(h, "<p>{}</p>", s.intro);
+    }
+    for n in &s.notes {
+        let _ = writeln!(h, "<p class=\"note\">{}</p>", esc(n));
+    }
+    let fig = |h: &mut String, f: &Fig| {
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
+            esc(&f.file),
+            esc(&f.alt),
+            f.caption
+        );
+    };
+    for f in &s.figures {
+        fig(h, f);
+    }
+    if !s.more_figures.is_empty() {
+        let _ = writeln!(
+            h,
+            "<details><summary>{} more figure(s) of this kind</summary>",
+            s.more_figures.len()
+        );
+        for f in &s.more_figures {
+            fig(h, f);
+        }
+        h.push_str("</details>\n");
+    }
+    h.push_str(&s.extra);
+    h.push_str("</section>\n");
+}
+
+/// The whole page: `lede` (HTML, one line under the title), the summary panel, the
+/// sections, and the provenance of the store, build and settings shown.
 pub fn page(
     store: &str,
     version: &str,
+    lede: &str,
     settings: &[SettingsShown],
+    summary: &Section,
     sections: &[Section],
 ) -> String {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frostbed report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>frostbed report</h1>\n"
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frostbed report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>frostbed report</h1>\n<p class=\"lede\">{lede}</p>\n"
     );
-    let _ = writeln!(
-        h,
-        "<p>Store <code>{}</code>; this page written by frostbed {} (the catalog's <code>engine_code</code> names the engine of each simulation). Reduced units: lengths in <i>D</i>, temperatures in <i>m g D</i>; SI values in J.</p>",
-        esc(store),
-        esc(version)
-    );
-    h.push_str(&settings_table(settings));
-    h.push_str("<p>Contents: ");
+    section_html(&mut h, summary, " class=\"panel\"");
+    h.push_str("<p>Figures: ");
     let links: Vec<String> = sections
         .iter()
         .map(|s| format!("<a href=\"#{}\">{}</a>", esc(&s.id), esc(&s.title)))
+        .chain(std::iter::once(
+            "<a href=\"#provenance\">provenance</a>".to_string(),
+        ))
         .collect();
     h.push_str(&links.join(" · "));
     h.push_str("</p>\n");
     for s in sections {
-        let _ = write!(
-            h,
-            "<section id=\"{}\">\n<h2>{}</h2>\n",
-            esc(&s.id),
-            esc(&s.title)
-        );
-        if !s.intro.is_empty() {
-            let _ = writeln!(h, "<p>{}</p>", s.intro);
-        }
-        for n in &s.notes {
-            let _ = writeln!(h, "<p class=\"note\">{}</p>", esc(n));
-        }
-        for f in &s.figures {
-            let _ = writeln!(
-                h,
-                "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
-                esc(&f.file),
-                esc(&f.alt),
-                f.caption
-            );
-        }
-        h.push_str(&s.extra);
-        h.push_str("</section>\n");
+        section_html(&mut h, s, "");
     }
+    let _ = writeln!(
+        h,
+        "<details id=\"provenance\"><summary>Provenance: the store, the build, the settings ids shown</summary>\n<p>Store <code>{}</code>; this page written by frostbed {} (the catalog's <code>engine_code</code> names the engine of each simulation).</p>",
+        esc(store),
+        esc(version)
+    );
+    h.push_str(&settings_table(settings));
+    h.push_str("</details>\n");
     h.push_str(IMAGE_CHECK);
     h.push_str("\n</body>\n</html>\n");
     h
@@ -242,11 +288,22 @@ mod tests {
             }],
             ..Default::default()
         };
-        let p = page("/tmp/<s>", "0.1.0", &[], &[s]);
+        let summary = Section {
+            id: "summary".into(),
+            title: "Summary".into(),
+            extra: "<table></table>".into(),
+            ..Default::default()
+        };
+        let p = page("/data/<s>", "0.1.0", "lede", &[], &summary, &[s]);
         assert!(p.contains("A &lt;b&gt;") && p.contains("missing &amp; empty"));
         assert!(p.contains("<img src=\"fig-a.svg\""));
         assert!(p.contains("id=\"image-check\"") && p.contains("naturalWidth"));
-        assert!(p.contains("/tmp/&lt;s&gt;"));
+        assert!(p.contains("/data/&lt;s&gt;"));
+        // The summary panel comes before every section, the provenance after them.
+        let at = |t: &str| p.find(t).unwrap_or_else(|| panic!("no {t}"));
+        assert!(at("<section id=\"summary\" class=\"panel\">") < at("<section id=\"a\">"));
+        assert!(at("<section id=\"a\">") < at("<details id=\"provenance\">"));
+        assert!(p.contains("data-summary-top"));
     }
 
     #[test]

@@ -4,14 +4,19 @@
 //! `regressions`, and one run's `snapshots`) and writes `OUT/index.html` plus one SVG per
 //! figure, drawn with plotters' SVG backend (no bitmap backend, no font files):
 //!
+//! The page answers first: the summary panel ([`summary`]: per parameter set `T_c`, the
+//! slopes against theory, `T_fit/T_kin`, the runs; one line per criterion of the seed),
+//! then the figures, then the provenance (settings ids, versions, the store) collapsed.
+//!
 //! | section | figures | from |
 //! | --- | --- | --- |
-//! | profile fits (seed's Figs. 1–6) | one per run (at most [`ReportOptions::max_profile_runs`], spread over `T`) | `profiles`, `fits` |
+//! | the whole bed and three EOS (seed's Fig. 1) | one per run with bed-window fits ([`whole_bed`]; a spread of [`ReportOptions::max_profile_runs`] inline, the others collapsed) | `profiles`, `fits` (`window = "bed"`) |
+//! | temperature fits (seed's Figs. 2–6) | one per run (at most [`ReportOptions::max_profile_runs`], spread over `T`) | `profiles`, `fits` |
 //! | frozen layers against `T` (Fig. 7) | one per parameter set | `frozen`, `regressions` |
 //! | the bed with its frozen disks (Fig. 8) | one run below `T_c` | `snapshots`, `frozen` |
 //! | `T_fit` against `T_kin` | one | `fits` |
 //! | `T_c` in J against `m g D` | one | `regressions` |
-//! | summary table, the seed's figures beside ours, work-precision link | – | `regressions`, theory |
+//! | details: regressions, where the beds freeze, the seed's figures beside ours | – | `regressions`, `frozen`, theory |
 //!
 //! Units: reduced (lengths in `D`, temperatures in `m g D`), SI in J; every axis says which.
 //! A missing, empty or unreadable table skips its figures with a note in the page; only
@@ -23,12 +28,16 @@
 //! page does not reference are removed afterwards.
 
 pub mod bed;
+pub mod compare;
 pub mod data;
 pub mod figures;
 mod freeze;
 pub mod html;
 pub mod plot;
 mod sections;
+mod seed;
+pub mod summary;
+pub mod whole_bed;
 
 use std::path::{Path, PathBuf};
 
@@ -36,6 +45,7 @@ use crate::store::atomic::write_atomic;
 use crate::store::Store;
 
 pub use data::SettingsShown;
+pub use figures::Density;
 
 /// What the report shows.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,6 +62,8 @@ pub struct ReportOptions {
     /// Where the repository's `docs/` is, as a link from the page (default `../docs`,
     /// right for a report written to `report/` at the repository root).
     pub docs_href: String,
+    /// The density the profile figures draw (default: slice-area fractions).
+    pub density: Density,
 }
 
 impl Default for ReportOptions {
@@ -62,6 +74,7 @@ impl Default for ReportOptions {
             snapshot_run: None,
             runs: Vec::new(),
             docs_href: "../docs".into(),
+            density: Density::Area,
         }
     }
 }
@@ -71,7 +84,7 @@ impl Default for ReportOptions {
 pub struct FigureInfo {
     /// File name in the output directory.
     pub file: String,
-    /// Kind: `profile-fit`, `zeta-vs-t`, `bed`, `tfit-vs-tkin`, `tc-vs-energy`.
+    /// Kind: `whole-bed`, `profile-fit`, `zeta-vs-t`, `bed`, `tfit-vs-tkin`, `tc-vs-energy`.
     pub kind: String,
     /// What it shows (a run, a parameter set, or empty).
     pub subject: String,
@@ -130,9 +143,9 @@ pub fn write_report(
         reason,
     };
     std::fs::create_dir_all(out_dir).map_err(|e| werr(out_dir, e.to_string()))?;
-    let (sections, rendered, settings) = sections::build(store, opts);
+    let built = sections::build(store, opts);
     let mut figures = Vec::new();
-    for r in &rendered {
+    for r in &built.rendered {
         let path = out_dir.join(&r.file);
         write_atomic(&path, r.svg.as_bytes()).map_err(|e| werr(&path, e.to_string()))?;
         figures.push(FigureInfo {
@@ -146,8 +159,10 @@ pub fn write_report(
     let page = html::page(
         &store_path.display().to_string(),
         crate::store::schema::FROSTBED_VERSION,
-        &settings,
-        &sections,
+        &built.lede,
+        &built.settings,
+        &built.summary,
+        &built.sections,
     );
     let index = out_dir.join("index.html");
     write_atomic(&index, page.as_bytes()).map_err(|e| werr(&index, e.to_string()))?;
@@ -156,11 +171,11 @@ pub fn write_report(
         index,
         store: store_path,
         figures,
-        notes: sections
-            .iter()
+        notes: std::iter::once(&built.summary)
+            .chain(&built.sections)
             .flat_map(|s| s.notes.iter().cloned())
             .collect(),
-        settings,
+        settings: built.settings,
     })
 }
 

@@ -3,31 +3,30 @@
 use std::collections::BTreeMap;
 
 use super::bed::{bed_figure, frozen_bed};
+use super::compare::{compare_section, ranking};
 use super::data::{load, FitRec, FrozenRec, Inputs, RegRec, SettingsShown};
-use super::figures::{model_label, profile_fit, tc_vs_energy, tfit_vs_tkin, zeta_vs_t};
-use super::freeze::freeze_table;
-use super::html::{esc, regression_table, simple_table, Fig, Section};
+use super::figures::{
+    density_label, model_label, profile_fit, tc_vs_energy, tfit_vs_tkin, zeta_vs_t, Density,
+};
+use super::html::{esc, Fig, Section};
 use super::plot::{pm, sig};
+use super::seed::{details_section, SEED_FIG8_LAYERS};
+use super::summary::summarize;
 use super::{slug, spread, Rendered, ReportOptions};
-use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
-use crate::theory::{Critical, NU_TH_DEFAULT};
-use crate::units::SiScale;
 
-/// The seed's quoted figures (A. E. Koser and P. V. Quinn, arXiv:1011.5213; `docs/theory.md`).
-const SEED_H0: f64 = 26.8097;
-const SEED_SLOPE_THEORY: f64 = -1.631e11;
-const SEED_SLOPE_MEASURED: f64 = -1.668e11;
-const SEED_PCT: f64 = 2.45;
-const SEED_FIG8_LAYERS: f64 = 30.95;
-/// The seed's Fig. 7 bed: m (kg), g (m/s²), D (m), mu.
-const SEED_BED: (f64, f64, f64, f64) = (8.378e-9, 9.81, 2e-4, 40.0);
+/// What the page shows: the summary panel, the sections of figures in page order, the
+/// figures to write, the settings shown and the line under the title.
+pub(crate) struct Built {
+    pub summary: Section,
+    pub sections: Vec<Section>,
+    pub rendered: Vec<Rendered>,
+    pub settings: Vec<SettingsShown>,
+    pub lede: String,
+}
 
-/// Everything the page needs: its sections, the figures to write, the settings shown.
-pub(crate) fn build(
-    store: &Store,
-    opts: &ReportOptions,
-) -> (Vec<Section>, Vec<Rendered>, Vec<SettingsShown>) {
+/// Everything the page needs.
+pub(crate) fn build(store: &Store, opts: &ReportOptions) -> Built {
     let inp = load(store, &opts.settings, &opts.runs);
     let (runs, catalog_note) = match store.runs() {
         Ok(r) => (r, None),
@@ -38,18 +37,38 @@ pub(crate) fn build(
     };
     let mut out = Vec::new();
     let mut sections = vec![
+        compare_section(&inp, opts, &mut out),
         profile_section(&inp, opts, &mut out),
-        compare_section(&inp),
         zeta_section(&inp, &mut out),
     ];
     let (bed, zeta_seen) = bed_section(store, &inp, &runs, catalog_note, opts, &mut out);
     sections.push(bed);
     sections.push(tfit_section(&inp, &mut out));
     sections.push(tc_section(&inp, &mut out));
-    let mut summary = summary_section(&inp, zeta_seen, opts);
+    sections.push(details_section(&inp, zeta_seen, opts));
+    let sum = summarize(&inp, &runs, Some(&ranking(&inp.bed_fits)));
+    let mut summary = Section {
+        id: "summary".into(),
+        title: "Summary: the study's answers".into(),
+        extra: sum.html(),
+        ..Default::default()
+    };
+    if let Some(m) = inp.fits.missing() {
+        summary.notes.push(format!("No fits: {m}."));
+    }
     summary.notes.extend(super::failed_note(&runs));
-    sections.push(summary);
-    (sections, out, inp.settings)
+    let n_runs: usize = sum.sets.iter().map(|s| s.runs).sum();
+    let lede = format!(
+        "{n_runs} run(s) in {} parameter set(s). Reduced units: lengths in <i>D</i>, temperatures in <i>m g D</i>; SI values in J. The figures follow the summary; the store, build and settings are at the end.",
+        sum.sets.len()
+    );
+    Built {
+        summary,
+        sections,
+        rendered: out,
+        settings: inp.settings,
+        lede,
+    }
 }
 
 /// Add a figure to a section (`fig`: file name, alt text and caption) and its SVG to
@@ -82,11 +101,12 @@ fn main_fit<'a>(fits: &[&'a FitRec]) -> Option<&'a FitRec> {
 fn profile_section(inp: &Inputs, opts: &ReportOptions, out: &mut Vec<Rendered>) -> Section {
     let mut s = Section {
         id: "profiles".into(),
-        title: "Density profiles and their fits (seed's Figs. 1–6)".into(),
-        intro: "Measured area fraction ν(z) from centre counts per bin, with block-averaged standard errors (table <code>profiles</code>), \
-and the fitted model profiles (table <code>fits</code>) recomputed from T_fit: by hydrostatics the profile above the window's lower edge z_b \
-depends only on T and the measured mass μ_w above it, so each curve is the EOS profile carrying μ_w layers with its base at z0, drawn as \
-bin means over the fit window (shaded)."
+        title: "The temperature fits (seed's Figs. 2–6)".into(),
+        intro: "Measured area fraction ν(z) per bin with block-averaged standard errors (table <code>profiles</code>): the exact area of the disk slices in each bin, \
+bounded by close packing (<code>frostbed report --centres</code> draws centre counts instead). The fitted model profiles (table <code>fits</code>, fluid window) are recomputed from T_fit: \
+by hydrostatics the profile above the window's lower edge z_b depends only on T and the measured mass μ_w above it, so each curve is the EOS profile carrying μ_w layers \
+with its base at z0, drawn as bin means over the fit window (shaded). The fits themselves use the centre counts (unless fitted with <code>--area</code>); \
+in the fluid the two densities agree."
             .into(),
         ..Default::default()
     };
@@ -118,6 +138,7 @@ bin means over the fit window (shaded)."
             runs.len()
         ));
     }
+    let mut centres_only = Vec::new();
     for i in pick {
         let (run, fits, _) = &runs[i];
         let Some(main) = main_fit(fits) else { continue };
@@ -128,9 +149,12 @@ bin means over the fit window (shaded)."
             ));
             continue;
         };
-        match profile_fit(run, p, fits) {
-            Ok((svg, notes)) => {
+        match profile_fit(run, p, fits, opts.density) {
+            Ok((svg, area, notes)) => {
                 s.notes.extend(notes);
+                if opts.density == Density::Area && !area {
+                    centres_only.push(run.to_string());
+                }
                 let models: Vec<String> = fits
                     .iter()
                     .map(|f| {
@@ -149,14 +173,16 @@ bin means over the fit window (shaded)."
                     })
                     .collect();
                 let caption = format!(
-                    "Run <b>{}</b>: T_kin = {} m g D; fit window {}–{} D, model mass μ_w = {} layers above z0 = {} D; {}.",
+                    "Look at the shaded fit window: the model curves should run through the measured points within their errors (χ²/dof near 1). \
+Run <b>{}</b>: T_kin = {} m g D; fit window {}–{} D, model mass μ_w = {} layers above z0 = {} D; {}. Points: {}.",
                     esc(run),
                     pm(main.t_kin, main.t_kin_err, 5),
                     sig(main.window.0, 4),
                     sig(main.window.1, 4),
                     sig(main.mu_window, 4),
                     sig(main.z0, 4),
-                    esc(&models.join("; "))
+                    esc(&models.join("; ")),
+                    esc(density_label(area))
                 );
                 push(
                     out,
@@ -176,96 +202,13 @@ bin means over the fit window (shaded)."
             )),
         }
     }
-    s
-}
-
-/// The model comparison over the whole bed (bed-window fits): per run, the χ² of each
-/// model, and how often the global EOS has the lowest χ² below `T_c`.
-fn compare_section(inp: &Inputs) -> Section {
-    let mut s = Section {
-        id: "compare".into(),
-        title: "Which equation of state fits the whole bed (seed's Fig. 1)".into(),
-        intro: "Each model fitted to the whole bed above the floor layering, crystal included: slice-area fractions in wide bins (the <code>[compare]</code> table of the pipeline; <code>frostbed fit --window bed</code>), rows <code>window = \"bed\"</code> of table <code>fits</code>. In the fluid window above the crystal the global EOS and the P4-only model coincide; here they do not. T_c is that of the global EOS at ν_th = π/4. The fits' temperatures are biased by the crystal's structure and are not used downstream."
-            .into(),
-        ..Default::default()
-    };
-    if inp.bed_fits.is_empty() {
-        s.notes.push(
-            "No bed-window fits in the store: add a [compare] table to the pipeline, or run `frostbed bin --area --bin-width 4` and `frostbed fit --window bed`."
-                .into(),
-        );
-        return s;
+    if !centres_only.is_empty() {
+        s.notes.push(format!(
+            "{} run(s) were binned without --area and show centre counts, which alias the crystal's rows and exceed close packing there: {} (a pipeline with `[bin] area = true` bins both and fits the centre counts; `frostbed report --centres` draws centre counts throughout).",
+            centres_only.len(),
+            centres_only.join(", ")
+        ));
     }
-    let eos = Eos::with_model(Model::Luding);
-    let mut by_run: BTreeMap<&str, Vec<&FitRec>> = BTreeMap::new();
-    for f in &inp.bed_fits {
-        by_run.entry(f.run.as_str()).or_default().push(f);
-    }
-    let models = ["luding", "enskog", "ideal"];
-    let mut rows: Vec<(f64, Vec<String>)> = Vec::new();
-    let (mut below, mut global_best) = (0, 0);
-    // Runs that share a simulation (sets identical in reduced units) have bit-identical
-    // fits: count each simulation once.
-    let mut seen: std::collections::BTreeSet<(u64, u64)> = std::collections::BTreeSet::new();
-    let mut below_runs = 0;
-    for (run, fits) in by_run {
-        let get = |m: &str| fits.iter().find(|f| f.model == m).copied();
-        let Some(any) = get("luding").or(fits.first().copied()) else {
-            continue;
-        };
-        let tc = Critical::new(&eos, any.mu, NU_TH_DEFAULT).map_or(f64::NAN, |c| c.tc_reduced);
-        let ratio = any.t_kin / tc;
-        let best = fits
-            .iter()
-            .filter(|f| f.chi2.is_finite())
-            .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
-            .map(|f| f.model.clone())
-            .unwrap_or_default();
-        if let (true, Some(l), Some(_)) = (ratio < 1.0, get("luding"), get("enskog")) {
-            below_runs += 1;
-            if seen.insert((l.t_kin.to_bits(), l.chi2.to_bits())) {
-                below += 1;
-                if best == "luding" {
-                    global_best += 1;
-                }
-            }
-        }
-        let mut r = vec![
-            esc(run),
-            sig(any.t_kin, 4),
-            sig(ratio, 3),
-            format!("{}–{}", sig(any.window.0, 3), sig(any.window.1, 3)),
-        ];
-        for m in models {
-            r.push(match get(m) {
-                Some(f) if f.converged => sig(f.chi2, 4),
-                Some(f) => format!("{} (not converged)", sig(f.chi2, 4)),
-                None => "–".into(),
-            });
-        }
-        r.push(format!("{}", any.n_points));
-        r.push(model_label(&best).to_string());
-        rows.push((any.t_kin, r));
-    }
-    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let rows: Vec<Vec<String>> = rows.into_iter().map(|r| r.1).collect();
-    s.extra = format!(
-        "<p>Below T_c the global EOS has the lowest χ² in <b>{global_best} of {below}</b> simulations ({below_runs} runs; runs that share a simulation count once).</p>\n{}",
-        simple_table(
-            &[
-                "run",
-                "T_kin (m g D)",
-                "T_kin/T_c",
-                "window (D)",
-                "χ² global",
-                "χ² Enskog (P4)",
-                "χ² ideal gas",
-                "bins",
-                "lowest χ²",
-            ],
-            &rows
-        )
-    );
     s
 }
 
@@ -305,7 +248,8 @@ and the OLS lines of table <code>regressions</code> over the set's runs below T_
         match zeta_vs_t(set, &rows, &regs) {
             Ok(svg) => {
                 let caption = format!(
-                    "Set <b>{}</b>: {} runs, μ = {}, T_c = {} m g D ({} EOS, ν_th = {}); cage window τ = {} sqrt(D/g), threshold δ = {} D.",
+                    "Look at the dots against the green theory line μ (1 − T/T_c): counted frozen layers on it mean the bed freezes where theory says; a shallower dashed fit line means fewer layers freeze than predicted. \
+Set <b>{}</b>: {} runs, μ = {}, T_c = {} m g D ({} EOS, ν_th = {}); cage window τ = {} sqrt(D/g), threshold δ = {} D.",
                     esc(set),
                     rows.len(),
                     sig(r0.mu, 4),
@@ -400,7 +344,8 @@ the last complete window are shown."
     match bed_figure(&bed, f.t_fit.0, f.tc) {
         Ok(svg) => {
             let caption = format!(
-                "Run <b>{}</b> at T_fit = {} m g D = {} T_c: {} of {} disks frozen in the last of {} windows = {} layers \
+                "Look at where the dark frozen disks stop: that height is the frozen front, the layers the cage test counts. \
+Run <b>{}</b> at T_fit = {} m g D = {} T_c: {} of {} disks frozen in the last of {} windows = {} layers \
 (mean over windows {}; density {}; theory μ (1 − T/T_c) = {}). The seed's Fig. 8 shows {} frozen layers.",
                 esc(&f.run),
                 sig(f.t_fit.0, 4),
@@ -492,7 +437,7 @@ fn tfit_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
     match tfit_vs_tkin(&shown) {
         Ok(svg) => {
             let caption = format!(
-                "{} fits of {} models; identity line in green.",
+                "Look at the distance of each dot from the green identity line: on it, the fitted temperature is the kinetic one. {} fits of {} models.",
                 shown.len(),
                 {
                     let mut m: Vec<&str> = shown.iter().map(|f| f.model.as_str()).collect();
@@ -577,7 +522,7 @@ fn tc_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
     match tc_vs_energy(&si) {
         Ok(svg) => {
             let caption = format!(
-                "{} parameter set(s) with SI scales: {}.",
+                "Look at whether the estimates (dots) of one μ lie on one line through the origin: T_c in J then scales as m g D, as theory says. {} parameter set(s) with SI scales: {}.",
                 sets.len(),
                 esc(&sets.join(", "))
             );
@@ -601,129 +546,6 @@ fn tc_section(inp: &Inputs, out: &mut Vec<Rendered>) -> Section {
     s
 }
 
-fn summary_section(
-    inp: &Inputs,
-    zeta_seen: Option<(String, f64, f64)>,
-    opts: &ReportOptions,
-) -> Section {
-    let docs = opts.docs_href.trim_end_matches('/');
-    let mut s = Section {
-        id: "summary".into(),
-        title: "Summary and the seed's figures".into(),
-        ..Default::default()
-    };
-    match inp.regressions.missing() {
-        Some(m) => s.notes.push(format!("No regression summary: {m}.")),
-        None => {
-            let mut rows: Vec<&RegRec> = inp.regressions.rows().iter().collect();
-            rows.sort_by(|a, b| {
-                (&a.set, &a.measure, &a.t_source).cmp(&(&b.set, &b.measure, &b.t_source))
-            });
-            s.extra
-                .push_str("<h3>Regressions of ζ_f on T (table <code>regressions</code>)</h3>\n");
-            s.extra.push_str(&regression_table(&rows));
-        }
-    }
-    if let Some(t) = freeze_table(inp.frozen.rows(), inp.regressions.rows()) {
-        s.extra.push_str(&t);
-    }
-    // The seed's figures beside ours.
-    let (m, g, d, mu) = SEED_BED;
-    let eos = Eos::with_model(Model::Luding);
-    let (h0, slope_si, tc_j) = match (
-        Critical::new(&eos, mu, NU_TH_DEFAULT),
-        SiScale::new(m, g, d),
-    ) {
-        (Ok(c), Ok(u)) => (c.h0, c.slope_si(&u), c.tc_si(&u)),
-        _ => (f64::NAN, f64::NAN, f64::NAN),
-    };
-    let e_seed = m * g * d;
-    // A set at the seed's scales; the seed's procedure from the same settings as the count.
-    let at_seed_scales = |measure: &str, src: &str, sid: Option<&str>| {
-        inp.regressions.rows().iter().find(|r| {
-            r.measure == measure
-                && r.t_source == src
-                && r.slope_si.0.is_finite()
-                && sid.is_none_or(|s| r.settings_id == s)
-                && (r.mu - mu).abs() < 1e-9 * mu
-                && (r.energy_unit_j / e_seed - 1.0).abs() < 1e-6
-        })
-    };
-    let mob = at_seed_scales("mobility", "fit", None);
-    let seed_way = at_seed_scales("eq16", "kin", mob.map(|r| r.settings_id.as_str()));
-    let cell = |r: Option<&RegRec>| match r {
-        Some(r) => format!(
-            "{} /J ({}% from our theory, + shallower, − steeper; set {})",
-            pm(r.slope_si.0, r.slope_si.1, 4),
-            sig(r.pct_diff, 3),
-            esc(&r.set)
-        ),
-        None => "no set at the seed's scales (μ = 40, m g D = 1.644e-11 J) in this store".into(),
-    };
-    let fig8 = match &zeta_seen {
-        Some((run, z, tr)) => format!(
-            "{} layers (run {}, T = {} T_c)",
-            sig(*z, 4),
-            esc(run),
-            sig(*tr, 3)
-        ),
-        None => "no bed figure".into(),
-    };
-    let rows = vec![
-        vec![
-            "h0".into(),
-            format!("{SEED_H0}"),
-            format!("{} (= (4/π) ν_th Z(ν_th))", sig(h0, 10)),
-            "–".into(),
-        ],
-        vec![
-            "theoretical slope dζ_f/dT (μ = 40, m g D = 1.644e-11 J)".into(),
-            format!("{} /J", sig(SEED_SLOPE_THEORY, 4)),
-            format!("{} /J (T_c = {} J)", sig(slope_si, 6), sig(tc_j, 6)),
-            "–".into(),
-        ],
-        vec![
-            "measured slope: frozen layers counted by mobility, against T_fit".into(),
-            "–".into(),
-            "–".into(),
-            cell(mob),
-        ],
-        vec![
-            "measured slope by the seed's procedure: Eq. 16 at T_fit, against T_kin (measure eq16)"
-                .into(),
-            format!(
-                "{} /J ({SEED_PCT}% as printed, steeper than its theory; its two slopes give {}%)",
-                sig(SEED_SLOPE_MEASURED, 4),
-                sig(100.0 * (SEED_SLOPE_MEASURED / SEED_SLOPE_THEORY - 1.0), 3)
-            ),
-            "–".into(),
-            cell(seed_way),
-        ],
-        vec![
-            "frozen layers in Fig. 8".into(),
-            format!("{SEED_FIG8_LAYERS}"),
-            "–".into(),
-            fig8,
-        ],
-    ];
-    s.extra
-        .push_str("<h3>The seed's figures beside ours</h3>\n");
-    s.extra.push_str(&simple_table(
-        &["quantity", "seed", "frostbed theory", "this store"],
-        &rows,
-    ));
-    s.extra.push_str(&format!(
-        "<p>The seed's measured slope comes from its Eq. 16 evaluated at a temperature \"calculated numerically in the simulation\" (its Sec. 4; we read it as T_fit, \
-the fitted one, plotted against T_kin): it tests one temperature against the other, not where the bed freezes. The counted layers (mobility, density) are the test of ζ_f = μ (1 − T/T_c); see the regressions above.</p>\n\
-<p>Why our h0 and slope differ from the seed's (its h0 integrates over density instead of height; its printed slope is ten times \
-smaller than its own formula): <a href=\"{0}/theory.md\">docs/theory.md</a>, section “The seed's figures beside ours”.</p>\n\
-<p>Accuracy against run time of the profile and EOS solvers: <a href=\"{0}/work-precision.md\">docs/work-precision.md</a> \
-(in the frostbed repository).</p>\n",
-        esc(docs)
-    ));
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -731,6 +553,7 @@ mod tests {
     fn fit_rec(run: &str, model: &str, mu_window: f64) -> FitRec {
         FitRec {
             run: run.into(),
+            set: "set".into(),
             settings_id: "s".into(),
             profile_key: "p".into(),
             model: model.into(),
@@ -748,6 +571,7 @@ mod tests {
             mu: 20.0,
             region: "fluid".into(),
             converged: true,
+            area: false,
         }
     }
 

@@ -10,9 +10,10 @@ use std::path::{Path, PathBuf};
 use frostbed::eos::{Eos, Model};
 use frostbed::report::data::load;
 use frostbed::report::figures::model_curve;
+use frostbed::report::whole_bed::continue_fit;
 use frostbed::report::{write_report, ReportError, ReportOptions};
 use frostbed::stages::bin::{bin_run, BinSettings};
-use frostbed::stages::fit::{fit_run, FitSettings};
+use frostbed::stages::fit::{fit_run, fit_run_incremental, FitSettings, DEFAULT_MODELS};
 use frostbed::stages::frozen::{frozen_run, FrozenSettings};
 use frostbed::stages::synthetic::{write_run, SyntheticSpec};
 use frostbed::stages::{f64_col, regress, str_col, Selection};
@@ -61,11 +62,27 @@ fn synthetic_store(root: &Path, runs: &[(&str, &str, f64, Option<f64>)], stages:
         }
     }
     for e in store.runs().unwrap() {
+        // As `frostbed run` does: the fluid window fitted to the centre counts of a
+        // binning that also has slice areas, and the whole bed (the pipeline's
+        // `[compare]`) fitted to slice areas in 4 D bins.
+        let fine = BinSettings {
+            area: true,
+            ..Default::default()
+        };
+        let wide = BinSettings {
+            width: 4.0,
+            area: true,
+            ..Default::default()
+        };
+        let mut keys = (String::new(), String::new());
         if stages >= 1 {
-            bin_run(&store, &e, &BinSettings::default()).unwrap();
+            keys.0 = bin_run(&store, &e, &fine).unwrap().key;
+            keys.1 = bin_run(&store, &e, &wide).unwrap().key;
         }
         if stages >= 2 {
-            fit_run(&store, &e, &FitSettings::default()).unwrap();
+            fit_run_incremental(&store, &e, &FitSettings::default(), Some(&keys.0), false).unwrap();
+            let bed = FitSettings::bed(DEFAULT_MODELS.to_vec());
+            fit_run_incremental(&store, &e, &bed, Some(&keys.1), false).unwrap();
         }
         if stages >= 3 {
             frozen_run(&store, &e, &FrozenSettings::default()).unwrap();
@@ -129,6 +146,8 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
     assert_eq!(imgs.len(), s.figures.len());
     let kinds = |k: &str| s.figures.iter().filter(|f| f.kind == k).count();
     assert_eq!(kinds("profile-fit"), RUNS.len());
+    // The seed's Fig. 1 for every run with a bed-window fit.
+    assert_eq!(kinds("whole-bed"), RUNS.len());
     assert_eq!(kinds("zeta-vs-t"), 2);
     assert_eq!(kinds("bed"), 1);
     assert_eq!(kinds("tfit-vs-tkin"), 1);
@@ -138,11 +157,22 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
         let labels: &[&str] = match f.kind.as_str() {
             "profile-fit" => &[
                 "height z (D)",
-                "area fraction ν (1)",
+                // Slice-area fractions by default.
+                "area fraction ν, disk slices (1)",
                 "global EOS (Luding)",
                 "Enskog (P4 only)",
                 "ideal gas",
                 "fit window",
+            ],
+            "whole-bed" => &[
+                "height z (D)",
+                "area fraction ν, disk slices (1)",
+                "measured − model (1)",
+                "global EOS (Luding)",
+                "Enskog (P4 only)",
+                "ideal gas",
+                "close packing",
+                "bed window",
             ],
             "zeta-vs-t" => &[
                 "temperature T_fit (m g D)",
@@ -180,13 +210,37 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
             assert_eq!(svg.matches("<circle").count(), 2 * 1000 + 2);
         }
     }
+    // The summary panel comes first, before every figure; the provenance (the store and
+    // the settings ids) last, collapsed.
+    let at = |t: &str| html.find(t).unwrap_or_else(|| panic!("page lacks {t}"));
+    let panel = at("<section id=\"summary\"");
+    assert!(
+        panel < at("<img "),
+        "the summary panel precedes the figures"
+    );
+    let provenance = at("<details id=\"provenance\">");
+    assert!(provenance > html.rfind("<img ").unwrap());
+    let panel_html = &html[panel..at("</section>")];
+    for t in [
+        "set-a",
+        "set-b",
+        "T_c, theory",
+        "the seed's procedure",
+        "counted by mobility",
+        "T_fit/T_kin",
+        "σ",
+    ] {
+        assert!(panel_html.contains(t), "summary panel lacks {t}");
+    }
+    // One line per criterion of the seed, each with its verdict.
+    assert_eq!(panel_html.matches("<span class=\"verdict ").count(), 5);
     // The page names the store and every settings id it shows, and the seed's figures.
     assert!(html.contains(&std::fs::canonicalize(&root).unwrap().display().to_string()));
     assert!(!s.settings.is_empty());
     for st in &s.settings {
         assert!(
-            html.contains(&st.id),
-            "settings id {} not in the page",
+            html[provenance..].contains(&st.id),
+            "settings id {} not in the provenance",
             st.id
         );
     }
@@ -229,11 +283,19 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
 
     // The model curves are the fitted models: their χ² over the window is the stored one.
     let inp = load(&store, &[], &[]);
-    let df = store.query("SELECT run, model, chi2 FROM fits").unwrap();
+    let df = store.query("SELECT * FROM fits").unwrap();
     let runs = str_col(&df, "run").unwrap();
     let models = str_col(&df, "model").unwrap();
+    let windows = str_col(&df, "window").unwrap();
     let chi2 = f64_col(&df, "chi2").unwrap();
+    let stored = |run: &str, model: &str, window: &str| {
+        let i = (0..runs.len())
+            .find(|&i| runs[i] == run && models[i] == model && windows[i] == window)
+            .unwrap();
+        chi2[i]
+    };
     assert_eq!(inp.fits.rows().len(), 3 * RUNS.len());
+    assert_eq!(inp.bed_fits.len(), 3 * RUNS.len());
     for f in inp.fits.rows() {
         let p = &inp.profiles[&f.profile_key];
         let curve = model_curve(f, &p.edges).unwrap();
@@ -247,15 +309,32 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
             .enumerate()
             .map(|(k, &(_, m))| ((p.nu[first + k] - m) / p.nu_err[first + k]).powi(2))
             .sum();
-        let i = (0..runs.len())
-            .find(|&i| runs[i] == f.run && models[i] == f.model)
-            .unwrap();
+        let want = stored(&f.run, &f.model, "fluid");
         assert!(
-            (c2 / chi2[i] - 1.0).abs() < 1e-6,
-            "run {} {}: χ² of the drawn curve {c2} vs fitted {}",
+            (c2 / want - 1.0).abs() < 1e-6,
+            "run {} {}: χ² of the drawn curve {c2} vs fitted {want}",
             f.run,
             f.model,
-            chi2[i]
+        );
+    }
+    // The whole-bed curves continue the fitted bed-window models: over the window their
+    // bin means give the stored χ² against the slice areas.
+    for f in &inp.bed_fits {
+        let p = &inp.profiles[&f.profile_key];
+        let c = continue_fit(f, f.mu, &p.edges).unwrap();
+        let c2: f64 = p
+            .edges
+            .windows(2)
+            .enumerate()
+            .filter(|(_, e)| e[0] >= f.window.0 - 1e-9 && e[1] <= f.window.1 + 1e-9)
+            .map(|(k, _)| ((p.nu_area[k] - c.means[k]) / p.nu_area_err[k]).powi(2))
+            .sum();
+        let want = stored(&f.run, &f.model, "bed");
+        assert!(
+            (c2 / want - 1.0).abs() < 1e-6,
+            "run {} {}: χ² of the whole-bed curve {c2} over the window vs fitted {want}",
+            f.run,
+            f.model,
         );
     }
 
@@ -300,6 +379,30 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
     assert_eq!(j["figures"].as_array().unwrap().len(), s.figures.len());
     assert_eq!(j["figures_written"], s.figures.len());
     assert!(j["index"].as_str().unwrap().ends_with("index.html"));
+    // `--centres` draws the centre counts instead (the profiles binned with --area have
+    // both); the whole-bed figures keep the slice areas they were fitted to.
+    let centres = dir.join("report-centres");
+    let j = frostbed_json(&[
+        "report",
+        "--store",
+        root.to_str().unwrap(),
+        "--out",
+        centres.to_str().unwrap(),
+        "--centres",
+        "--format",
+        "json",
+    ]);
+    for f in j["figures"].as_array().unwrap() {
+        let (kind, file) = (f["kind"].as_str().unwrap(), f["file"].as_str().unwrap());
+        let svg = std::fs::read_to_string(centres.join(file)).unwrap();
+        match kind {
+            "profile-fit" => {
+                assert!(svg.contains("centre counts (1)") && !svg.contains("disk slices"))
+            }
+            "whole-bed" => assert!(svg.contains("disk slices (1)")),
+            _ => {}
+        }
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -334,7 +437,16 @@ fn missing_tables_give_notes_not_failures() {
     let out = dir.join("r-part");
     let s = write_report(&store, &out, &ReportOptions::default()).unwrap();
     let kinds: Vec<&str> = s.figures.iter().map(|f| f.kind.as_str()).collect();
-    assert_eq!(kinds, ["profile-fit", "profile-fit", "tfit-vs-tkin"]);
+    assert_eq!(
+        kinds,
+        [
+            "whole-bed",
+            "whole-bed",
+            "profile-fit",
+            "profile-fit",
+            "tfit-vs-tkin"
+        ]
+    );
     assert!(s.notes.iter().any(|n| n.contains("`frozen`")));
     assert!(s.notes.iter().any(|n| n.contains("`regressions`")));
     for src in images(&std::fs::read_to_string(out.join("index.html")).unwrap()) {
