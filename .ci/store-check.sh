@@ -5,3 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash .ci/store-setup.sh
 python3 -m pytest -q tests/python/test_clients.py
+# The Python blocks of docs/tutorial.md, as written (the Rust test skips them without polars and DuckDB).
+FROSTBED_DOCS_PYTHON=1 cargo test --release --test frostbed docs::

@@ -2,6 +2,7 @@
 
 mod cli_help;
 mod common;
+mod docs;
 mod pipeline;
 mod pipeline_failed;
 mod pipeline_membership;

@@ -696,7 +696,7 @@ fn shipped_pipelines_parse_and_plan() {
         }
     }
     names.sort();
-    assert_eq!(names, ["koser-quinn", "quickstart", "wide-bed"]);
+    assert_eq!(names, ["koser-quinn", "quickstart", "tutorial", "wide-bed"]);
 }
 
 /// Rewrite a Parquet file as if another build of frostbed had written it: its
