@@ -108,7 +108,7 @@ fn run_is_incremental_and_shares_reduced_scenes() {
     // The model comparison's table, with the count below T_c (tiny beds: 3 of 4 nominal
     // temperatures per set are below T_c).
     let page = std::fs::read_to_string(dir.join("report").join("index.html")).unwrap();
-    assert!(page.contains("Which equation of state fits the whole bed"));
+    assert!(page.contains("The whole bed and three equations of state"));
     let count = page
         .split("the global EOS has the lowest χ² in <b>")
         .nth(1)
