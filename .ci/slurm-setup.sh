@@ -41,6 +41,8 @@ SchedulerType=sched/backfill
 ReturnToService=2
 MpiDefault=none
 DependencyParameters=kill_invalid_depend
+# Small, so that .ci/slurm-check.sh sees a sweep split into several arrays.
+MaxArraySize=5
 NodeName=${HOST} NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
 PartitionName=debug Nodes=${HOST} Default=YES MaxTime=INFINITE State=UP
 CONF

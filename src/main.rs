@@ -26,7 +26,10 @@ static ALLOC: frostbed::hugepages::HugePages = frostbed::hugepages::HugePages;
 
 fn main() {
     let parsed = cli::Cli::parse();
-    if let Err(err) = cli::run(parsed) {
+    let result = cli::run(parsed);
+    // Every temporary file of this process is renamed or removed by now.
+    frostbed::store::session::finish();
+    if let Err(err) = result {
         diag!("error: {}", chain(&err));
         std::process::exit(2);
     }

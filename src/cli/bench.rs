@@ -30,6 +30,8 @@ pub enum BenchWhat {
     Profile(ProfileBench),
     /// Streaming write and full-scan read throughput of the Parquet store.
     Store(super::bench_store::BenchStoreArgs),
+    /// Growth of append, runs, a query and run --dry-run with the number of runs (100 and 10 000).
+    Catalog(super::bench_catalog::BenchCatalogArgs),
     /// Collisions per second of the EDMD engine (N = 1000, mu = 40 at 0.5, 1, 2 T_c; N = 1e3..1e5; a hot driven bed, grid grown or sized).
     Sim(SimBench),
     /// Analysis stages: bin throughput against DuckDB, bin memory at 1x and 10x, time per fit.
@@ -122,6 +124,7 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
         BenchWhat::Profile(b) => profile_bench(b),
         BenchWhat::Sim(b) => sim_bench(b),
         BenchWhat::Store(b) => super::bench_store::run(b),
+        BenchWhat::Catalog(b) => super::bench_catalog::run(b),
         BenchWhat::Stages(b) => super::bench_stages::run(b),
         BenchWhat::Run(b) => run_bench(b),
     }

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 pub mod append;
 pub mod args;
 pub mod bench;
+pub mod bench_catalog;
 pub mod bench_stages;
 pub mod bench_store;
 pub mod eos;

@@ -43,7 +43,7 @@ pub struct RunArgs {
     /// Simulations at once [default: the number of cores].
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Where simulations run: child processes here, or a Slurm job array.
+    /// Where simulations run: child processes here, or Slurm job arrays.
     #[arg(long, value_enum, default_value_t = Executor::Local)]
     pub executor: Executor,
     #[command(flatten)]
@@ -136,7 +136,7 @@ fn compare_pass<'a>(
 pub enum Executor {
     /// `frostbed simulate` child processes on this machine, `--jobs` at once.
     Local,
-    /// One Slurm job array for the simulations, then an analysis job (`afterok`).
+    /// Slurm job arrays for the simulations (within MaxArraySize), then an analysis job (`afterok` on all of them).
     Slurm,
 }
 

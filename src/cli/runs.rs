@@ -1,4 +1,5 @@
-//! `frostbed runs` lists the catalog; `frostbed runs show RUN` shows one run.
+//! `frostbed runs` lists the catalog; `frostbed runs show RUN` shows one run;
+//! `frostbed runs compact` compacts the catalog ([`frostbed::store::compact`]).
 
 use std::path::PathBuf;
 
@@ -30,6 +31,9 @@ pub enum RunsCommand {
         /// The run id.
         run: String,
     },
+    /// Fold the catalog's per-run entry files into its checkpoint now (frostbed also
+    /// does this by itself once a few hundred have accumulated).
+    Compact,
 }
 
 /// Run `runs`.
@@ -42,6 +46,18 @@ pub fn run(args: RunsArgs) -> anyhow::Result<()> {
                  temperature, n_snapshots, n_rows, created_at FROM runs ORDER BY created_unix_ms, run",
             )?;
             emit(df, args.format, args.out.as_deref())
+        }
+        Some(RunsCommand::Compact) => {
+            match store.compact()? {
+                Some(c) => println!(
+                    "runs compact: {} entries folded into the checkpoint ({} runs), {} left (being written)",
+                    c.folded, c.rows, c.kept
+                ),
+                None => println!(
+                    "runs compact: nothing folded (no entry file, or another process is compacting)"
+                ),
+            }
+            Ok(())
         }
         Some(RunsCommand::Show { run }) => {
             if matches!(args.format, Format::Csv | Format::Parquet) || args.out.is_some() {

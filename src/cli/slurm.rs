@@ -1,14 +1,22 @@
-//! `frostbed run PIPELINE --executor slurm`: the missing simulations as one Slurm job
-//! array, then one analysis job that waits for it (`--dependency=afterok`) and runs the
+//! `frostbed run PIPELINE --executor slurm`: the missing simulations as Slurm job arrays
+//! (as few as the cluster's `MaxArraySize` allows, [`array_chunks`]), then one analysis
+//! job that waits for all of them (`--dependency=afterok:A0:A1:…`) and runs the
 //! rest of the pipeline with the local executor (which then only shares, bins, fits,
 //! counts, regresses and reports). `--emit DIR` writes the scripts without submitting.
-//! `--status` shows each scene as done, running, pending, failed or not submitted.
+//! `--status` shows each scene as done, running, pending, failed or not submitted,
+//! across all the arrays.
+//!
+//! Slurm refuses an array whose task index reaches `MaxArraySize` (default 1001; see
+//! `man slurm.conf`, MaxArraySize), so array `k` runs tasks `0..len_k` and adds its
+//! offset to find its line of `tasks.tsv`.
 //!
 //! Every task writes its own run into the shared store (one catalog file per run,
 //! atomic renames: no lock, see `docs/pipelines.md` for NFS). A task whose run is
 //! already complete exits at once; one whose run was killed (`running`) resumes from
 //! its checkpoint. Running the same command again submits only what is missing or failed.
 
+use std::collections::BTreeMap;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,9 +39,64 @@ pub struct SlurmArgs {
     /// Any other sbatch arguments, split on whitespace (e.g. "--mem=2G --qos=short").
     #[arg(long, allow_hyphen_values = true)]
     pub slurm_extra: Option<String>,
+    /// Tasks per job array at most [default: MaxArraySize of `scontrol show config`, else 1001].
+    #[arg(long, value_name = "N", value_parser = super::args::at_least_one())]
+    pub slurm_max_array: Option<usize>,
     /// Write the sbatch scripts here and do not submit them.
     #[arg(long, value_name = "DIR")]
     pub emit: Option<PathBuf>,
+}
+
+/// Slurm's default `MaxArraySize`.
+pub const DEFAULT_MAX_ARRAY: usize = 1001;
+
+/// `MaxArraySize` from the text of `scontrol show config` (a line `MaxArraySize = N`).
+pub fn parse_max_array_size(config: &str) -> Option<usize> {
+    config.lines().find_map(|l| {
+        let (k, v) = l.split_once('=')?;
+        (k.trim() == "MaxArraySize")
+            .then(|| v.trim().parse().ok())
+            .flatten()
+    })
+}
+
+/// Tasks per array: `--slurm-max-array`, else the cluster's `MaxArraySize`, else
+/// [`DEFAULT_MAX_ARRAY`]; and where the figure came from.
+fn max_array(s: &SlurmArgs) -> Result<(usize, &'static str)> {
+    if let Some(n) = s.slurm_max_array {
+        return Ok((n, "--slurm-max-array"));
+    }
+    let config = Command::new("scontrol")
+        .args(["show", "config"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| parse_max_array_size(&String::from_utf8_lossy(&o.stdout)));
+    match config {
+        Some(0) => {
+            bail!("scontrol show config: MaxArraySize = 0, job arrays are disabled on this cluster")
+        }
+        Some(n) => Ok((n, "MaxArraySize of scontrol show config")),
+        None => Ok((DEFAULT_MAX_ARRAY, "Slurm's default MaxArraySize")),
+    }
+}
+
+/// The arrays of `tasks` tasks, at most `max` each (`max` >= 1): consecutive ranges of
+/// task numbers, all full but the last.
+pub fn array_chunks(tasks: usize, max: usize) -> Vec<Range<usize>> {
+    let max = max.max(1);
+    (0..tasks.div_ceil(max))
+        .map(|k| k * max..((k + 1) * max).min(tasks))
+        .collect()
+}
+
+/// The sbatch script of array `k` of `n` (`sim.sbatch` when there is one).
+fn sim_script_name(k: usize, n: usize) -> String {
+    if n == 1 {
+        "sim.sbatch".into()
+    } else {
+        format!("sim-{k}.sbatch")
+    }
 }
 
 fn sbatch_header(s: &SlurmArgs, name: &str, log: &Path) -> String {
@@ -111,41 +174,32 @@ pub fn submit(
     }
     let tasks_file = dir.join("tasks.tsv");
     std::fs::write(&tasks_file, &tasks)?;
-    let mut sim = sbatch_header(
-        s,
-        &format!("frostbed-{}-sim", p.name),
-        &dir.join("sim-%A_%a.out"),
-    );
-    if !todo.is_empty() {
-        sim += &format!("#SBATCH --array=0-{}\n", todo.len() - 1);
+    let (max, max_from) = max_array(s)?;
+    let chunks = array_chunks(todo.len(), max);
+    // Scripts of an earlier submission with more arrays must not be mistaken for these.
+    if let Ok(rd) = std::fs::read_dir(&dir) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("sim") && name.ends_with(".sbatch") {
+                std::fs::remove_file(e.path())
+                    .with_context(|| format!("{}", e.path().display()))?;
+            }
+        }
     }
-    sim += &format!(
-        r#"set -euo pipefail
-# One task per missing simulation: line SLURM_ARRAY_TASK_ID+1 of tasks.tsv.
-FB={exe}
-STORE={root}
-IFS=$'\t' read -r RUN SET SCENE < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" {tasks})
-status() {{
-  "$FB" runs show "$RUN" --store "$STORE" --format json 2>/dev/null | sed -n 's/.*"status": *"\([a-z]*\)".*/\1/p' | head -n 1 || true
-}}
-case "$(status)" in
-  complete) echo "run $RUN is already complete"; exit 0 ;;
-  failed)   echo "run $RUN failed earlier (catalog status failed): not simulated again"; exit 0 ;;
-  running)  "$FB" simulate --resume "$RUN" --store "$STORE" --quiet && exit 0 ;;
-  *)        "$FB" simulate "$SCENE" --run "$RUN" --param-set "$SET" --store "$STORE" --quiet && exit 0 ;;
-esac
-# A run the engine marked failed would stop the same way again: the task succeeds, so that
-# the analysis runs (it leaves the run out and says so). Any other failure fails the task.
-if [ "$(status)" = failed ]; then
-  echo "run $RUN failed (catalog status failed): the analysis leaves it out"
-  exit 0
-fi
-exit 1
-"#,
-        exe = quote(&exe),
-        root = quote(&root),
-        tasks = quote(&std::fs::canonicalize(&tasks_file)?),
-    );
+    let tasks_path = std::fs::canonicalize(&tasks_file)?;
+    // One script per array (at least one, as before: `sim.sbatch` with no `--array` when
+    // nothing is left, never submitted).
+    let mut sims = Vec::new();
+    for (k, r) in chunks
+        .iter()
+        .cloned()
+        .chain(chunks.is_empty().then_some(0..0))
+        .enumerate()
+    {
+        let path = dir.join(sim_script_name(k, chunks.len().max(1)));
+        std::fs::write(&path, sim_script(s, p, &dir, &exe, &root, &tasks_path, &r))?;
+        sims.push(path);
+    }
     let mut ana = sbatch_header(
         s,
         &format!("frostbed-{}-analysis", p.name),
@@ -161,27 +215,44 @@ exit 1
         quote(&pipe),
         quote(&root),
     );
-    std::fs::write(dir.join("sim.sbatch"), &sim)?;
     std::fs::write(dir.join("analysis.sbatch"), &ana)?;
+    let ana_path = dir.join("analysis.sbatch");
     if s.emit.is_some() {
+        // `A0=$(sbatch --parsable sim-0) && … && sbatch --dependency=afterok:$A0:… analysis`
+        let vars: Vec<String> = (0..chunks.len())
+            .map(|k| {
+                if chunks.len() == 1 {
+                    "A".to_string()
+                } else {
+                    format!("A{k}")
+                }
+            })
+            .collect();
+        let mut line: Vec<String> = vars
+            .iter()
+            .zip(&sims)
+            .map(|(v, f)| format!("{v}=$(sbatch --parsable {})", quote(f)))
+            .collect();
+        line.push(if chunks.is_empty() {
+            // Nothing to simulate: the analysis alone.
+            format!("sbatch {}", quote(&ana_path))
+        } else {
+            let deps: Vec<String> = vars.iter().map(|v| format!("${v}")).collect();
+            format!(
+                "sbatch --dependency=afterok:{} {}",
+                deps.join(":"),
+                quote(&ana_path)
+            )
+        });
         emit(
             format,
             &[
                 ("emitted", Value::from(dir.display().to_string())),
                 ("tasks", Value::from(todo.len())),
-                (
-                    "submit",
-                    Value::from(if todo.is_empty() {
-                        // Nothing to simulate: the analysis alone.
-                        format!("sbatch {}", quote(&dir.join("analysis.sbatch")))
-                    } else {
-                        format!(
-                            "A=$(sbatch --parsable {}) && sbatch --dependency=afterok:$A {}",
-                            quote(&dir.join("sim.sbatch")),
-                            quote(&dir.join("analysis.sbatch"))
-                        )
-                    }),
-                ),
+                ("arrays", Value::from(chunks.len())),
+                ("max_array", Value::from(max)),
+                ("max_array_from", Value::from(max_from)),
+                ("submit", Value::from(line.join(" && "))),
             ],
             None,
         );
@@ -222,40 +293,145 @@ exit 1
             let _ = Command::new("scancel").arg(&old).status();
         }
     }
-    let mut array = None;
-    if !todo.is_empty() {
-        array = Some(sbatch(&[
-            "--parsable",
-            dir.join("sim.sbatch").to_str().unwrap_or(""),
-        ])?);
+    let mut arrays: Vec<String> = Vec::new();
+    for f in sims.iter().take(chunks.len()) {
+        match sbatch(&["--parsable", f.to_str().unwrap_or("")]) {
+            Ok(id) => arrays.push(id),
+            Err(e) => {
+                // No analysis job would wait for the arrays already queued: cancel them.
+                if !arrays.is_empty() {
+                    let _ = Command::new("scancel").args(&arrays).status();
+                }
+                return Err(e.context(format!(
+                    "submitting array {} of {} (the {} submitted before it were cancelled)",
+                    arrays.len() + 1,
+                    chunks.len(),
+                    arrays.len()
+                )));
+            }
+        }
     }
-    let dep = array.as_ref().map(|j| format!("--dependency=afterok:{j}"));
+    let dep = (!arrays.is_empty()).then(|| format!("--dependency=afterok:{}", arrays.join(":")));
     let mut args = vec!["--parsable"];
     if let Some(d) = &dep {
         args.push(d);
     }
-    let ana_path = dir.join("analysis.sbatch");
     args.push(ana_path.to_str().unwrap_or(""));
-    let analysis = sbatch(&args)?;
-    let jobs = json!({"array": array, "analysis": analysis,
+    let analysis = match sbatch(&args) {
+        Ok(a) => a,
+        Err(e) => {
+            if !arrays.is_empty() {
+                let _ = Command::new("scancel").args(&arrays).status();
+            }
+            return Err(e.context("submitting the analysis job (the arrays were cancelled)"));
+        }
+    };
+    let listed: Vec<Value> = arrays
+        .iter()
+        .zip(&chunks)
+        .map(|(j, r)| json!({"job": j, "offset": r.start, "tasks": r.len()}))
+        .collect();
+    let jobs = json!({"array": arrays.first(), "arrays": listed, "analysis": analysis,
                       "tasks": todo.iter().map(|(_, id)| id.clone()).collect::<Vec<_>>()});
     frostbed::store::atomic::write_atomic(&dir.join("jobs.json"), jobs.to_string().as_bytes())?;
     emit(
         format,
         &[
             ("pipeline", Value::from(p.name.clone())),
-            ("array_job", array.map_or(Value::Null, Value::from)),
+            (
+                "array_job",
+                arrays
+                    .first()
+                    .map_or(Value::Null, |j| Value::from(j.clone())),
+            ),
+            ("array_jobs", Value::from(arrays.clone())),
             ("analysis_job", Value::from(analysis)),
             ("tasks", Value::from(todo.len())),
+            ("max_array", Value::from(max)),
+            ("max_array_from", Value::from(max_from)),
         ],
         None,
     );
     Ok(())
 }
 
+/// The sbatch script of the array running tasks `r` of `tasks.tsv`.
+fn sim_script(
+    s: &SlurmArgs,
+    p: &Pipeline,
+    dir: &Path,
+    exe: &Path,
+    root: &Path,
+    tasks: &Path,
+    r: &Range<usize>,
+) -> String {
+    let mut sim = sbatch_header(
+        s,
+        &format!("frostbed-{}-sim", p.name),
+        &dir.join("sim-%A_%a.out"),
+    );
+    if !r.is_empty() {
+        sim += &format!("#SBATCH --array=0-{}\n", r.len() - 1);
+    }
+    sim += &format!(
+        r#"set -euo pipefail
+# One task per missing simulation: line OFFSET+SLURM_ARRAY_TASK_ID+1 of tasks.tsv.
+FB={exe}
+STORE={root}
+OFFSET={offset}
+IFS=$'\t' read -r RUN SET SCENE < <(sed -n "$((OFFSET + SLURM_ARRAY_TASK_ID + 1))p" {tasks})
+status() {{
+  "$FB" runs show "$RUN" --store "$STORE" --format json 2>/dev/null | sed -n 's/.*"status": *"\([a-z]*\)".*/\1/p' | head -n 1 || true
+}}
+case "$(status)" in
+  complete) echo "run $RUN is already complete"; exit 0 ;;
+  failed)   echo "run $RUN failed earlier (catalog status failed): not simulated again"; exit 0 ;;
+  running)  "$FB" simulate --resume "$RUN" --store "$STORE" --quiet && exit 0 ;;
+  *)        "$FB" simulate "$SCENE" --run "$RUN" --param-set "$SET" --store "$STORE" --quiet && exit 0 ;;
+esac
+# A run the engine marked failed would stop the same way again: the task succeeds, so that
+# the analysis runs (it leaves the run out and says so). Any other failure fails the task.
+if [ "$(status)" = failed ]; then
+  echo "run $RUN failed (catalog status failed): the analysis leaves it out"
+  exit 0
+fi
+exit 1
+"#,
+        exe = quote(exe),
+        root = quote(root),
+        offset = r.start,
+        tasks = quote(tasks),
+    );
+    sim
+}
+
+/// The arrays of a submission's `jobs.json`: `(job id, offset of its task 0)` (one
+/// array at offset 0 in a file written before arrays were split).
+fn submitted_arrays(jobs: &Value) -> Vec<(String, usize)> {
+    match jobs["arrays"].as_array() {
+        Some(a) => a
+            .iter()
+            .filter_map(|x| {
+                Some((
+                    x["job"].as_str()?.to_string(),
+                    x["offset"].as_u64()? as usize,
+                ))
+            })
+            .collect(),
+        None => jobs["array"]
+            .as_str()
+            .map(|j| vec![(j.to_string(), 0)])
+            .unwrap_or_default(),
+    }
+}
+
 /// `--status`: each scene as done, running (job id), pending, failed or not submitted.
 pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Format) -> Result<()> {
-    let runs = store.runs()?;
+    let runs: BTreeMap<String, frostbed::store::RunEntry> = store
+        .runs()?
+        .into_iter()
+        .map(|e| (e.run.clone(), e))
+        .collect();
     let dir = slurm_dir(store, p);
     let jobs: Value = std::fs::read(dir.join("jobs.json"))
         .ok()
@@ -269,40 +445,47 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
                 .collect()
         })
         .unwrap_or_default();
-    let array = jobs["array"].as_str().map(String::from);
-    // squeue: "<job>_<task> <STATE>" for the array's live tasks.
-    let mut live: std::collections::BTreeMap<usize, (String, String)> = Default::default();
-    if let Some(a) = &array {
+    let arrays = submitted_arrays(&jobs);
+    // squeue: "<job>_<task> <STATE>" for the arrays' live tasks, by task of `tasks`.
+    let offsets: BTreeMap<&str, usize> = arrays.iter().map(|(j, o)| (j.as_str(), *o)).collect();
+    let mut live: BTreeMap<usize, (String, String)> = Default::default();
+    if !arrays.is_empty() {
+        let ids: Vec<&str> = arrays.iter().map(|(j, _)| j.as_str()).collect();
         if let Ok(out) = Command::new("squeue")
-            .args(["-h", "-r", "-j", a, "-o", "%i %T"])
+            .args(["-h", "-r", "-j", &ids.join(","), "-o", "%i %T"])
             .output()
         {
             for line in String::from_utf8_lossy(&out.stdout).lines() {
                 let mut it = line.split_whitespace();
                 if let (Some(id), Some(state)) = (it.next(), it.next()) {
-                    if let Some((_, idx)) = id.split_once('_') {
-                        if let Ok(i) = idx.parse::<usize>() {
-                            live.insert(i, (id.to_string(), state.to_string()));
+                    if let Some((job, idx)) = id.split_once('_') {
+                        if let (Some(o), Ok(i)) = (offsets.get(job), idx.parse::<usize>()) {
+                            live.insert(o + i, (id.to_string(), state.to_string()));
                         }
                     }
                 }
             }
         }
     }
+    let task_of: BTreeMap<String, usize> = tasks
+        .iter()
+        .enumerate()
+        .map(|(i, id)| (id.clone(), i))
+        .collect();
     // Scenes whose simulation is provided by another scene (identical in reduced units).
-    let provided: Vec<&str> = scenes
+    let provided: std::collections::BTreeSet<&str> = scenes
         .iter()
         .filter(|sc| {
             let id = sc.run_id();
-            tasks.contains(&id) || runs.iter().any(|e| e.run == id)
+            task_of.contains_key(&id) || runs.contains_key(&id)
         })
         .map(|sc| sc.sim_hash.as_str())
         .collect();
     let mut t = Table::new(&["set", "scene", "run", "state", "slurm_job"]);
     for sc in scenes {
         let id = sc.run_id();
-        let entry = runs.iter().find(|e| e.run == id);
-        let task = tasks.iter().position(|x| x == &id);
+        let entry = runs.get(&id);
+        let task = task_of.get(&id).copied();
         let (state, job) = match (entry.map(|e| e.status), task.and_then(|i| live.get(&i))) {
             (Some(RunStatus::Complete), _) => ("done".to_string(), Value::Null),
             (Some(RunStatus::Failed), _) => (
@@ -335,10 +518,54 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
         format,
         &[
             ("pipeline", Value::from(p.name.clone())),
-            ("array_job", array.map_or(Value::Null, Value::from)),
+            (
+                "array_job",
+                arrays
+                    .first()
+                    .map_or(Value::Null, |(j, _)| Value::from(j.clone())),
+            ),
+            (
+                "array_jobs",
+                Value::from(arrays.iter().map(|(j, _)| j.clone()).collect::<Vec<_>>()),
+            ),
             ("analysis_job", jobs["analysis"].clone()),
         ],
         Some(("scenes", &t)),
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{array_chunks, parse_max_array_size};
+
+    #[test]
+    fn a_sweep_is_split_into_arrays_within_the_limit() {
+        assert_eq!(array_chunks(12, 5), vec![0..5, 5..10, 10..12]);
+        assert_eq!(array_chunks(10, 5), vec![0..5, 5..10]);
+        assert_eq!(array_chunks(3, 1001), vec![0..3]);
+        assert_eq!(array_chunks(0, 5), Vec::<std::ops::Range<usize>>::new());
+        assert_eq!(array_chunks(2, 1), vec![0..1, 1..2]);
+        // Every task once, in order, no array larger than the limit.
+        for (n, max) in [(1, 1), (1001, 1001), (1002, 1001), (100_000, 1001), (7, 3)] {
+            let c = array_chunks(n, max);
+            assert!(
+                c.iter().all(|r| !r.is_empty() && r.len() <= max),
+                "{n} {max}"
+            );
+            let all: Vec<usize> = c.into_iter().flatten().collect();
+            assert_eq!(all, (0..n).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn max_array_size_is_read_from_scontrol_show_config() {
+        let text = "Configuration data as of 2026-12-23T21:00:00\n\
+                    MailProg                = /bin/mail\n\
+                    MaxArraySize            = 5\n\
+                    MaxJobCount             = 10000\n";
+        assert_eq!(parse_max_array_size(text), Some(5));
+        assert_eq!(parse_max_array_size("MaxJobCount = 10000\n"), None);
+        assert_eq!(parse_max_array_size("MaxArraySize = lots\n"), None);
+    }
 }

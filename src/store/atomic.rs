@@ -8,15 +8,16 @@
 //!    file must not be replaced), and the directory is fsynced.
 //!
 //! A process killed at any point leaves the dataset as it was plus, at most, such a
-//! temporary file. [`cleanup_stale`] (run by every store command when it opens the
-//! store) removes temporary files whose owner is gone: same host and the process no
+//! temporary file. [`cleanup_stale`] (run when a store command opens the store and
+//! [`super::session`] says a process may have left one) removes temporary files whose
+//! owner is gone: same host and the process no
 //! longer exists, or, from any host, older than [`STALE_AFTER`]. A live writer's
 //! temporary files are never touched, so cleanup is safe while other processes write.
 
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use super::error::{Result, StoreError};
@@ -98,8 +99,25 @@ pub fn create_dir_all_synced(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Whether this process fsyncs what it writes (see [`set_durable`]).
+static DURABLE: AtomicBool = AtomicBool::new(true);
+
+/// Turn this process's fsyncs of files and directories off (or on again). Only for
+/// generating throw-away stores fast (`frostbed bench catalog` fills its stores so): a
+/// crash of the machine can then lose or tear what was written. Renames stay atomic.
+pub fn set_durable(on: bool) {
+    DURABLE.store(on, Ordering::Relaxed);
+}
+
+fn durable() -> bool {
+    DURABLE.load(Ordering::Relaxed)
+}
+
 /// fsync a directory, making renames and creations inside it durable.
 pub fn fsync_dir(dir: &Path) -> Result<()> {
+    if !durable() {
+        return Ok(());
+    }
     let f = File::open(dir).map_err(|e| StoreError::io(dir, e))?;
     f.sync_all().map_err(|e| StoreError::io(dir, e))
 }
@@ -118,6 +136,8 @@ impl AtomicFile {
     /// Start a file that will appear as `final_path`. The directory must exist.
     pub fn create(final_path: &Path) -> Result<Self> {
         let temp_path = temp_path(final_path);
+        // Marked first, so that a kill from here on is found ([`super::session`]).
+        super::session::note_temp(&temp_path).map_err(|e| StoreError::io(&temp_path, e))?;
         // Readable too: a Parquet footer is checked and amended in place (`footer`).
         let file = File::options()
             .read(true)
@@ -157,6 +177,9 @@ impl AtomicFile {
         let f = w
             .into_inner()
             .map_err(|e| StoreError::io(&self.temp_path, e.into_error()))?;
+        if !durable() {
+            return Ok(());
+        }
         f.sync_all().map_err(|e| StoreError::io(&self.temp_path, e))
     }
 

@@ -1,12 +1,15 @@
 //! # The `runs` catalog
 //!
-//! One Parquet file per run, `runs/<run>.parquet`, holding one row ([`RunEntry`]). Each
-//! file is written atomically (temporary name, fsync, rename), so catalog updates need
-//! no lock: two processes writing different runs never touch the same file, and a run's
-//! own entry is replaced whole (e.g. `running` → `complete`). This works on NFS too,
-//! as it relies only on rename within one directory.
+//! The catalog is a checkpoint of compacted entries plus one Parquet file per run written
+//! since, `runs/<run>.parquet`, holding one row ([`RunEntry`]); [`super::checkpoint`]
+//! reads them together and [`super::compact`] folds the files into the checkpoint. Each
+//! file is written atomically (temporary name, fsync, rename) by the process holding the
+//! run's writer lock ([`super::lock`]): two processes writing different runs never touch
+//! the same file, and a run's own entry is replaced whole (e.g. `running` → `complete`).
+//! This works on NFS too, as it relies only on rename within one directory.
 //!
-//! The columns are fixed (so every client can scan `runs/*.parquet` as one table); all
+//! The columns are fixed (so every client can scan `runs/*.parquet` as one table; the
+//! checkpoint has one more, `entry_json`); all
 //! parameters, including those without a column of their own, are in `params_json`
 //! with their reduced value and unit and, when the scales are known, SI value and unit.
 //! The full entry is also stored as JSON under the file key `frostbed.entry`, which is
@@ -371,56 +374,69 @@ fn check_finite(e: &RunEntry) -> Result<()> {
     }
 }
 
-fn entry_batch(e: &RunEntry) -> Result<RecordBatch> {
-    check_finite(e)?;
-    let s = |v: &str| -> ArrayRef { Arc::new(StringArray::from(vec![v.to_string()])) };
-    let os =
-        |v: Option<&str>| -> ArrayRef { Arc::new(StringArray::from(vec![v.map(str::to_string)])) };
-    let f = |v: Option<f64>| -> ArrayRef { Arc::new(Float64Array::from(vec![v])) };
-    let i = |v: i64| -> ArrayRef { Arc::new(Int64Array::from(vec![v])) };
-    let status = serde_json::to_value(e.status)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
-    let kind = serde_json::to_value(e.source_kind)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
-    let params = serde_json::to_string(&e.all_params()).unwrap_or_else(|_| "[]".into());
-    let sc = &e.scales;
+/// The `runs` rows of `entries`, in order (schema [`runs_schema`]).
+pub fn entries_batch(entries: &[RunEntry]) -> Result<RecordBatch> {
+    for e in entries {
+        check_finite(e)?;
+    }
+    let s = |f: &dyn Fn(&RunEntry) -> String| -> ArrayRef {
+        Arc::new(StringArray::from_iter_values(entries.iter().map(f)))
+    };
+    let os = |f: &dyn Fn(&RunEntry) -> Option<&str>| -> ArrayRef {
+        Arc::new(entries.iter().map(f).collect::<StringArray>())
+    };
+    let f = |f: &dyn Fn(&RunEntry) -> Option<f64>| -> ArrayRef {
+        Arc::new(entries.iter().map(f).collect::<Float64Array>())
+    };
+    let i = |f: &dyn Fn(&RunEntry) -> i64| -> ArrayRef {
+        Arc::new(Int64Array::from_iter_values(entries.iter().map(f)))
+    };
+    let name = |v: serde_json::Result<serde_json::Value>| {
+        v.ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    };
     let cols: Vec<ArrayRef> = vec![
-        s(&e.run),
-        s(&status),
-        s(&kind),
-        s(&e.source),
-        s(&e.source_format),
-        os(e.param_set.as_deref()),
-        i(e.n_particles as i64),
-        f(sc.diameter_m),
-        f(sc.mass_kg),
-        f(sc.gravity_m_s2),
-        f(Some(e.width_d)),
-        f(sc.length_m().map(|d| d * e.width_d)),
-        f(Some(e.mu)),
-        s(&e.boundary),
-        f(e.restitution),
-        f(e.temperature),
-        f(e.temperature.and_then(|t| sc.energy_j().map(|u| t * u))),
-        f(sc.time_s()),
-        f(sc.energy_j()),
-        s(&params),
-        os(e.scene_json.as_deref()),
-        Arc::new(UInt64Array::from(vec![e.seed])),
-        s(&e.frostbed_version),
-        os(e.engine_code.as_deref()),
-        s(&e.created_at),
-        i(e.created_unix_ms),
-        os(e.content_hash.as_deref()),
-        Arc::new(BooleanArray::from(vec![e.with_omega])),
-        i(e.n_snapshots as i64),
-        i(e.n_rows as i64),
-        f(e.t_first),
-        f(e.t_last),
+        s(&|e| e.run.clone()),
+        s(&|e| name(serde_json::to_value(e.status))),
+        s(&|e| name(serde_json::to_value(e.source_kind))),
+        s(&|e| e.source.clone()),
+        s(&|e| e.source_format.clone()),
+        os(&|e| e.param_set.as_deref()),
+        i(&|e| e.n_particles as i64),
+        f(&|e| e.scales.diameter_m),
+        f(&|e| e.scales.mass_kg),
+        f(&|e| e.scales.gravity_m_s2),
+        f(&|e| Some(e.width_d)),
+        f(&|e| e.scales.length_m().map(|d| d * e.width_d)),
+        f(&|e| Some(e.mu)),
+        s(&|e| e.boundary.clone()),
+        f(&|e| e.restitution),
+        f(&|e| e.temperature),
+        f(&|e| {
+            e.temperature
+                .and_then(|t| e.scales.energy_j().map(|u| t * u))
+        }),
+        f(&|e| e.scales.time_s()),
+        f(&|e| e.scales.energy_j()),
+        s(&|e| serde_json::to_string(&e.all_params()).unwrap_or_else(|_| "[]".into())),
+        os(&|e| e.scene_json.as_deref()),
+        Arc::new(entries.iter().map(|e| e.seed).collect::<UInt64Array>()),
+        s(&|e| e.frostbed_version.clone()),
+        os(&|e| e.engine_code.as_deref()),
+        s(&|e| e.created_at.clone()),
+        i(&|e| e.created_unix_ms),
+        os(&|e| e.content_hash.as_deref()),
+        Arc::new(
+            entries
+                .iter()
+                .map(|e| Some(e.with_omega))
+                .collect::<BooleanArray>(),
+        ),
+        i(&|e| e.n_snapshots as i64),
+        i(&|e| e.n_rows as i64),
+        f(&|e| e.t_first),
+        f(&|e| e.t_last),
     ];
     Ok(RecordBatch::try_new(runs_schema(), cols)?)
 }
@@ -479,7 +495,8 @@ pub fn stage_entry(
         source: err,
     };
     let mut w = ArrowWriter::try_new(atomic.take_writer(), schema, Some(props)).map_err(pw)?;
-    w.write(&entry_batch(e)?).map_err(pw)?;
+    w.write(&entries_batch(std::slice::from_ref(e))?)
+        .map_err(pw)?;
     let inner = super::footer::close(w, &temp)?;
     Ok((atomic, inner))
 }
@@ -500,21 +517,4 @@ pub fn read_entry(path: &Path) -> Result<RunEntry> {
         table: RUNS.into(),
         reason: format!("{}: {e}", path.display()),
     })
-}
-
-/// Read every catalog entry in `runs_dir`, sorted by creation time then id.
-pub fn read_all(runs_dir: &Path) -> Result<Vec<RunEntry>> {
-    let mut out = Vec::new();
-    let Ok(rd) = std::fs::read_dir(runs_dir) else {
-        return Ok(out);
-    };
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with('.') || !name.ends_with(".parquet") {
-            continue;
-        }
-        out.push(read_entry(&e.path())?);
-    }
-    out.sort_by(|a, b| (a.created_unix_ms, &a.run).cmp(&(b.created_unix_ms, &b.run)));
-    Ok(out)
 }

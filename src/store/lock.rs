@@ -25,7 +25,7 @@ use super::error::{Result, StoreError};
 /// Directory of the lock files under the store root.
 pub const LOCKS_DIR: &str = ".locks";
 
-/// A held writer lock on one run; released on drop.
+/// A held writer lock on one run (or on another name, [`try_lock_name`]); released on drop.
 #[derive(Debug)]
 pub struct RunLock {
     run: String,
@@ -34,7 +34,7 @@ pub struct RunLock {
 }
 
 impl RunLock {
-    /// The locked run.
+    /// The locked run (or name).
     pub fn run(&self) -> &str {
         &self.run
     }
@@ -48,9 +48,19 @@ impl RunLock {
 /// another writer holds it.
 pub fn lock_run(root: &Path, run: &str) -> Result<RunLock> {
     check_run_id(run)?;
+    match try_lock_name(root, run)? {
+        Some(lock) => Ok(lock),
+        None => Err(StoreError::RunLocked {
+            run: run.to_string(),
+        }),
+    }
+}
+
+/// Open (creating it) the lock file `.locks/<name>.lock`.
+fn open_lock_file(root: &Path, name: &str) -> Result<(PathBuf, File)> {
     let dir = root.join(LOCKS_DIR);
     create_dir_all_synced(&dir)?;
-    let path = dir.join(format!("{run}.lock"));
+    let path = dir.join(format!("{name}.lock"));
     let file = OpenOptions::new()
         .read(true)
         .write(true)
@@ -58,17 +68,36 @@ pub fn lock_run(root: &Path, run: &str) -> Result<RunLock> {
         .truncate(false)
         .open(&path)
         .map_err(|e| StoreError::io(&path, e))?;
+    Ok((path, file))
+}
+
+/// Take the lock `.locks/<name>.lock` if it is free (`Ok(None)` if another process holds
+/// it). Besides run ids, the store locks names that cannot be run ids (they start with a
+/// dot): the catalog's compaction ([`super::compact`]) and the content index
+/// ([`super::index`]).
+pub fn try_lock_name(root: &Path, name: &str) -> Result<Option<RunLock>> {
+    let (path, file) = open_lock_file(root, name)?;
     match file.try_lock() {
-        Ok(()) => Ok(RunLock {
-            run: run.to_string(),
+        Ok(()) => Ok(Some(RunLock {
+            run: name.to_string(),
             path,
             _file: file,
-        }),
-        Err(TryLockError::WouldBlock) => Err(StoreError::RunLocked {
-            run: run.to_string(),
-        }),
+        })),
+        Err(TryLockError::WouldBlock) => Ok(None),
         Err(TryLockError::Error(e)) => Err(StoreError::io(&path, e)),
     }
+}
+
+/// Take the lock `.locks/<name>.lock`, waiting for as long as another process holds it
+/// (for locks held only briefly, such as the content index's).
+pub fn lock_name_blocking(root: &Path, name: &str) -> Result<RunLock> {
+    let (path, file) = open_lock_file(root, name)?;
+    file.lock().map_err(|e| StoreError::io(&path, e))?;
+    Ok(RunLock {
+        run: name.to_string(),
+        path,
+        _file: file,
+    })
 }
 
 /// Take `run`'s lock, waiting up to `wait` for another writer to release it.

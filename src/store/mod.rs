@@ -5,12 +5,15 @@
 //!
 //! ```text
 //! STORE/                         --store DIR, else $FROSTBED_STORE, else ./frostbed-data
-//!   runs/<run>.parquet           catalog: one file (one row) per run
+//!   runs/0-checkpoint.parquet    catalog: the compacted entries, one row per run ([`checkpoint`])
+//!   runs/<run>.parquet           catalog: entries written since, one file (one row) per run
 //!   snapshots/run=<run>/part-<seq>-<token>.parquet
 //!   summary/run=<run>/part-…     per-sample summary of simulated runs
 //!   <stage table>/<k>=<v>/<key>.parquet   e.g. profiles/run=<run>/<settings>.parquet
 //!   .staging/                    in-flight appends (ignored by every reader)
 //!   .locks/<run>.lock            per-run writer locks (ignored by every reader)
+//!   .locks/sessions/             processes that may leave temporary files ([`session`])
+//!   .index/content/              content-hash index ([`index`])
 //! ```
 //!
 //! Guarantees:
@@ -22,7 +25,11 @@
 //!   run's lock ([`Store::lock_run`]); a second writer of the same run gets a clear
 //!   error (`append` waits briefly, since it holds a lock only while it commits).
 //!   Readers take no lock. Catalog entries are one file per run ([`catalog`]), so
-//!   writers of different runs never touch the same path.
+//!   writers of different runs never touch the same path; [`compact`] folds them into the
+//!   checkpoint, taking the lock of each run it folds.
+//! - **Sizes**: appending a run, and looking up one run or one content hash, cost the same
+//!   at any number of runs ([`index`], [`checkpoint`]); reading the whole catalog costs
+//!   one columnar file plus at most a few hundred entries ([`compact`]).
 //! - **No orphans**: a new run whose id has data but no catalog entry (left by an
 //!   interrupted write, or a deleted catalog entry) has that data removed first, under
 //!   the run's lock ([`Store::begin_run`]).
@@ -63,17 +70,23 @@
 
 pub mod atomic;
 pub mod catalog;
+pub mod checkpoint;
+pub mod compact;
 pub mod error;
 pub mod footer;
 pub mod hash;
+pub mod index;
 pub mod ingest;
 pub mod lock;
 pub mod read;
 pub mod schema;
+pub mod session;
 pub mod txn;
 pub mod writer;
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use arrow::array::RecordBatch;
 use arrow::datatypes::SchemaRef;
@@ -103,10 +116,15 @@ pub struct RunStats {
     pub t_range: Option<(f64, f64)>,
 }
 
+/// How long [`Store::put_run`] waits for another writer of the run to release its lock.
+pub const PUT_RUN_WAIT: Duration = Duration::from_secs(30);
+
 /// A store rooted at one directory.
 #[derive(Debug, Clone)]
 pub struct Store {
     root: PathBuf,
+    /// The catalog checkpoint last read (shared by clones; see [`checkpoint`]).
+    checkpoint: Arc<Mutex<checkpoint::CheckpointCache>>,
 }
 
 fn check_name(kind: &str, s: &str) -> Result<()> {
@@ -139,21 +157,37 @@ impl Store {
     }
 
     /// Open a store (the directory need not exist yet: it is created on first write).
-    /// Recovers interrupted appends and removes abandoned temporary files.
+    /// Recovers interrupted appends and removes abandoned temporary files (searching the
+    /// store for them only when a process may have left some, [`session`]).
     pub fn open(root: impl Into<PathBuf>) -> Result<Self> {
-        let store = Store { root: root.into() };
-        if store.root.is_dir() {
-            store.cleanup();
-        }
+        let store = Store {
+            root: root.into(),
+            checkpoint: Arc::default(),
+        };
+        let clean = if store.root.is_dir() {
+            store.cleanup().3
+        } else {
+            true
+        };
+        session::register(&store.root, clean);
         Ok(store)
     }
 
     /// Roll forward/remove interrupted transactions and remove abandoned temporary
-    /// files. Returns `(transactions rolled forward, staging dirs removed, temp files removed)`.
-    pub fn cleanup(&self) -> (usize, usize, usize) {
+    /// files, searching the whole store for them when [`session::search_due`] says so.
+    /// Returns `(transactions rolled forward, staging dirs removed, temp files removed,
+    /// whether the store was searched)`.
+    pub fn cleanup(&self) -> (usize, usize, usize, bool) {
         let (rolled, removed) = txn::recover(&self.root);
-        let temps = atomic::cleanup_stale(&self.root);
-        (rolled, removed, temps)
+        let (temps, searched) = match session::search_due(&self.root) {
+            Some(gone) => {
+                let n = atomic::cleanup_stale(&self.root);
+                session::swept(&self.root, &gone);
+                (n, true)
+            }
+            None => (0, false),
+        };
+        (rolled, removed, temps, searched)
     }
 
     /// The root directory.
@@ -171,24 +205,83 @@ impl Store {
         self.table_dir(table).join(format!("run={run}"))
     }
 
-    /// Every catalog entry, oldest first.
+    /// Every catalog entry, oldest first (compacting the catalog first if it has many
+    /// entry files, [`compact`]).
     pub fn runs(&self) -> Result<Vec<RunEntry>> {
-        catalog::read_all(&self.table_dir(schema::RUNS))
+        compact::maybe_compact(&self.root, None);
+        checkpoint::read_catalog(&self.table_dir(schema::RUNS), &self.checkpoint)
     }
 
     /// One catalog entry.
     pub fn run(&self, run: &str) -> Result<RunEntry> {
-        catalog::check_run_id(run)?;
-        let p = catalog::entry_path(&self.table_dir(schema::RUNS), run);
-        if !p.exists() {
-            return Err(StoreError::UnknownRun(run.to_string()));
-        }
-        catalog::read_entry(&p)
+        self.find_run(run)?
+            .ok_or_else(|| StoreError::UnknownRun(run.to_string()))
     }
 
-    /// Write or replace a run's catalog entry (atomically).
+    /// One catalog entry, `None` if the catalog has no such run.
+    pub fn find_run(&self, run: &str) -> Result<Option<RunEntry>> {
+        catalog::check_run_id(run)?;
+        checkpoint::lookup_run(&self.table_dir(schema::RUNS), &self.checkpoint, run)
+    }
+
+    /// Write or replace a run's catalog entry (atomically), under the run's writer lock
+    /// (waiting up to [`PUT_RUN_WAIT`] for another writer). A caller that holds the lock
+    /// uses [`Store::put_run_locked`].
     pub fn put_run(&self, entry: &RunEntry) -> Result<()> {
-        catalog::write_entry(&self.table_dir(schema::RUNS), entry).map(|_| ())
+        let lock = self.lock_run_wait(&entry.run, PUT_RUN_WAIT)?;
+        self.put_run_locked(&lock, entry)
+    }
+
+    /// Write or replace a run's catalog entry (atomically); `lock` is the run's writer lock.
+    pub fn put_run_locked(&self, lock: &RunLock, entry: &RunEntry) -> Result<()> {
+        if lock.run() != entry.run {
+            return Err(StoreError::Meta(format!(
+                "the catalog entry of `{}` is written under the lock of `{}`",
+                entry.run,
+                lock.run()
+            )));
+        }
+        self.write_entry(entry)
+    }
+
+    /// Write an entry (the caller holds its run's lock), then compact if due.
+    fn write_entry(&self, entry: &RunEntry) -> Result<()> {
+        catalog::write_entry(&self.table_dir(schema::RUNS), entry)?;
+        compact::maybe_compact(&self.root, None);
+        Ok(())
+    }
+
+    /// Fold every catalog entry whose run is not being written into the checkpoint now
+    /// ([`compact`]). `Ok(None)` when there is nothing to fold or another process is
+    /// compacting.
+    pub fn compact(&self) -> Result<Option<compact::Compaction>> {
+        compact::compact(&self.root, 1)
+    }
+
+    /// The complete run whose snapshots have content hash `hash`, if any: the content-hash
+    /// index's candidates ([`index`]), checked against the catalog.
+    pub fn find_content(&self, hash: &str) -> Result<Option<RunEntry>> {
+        let catalog = || -> Result<Vec<(String, String)>> {
+            Ok(self
+                .runs()?
+                .into_iter()
+                .filter_map(|e| e.content_hash.map(|h| (h, e.run)))
+                .collect())
+        };
+        for run in index::candidates(&self.root, hash, &catalog)? {
+            if let Some(e) = self.find_run(&run)? {
+                if e.status == RunStatus::Complete && e.content_hash.as_deref() == Some(hash) {
+                    return Ok(Some(e));
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Record in the content-hash index that `run` has (or is about to have) content
+    /// `hash`: before its catalog entry with that hash is written ([`index`]).
+    pub fn index_content(&self, hash: &str, run: &str) -> Result<()> {
+        index::add(&self.root, hash, run)
     }
 
     /// A fresh run id `PREFIX-<unique>` (e.g. `sim-…`).
@@ -213,7 +306,7 @@ impl Store {
     /// was removed. Fails if the run has a catalog entry.
     pub fn remove_orphan_data(&self, lock: &RunLock) -> Result<bool> {
         let run = lock.run();
-        if catalog::entry_path(&self.table_dir(schema::RUNS), run).exists() {
+        if self.find_run(run)?.is_some() {
             return Err(StoreError::RunConflict {
                 run: run.to_string(),
                 existing: "a catalog entry exists".into(),
@@ -243,20 +336,19 @@ impl Store {
         let mut e = entry.clone();
         e.status = RunStatus::Running;
         let (atomic, w) = catalog::stage_entry(&path, &e)?;
-        atomic
-            .commit_with(w, false)
-            .map(|_| lock)
-            .map_err(|err| match err {
-                StoreError::Io { source, .. }
-                    if source.kind() == std::io::ErrorKind::AlreadyExists =>
-                {
-                    StoreError::RunConflict {
-                        run: entry.run.clone(),
-                        existing: "a catalog entry exists".into(),
-                    }
+        let committed = atomic.commit_with(w, false);
+        if committed.is_ok() {
+            compact::maybe_compact(&self.root, None);
+        }
+        committed.map(|_| lock).map_err(|err| match err {
+            StoreError::Io { source, .. } if source.kind() == std::io::ErrorKind::AlreadyExists => {
+                StoreError::RunConflict {
+                    run: entry.run.clone(),
+                    existing: "a catalog entry exists".into(),
                 }
-                other => other,
-            })
+            }
+            other => other,
+        })
     }
 
     /// A streaming writer into `snapshots/run=<run>/` (reduced units).
@@ -323,12 +415,14 @@ impl Store {
         hash::snapshot_stats(&self.snapshot_files(run)?, with_omega)
     }
 
-    /// Mark a run complete: hash its committed snapshots and update its catalog entry.
+    /// Mark a run complete: hash its committed snapshots, index the hash ([`index`]) and
+    /// update its catalog entry. The caller holds the run's lock.
     pub fn complete_run(&self, run: &str) -> Result<RunEntry> {
         let (mut e, s) = self.counted_entry(run)?;
         e.status = RunStatus::Complete;
+        self.index_content(&s.content_hash, run)?;
         e.content_hash = Some(s.content_hash);
-        self.put_run(&e)?;
+        self.write_entry(&e)?;
         Ok(e)
     }
 
@@ -346,13 +440,13 @@ impl Store {
 
     /// Mark a run failed with `reason` (status `failed`): a simulation that stopped on an
     /// error resuming would repeat. Its committed snapshots are counted (not hashed: they
-    /// are not a finished run), and no stage reads them.
+    /// are not a finished run), and no stage reads them. The caller holds the run's lock.
     pub fn fail_run(&self, run: &str, reason: &str) -> Result<RunEntry> {
         let (mut e, _) = self.counted_entry(run)?;
         e.status = RunStatus::Failed;
         e.failure = Some(reason.to_string());
         e.content_hash = None;
-        self.put_run(&e)?;
+        self.write_entry(&e)?;
         Ok(e)
     }
 
@@ -415,7 +509,7 @@ impl Store {
     /// catalog entry is written last, so a crash leaves no visible half-linked run, and
     /// linking again completes it.
     pub fn link_run(&self, src: &str, entry: &RunEntry) -> Result<()> {
-        let _lock = self.lock_run(&entry.run)?;
+        let lock = self.lock_run(&entry.run)?;
         for table in [schema::SNAPSHOTS, schema::SUMMARY] {
             let from = self.run_dir(table, src);
             if !from.exists() {
@@ -439,7 +533,10 @@ impl Store {
             }
             atomic::fsync_dir(&to)?;
         }
-        self.put_run(entry)
+        if let Some(h) = &entry.content_hash {
+            self.index_content(h, &entry.run)?;
+        }
+        self.put_run_locked(&lock, entry)
     }
 
     /// Names of the tables present (plus the built-in ones).
@@ -447,13 +544,17 @@ impl Store {
         read::table_names(&self.root)
     }
 
-    /// Lazily scan one table (hive partitions become columns).
+    /// Lazily scan one table (hive partitions become columns; `runs` is the catalog,
+    /// [`checkpoint`]).
     pub fn scan(&self, table: &str) -> Result<Option<LazyFrame>> {
+        if table == schema::RUNS {
+            return read::catalog_frame(&self.table_dir(table)).map(Some);
+        }
         read::scan_table(&self.table_dir(table), table)
     }
 
-    /// Run polars SQL over every table, registered by name.
+    /// Run polars SQL over the tables it names, each registered by its name.
     pub fn query(&self, sql: &str) -> Result<DataFrame> {
-        read::query(&self.root, sql)
+        read::query(&self.root, sql, &|t| self.scan(t))
     }
 }

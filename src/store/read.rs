@@ -1,17 +1,21 @@
 //! # Reading and querying tables with polars
 //!
 //! Every table is a directory under the store root. Its files are found with a glob
-//! (`runs/*.parquet`, `snapshots/*/*.parquet`, …: the depth is that of the table's
-//! partition directories), so temporary files (`.name.tmp-…`) are never read. Hive
-//! partitions (`run=<id>`) become string columns. Tables without files yet are
-//! registered as empty frames with their schema, so queries on them return no rows
-//! rather than failing.
+//! (`snapshots/*/*.parquet`, …: the depth is that of the table's partition
+//! directories), so temporary files (`.name.tmp-…`) are never read. Hive partitions
+//! (`run=<id>`) become string columns. Tables without files yet are registered as empty
+//! frames with their schema, so queries on them return no rows rather than failing. The
+//! catalog `runs` is read by its own rule ([`catalog_frame`], [`super::checkpoint`]).
+//! A query registers only the tables it names, so its cost does not grow with the
+//! tables it does not read.
 
 use std::path::{Path, PathBuf};
 
 use polars::prelude::*;
 use polars::sql::SQLContext;
 
+use super::catalog::{entries_batch, runs_schema, RunEntry};
+use super::checkpoint::{checkpoint_path, read_entry_files};
 use super::error::{Result, StoreError};
 use super::schema::{snapshot_schema, summary_schema, RUNS, SNAPSHOTS, SUMMARY};
 
@@ -123,17 +127,9 @@ pub fn scan_table(dir: &Path, name: &str) -> Result<Option<LazyFrame>> {
         None
     } else {
         // Tables gain columns as frostbed evolves: read every file against the union of
-        // their schemas (missing columns are null), and for the catalog against its
-        // current schema as well, so a column added since (`engine_code`) reads as null
-        // in a store written before it, instead of being unknown.
+        // their schemas (missing columns are null).
         let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
-        let mut s = union_schema(&paths)?;
-        if name == RUNS {
-            if let Some(known) = empty_frame(RUNS) {
-                add_missing(&mut s, known.schema());
-            }
-        }
-        Some(Arc::new(s))
+        Some(Arc::new(union_schema(&paths)?))
     };
     let file_schema = file_schema.or_else(|| {
         (name == SNAPSHOTS).then(|| {
@@ -209,22 +205,141 @@ pub fn table_names(root: &Path) -> Vec<String> {
     names
 }
 
-/// A polars SQL context with every table of the store registered by name.
-pub fn sql_context(root: &Path) -> Result<SQLContext> {
+/// The catalog as one frame with the columns of [`runs_schema`]: the entry files, read
+/// first, then the checkpoint's rows of the other runs (see [`super::checkpoint`] for why
+/// this order gives the same answer beside a compaction). The checkpoint is opened once
+/// and read from that open file, so a compaction that renames a new one in meanwhile
+/// does not change what is read.
+pub fn catalog_frame(runs_dir: &Path) -> Result<LazyFrame> {
+    let own: Vec<RunEntry> = read_entry_files(runs_dir)?.into_values().collect();
+    let own_frame = polars_frame(&entries_batch(&own)?)?;
+    let ck = checkpoint_path(runs_dir);
+    let file = match std::fs::File::open(&ck) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(own_frame.lazy()),
+        Err(e) => return Err(StoreError::io(&ck, e)),
+    };
+    let names: Vec<String> = runs_schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().to_string())
+        .collect();
+    let mut reader = ParquetReader::new(file);
+    let has_all = {
+        let schema = reader.schema()?;
+        names.iter().all(|n| schema.contains(n.as_str()))
+    };
+    let older = if has_all {
+        reader.with_columns(Some(names.clone())).finish()?
+    } else {
+        // Written by another build with other columns: from its entries.
+        let cache = std::sync::Mutex::default();
+        let all = super::checkpoint::checkpoint_entries(runs_dir, &cache)?;
+        polars_frame(&entries_batch(&all)?)?
+    };
+    // One in-memory frame (polars' streaming engine mishandles `count(*)` over a
+    // concatenation): the checkpoint's rows of runs without an entry file, after those.
+    let own_runs: std::collections::BTreeSet<&str> = own.iter().map(|e| e.run.as_str()).collect();
+    let keep: BooleanChunked = older
+        .column("run")?
+        .str()?
+        .iter()
+        .map(|r| Some(!r.is_some_and(|r| own_runs.contains(r))))
+        .collect();
+    let mut older = older
+        .filter(&keep)?
+        .select(names.iter().map(|n| n.as_str()))?;
+    for c in own_frame.columns() {
+        let want = c.dtype();
+        if older.column(c.name())?.dtype() != want {
+            let cast = older.column(c.name())?.cast(want)?;
+            older.with_column(cast)?;
+        }
+    }
+    let mut all = own_frame;
+    all.vstack_mut(&older)?;
+    Ok(all.lazy())
+}
+
+/// An Arrow batch of string, float, integer and boolean columns as a polars frame.
+fn polars_frame(b: &arrow::array::RecordBatch) -> Result<DataFrame> {
+    use arrow::array::{Array, BooleanArray, Float64Array, Int64Array, StringArray, UInt64Array};
+    use arrow::datatypes::DataType as A;
+    fn down<'a, T: 'static>(a: &'a dyn Array, name: &str) -> Result<&'a T> {
+        a.as_any()
+            .downcast_ref::<T>()
+            .ok_or_else(|| StoreError::Schema {
+                table: RUNS.into(),
+                reason: format!("column `{name}`: unexpected array type"),
+            })
+    }
+    let mut cols = Vec::with_capacity(b.num_columns());
+    for (f, a) in b.schema().fields().iter().zip(b.columns()) {
+        let (n, a) = (f.name().as_str(), a.as_ref());
+        let c = match f.data_type() {
+            A::Utf8 => Column::new(
+                n.into(),
+                down::<StringArray>(a, n)?.iter().collect::<Vec<_>>(),
+            ),
+            A::Float64 => Column::new(
+                n.into(),
+                down::<Float64Array>(a, n)?.iter().collect::<Vec<_>>(),
+            ),
+            A::Int64 => Column::new(
+                n.into(),
+                down::<Int64Array>(a, n)?.iter().collect::<Vec<_>>(),
+            ),
+            A::UInt64 => Column::new(
+                n.into(),
+                down::<UInt64Array>(a, n)?.iter().collect::<Vec<_>>(),
+            ),
+            A::Boolean => Column::new(
+                n.into(),
+                down::<BooleanArray>(a, n)?.iter().collect::<Vec<_>>(),
+            ),
+            other => {
+                return Err(StoreError::Schema {
+                    table: RUNS.into(),
+                    reason: format!("column `{n}`: type {other} has no polars conversion here"),
+                })
+            }
+        };
+        cols.push(c);
+    }
+    Ok(DataFrame::new_infer_height(cols)?)
+}
+
+/// A polars SQL context with the tables that `sql` names registered, each by its name
+/// (`scan` gives a table's frame), or every table of the store if `sql` does not parse
+/// (polars then reports why).
+pub fn sql_context(
+    root: &Path,
+    sql: &str,
+    scan: &dyn Fn(&str) -> Result<Option<LazyFrame>>,
+) -> Result<SQLContext> {
     let ctx = SQLContext::new();
-    for name in table_names(root) {
-        if let Some(lf) = scan_table(&root.join(&name), &name)? {
+    let known = table_names(root);
+    let names = match polars::sql::extract_table_identifiers(sql, false, true) {
+        Ok(named) => known.into_iter().filter(|t| named.contains(t)).collect(),
+        Err(_) => known,
+    };
+    for name in names {
+        if let Some(lf) = scan(&name)? {
             ctx.register(&name, lf);
         }
     }
     Ok(ctx)
 }
 
-/// Run a SQL query over the store and collect the result. A query polars rejects is a
-/// [`StoreError::Query`] with polars' reason alone (not its query plan), plus a hint for
-/// the common mistakes.
-pub fn query(root: &Path, sql: &str) -> Result<DataFrame> {
-    let mut ctx = sql_context(root)?;
+/// Run a SQL query over the store and collect the result (`scan` gives a table's frame,
+/// [`crate::store::Store::scan`]). A query polars rejects is a [`StoreError::Query`] with
+/// polars' reason alone (not its query plan), plus a hint for the common mistakes.
+pub fn query(
+    root: &Path,
+    sql: &str,
+    scan: &dyn Fn(&str) -> Result<Option<LazyFrame>>,
+) -> Result<DataFrame> {
+    let mut ctx = sql_context(root, sql, scan)?;
     // The streaming engine keeps memory bounded on full scans of large tables.
     ctx.execute(sql)
         .and_then(|lf| lf.collect_with_engine(Engine::Streaming))

@@ -19,6 +19,7 @@ mod store;
 mod store_corpus;
 mod store_crash;
 mod store_locks;
+mod store_scale;
 mod store_support;
 mod study;
 mod theory_cli;

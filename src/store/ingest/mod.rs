@@ -366,7 +366,6 @@ pub fn append(
         let v = input.validate()?;
         checked.push((input, v));
     }
-    let existing = store.runs()?;
     let mut outcomes = Vec::new();
     let mut todo = Vec::new();
     for (input, v) in checked {
@@ -374,31 +373,37 @@ pub fn append(
             .run
             .clone()
             .unwrap_or_else(|| format!("imp-{}", &v.content_hash[7..23]));
-        let dup = existing
-            .iter()
-            .find(|e| e.content_hash.as_deref() == Some(v.content_hash.as_str()))
-            .map(|e| e.run.clone())
-            .or_else(|| {
-                outcomes
-                    .iter()
-                    .chain(
-                        todo.iter()
-                            .map(|(_, _, o): &(Input, Validated, AppendOutcome)| o),
-                    )
-                    .find(|o| o.content_hash == v.content_hash)
-                    .map(|o| o.run.clone())
-            });
-        if let Some(e) = existing.iter().find(|e| e.run == run) {
-            if dup.is_none() {
-                return Err(StoreError::RunConflict {
-                    run,
-                    existing: format!(
-                        "its content hash is {}",
-                        e.content_hash.as_deref().unwrap_or("unknown")
-                    ),
-                });
-            }
-        }
+        // Already in the store (the content-hash index, checked against the catalog), or
+        // earlier in this append.
+        let dup = match store.find_content(&v.content_hash)? {
+            Some(e) => Some(e.run),
+            None => outcomes
+                .iter()
+                .chain(
+                    todo.iter()
+                        .map(|(_, _, o): &(Input, Validated, AppendOutcome)| o),
+                )
+                .find(|o| o.content_hash == v.content_hash)
+                .map(|o| o.run.clone()),
+        };
+        let dup = match dup {
+            Some(d) => Some(d),
+            None => match store.find_run(&run)? {
+                Some(e) if e.content_hash.as_deref() == Some(v.content_hash.as_str()) => {
+                    Some(e.run)
+                }
+                Some(e) => {
+                    return Err(StoreError::RunConflict {
+                        run,
+                        existing: format!(
+                            "its content hash is {}",
+                            e.content_hash.as_deref().unwrap_or("unknown")
+                        ),
+                    })
+                }
+                None => None,
+            },
+        };
         let o = AppendOutcome {
             path: input.path.clone(),
             run: dup.clone().unwrap_or(run),
@@ -468,7 +473,11 @@ pub fn append(
             &Path::new(super::schema::RUNS).join(format!("{}.parquet", o.run)),
         )?;
     }
-    let _locks = lock_and_recheck(store, &todo)?;
+    let locks = lock_and_recheck(store, &todo)?;
+    // Indexed before the entries become visible ([`crate::store::index`]).
+    for (_, _, o) in &todo {
+        store.index_content(&o.content_hash, &o.run)?;
+    }
     let moved = txn.commit()?;
     for (k, (_, _, mut o)) in todo.into_iter().enumerate() {
         let present = |i: usize| moved.get(i) == Some(&MoveOutcome::AlreadyPresent);
@@ -477,6 +486,8 @@ pub fn append(
         }
         outcomes.push(o);
     }
+    drop(locks);
+    super::compact::maybe_compact(store.root(), None);
     Ok(outcomes)
 }
 
@@ -498,9 +509,9 @@ fn lock_and_recheck(
     let mut locks = Vec::new();
     for o in runs {
         let lock = store.lock_run_wait(&o.run, wait)?;
-        match store.run(&o.run) {
-            Ok(e) if e.content_hash.as_deref() == Some(o.content_hash.as_str()) => {}
-            Ok(e) => {
+        match store.find_run(&o.run)? {
+            Some(e) if e.content_hash.as_deref() == Some(o.content_hash.as_str()) => {}
+            Some(e) => {
                 return Err(StoreError::RunConflict {
                     run: o.run.clone(),
                     existing: format!(
@@ -509,10 +520,9 @@ fn lock_and_recheck(
                     ),
                 })
             }
-            Err(StoreError::UnknownRun(_)) => {
+            None => {
                 store.remove_orphan_data(&lock)?;
             }
-            Err(e) => return Err(e),
         }
         locks.push(lock);
     }
