@@ -9,6 +9,10 @@
 //! whether it holds here (the seed's Sec. 4 and Figs. 1 and 7; what each means:
 //! `docs/reproduce-koser-quinn.md`).
 //!
+//! Beside the counted slopes, their effective freezing pressure `p_f = −slope` (`beta P D²`
+//! at the top of the crystal, [`crate::theory`]) with the density at which the global EOS
+//! carries it, and the hard-disk coexistence pressures from the literature.
+//!
 //! The panel's table is built from [`Summary::rows`]: one [`SummaryRow`] per quantity,
 //! one cell per set. A new quantity is a field of [`SetSummary`] and one row there.
 //!
@@ -21,7 +25,9 @@ use super::compare::Ranking;
 use super::data::{FitRec, Inputs, RegRec};
 use super::html::esc;
 use super::plot::{pm, sig};
+use crate::eos::Eos;
 use crate::store::RunEntry;
+use crate::theory::{freezing_density, COEXISTENCE};
 
 /// `|T_fit/T_kin - 1|` allowed in an elastic run (the seed's fits recover the
 /// temperature; 2%).
@@ -472,6 +478,33 @@ fn ranking_criterion(r: Option<&Ranking>) -> Criterion {
     }
 }
 
+/// The hard-disk phase boundaries beside which the panel's `p_f` is read
+/// ([`crate::theory::COEXISTENCE`]), with the density each puts in the global EOS.
+fn coexistence_note() -> String {
+    let eos = Eos::default();
+    let parts: Vec<String> = COEXISTENCE
+        .iter()
+        .map(|b| {
+            let nu = if (b.nu_hi - b.nu_lo).abs() < 1e-12 {
+                format!("ν = {:.3}", b.nu_lo)
+            } else {
+                format!("ν = {:.3}–{:.3}", b.nu_lo, b.nu_hi)
+            };
+            let model =
+                freezing_density(&eos, b.pressure).map_or("–".into(), |v| format!("{v:.3}"));
+            format!(
+                "{} β P D² = {} ({nu}; global EOS: ν {model})",
+                esc(b.name),
+                b.pressure
+            )
+        })
+        .collect();
+    format!(
+        "<p class=\"d\">The counted layers are a finding, read as a pressure: by force balance the fluid above the crystal holds p_f T layers, so p_f is β P D² at the crystal's top. Hard-disk phase boundaries: {} (E. P. Bernard and W. Krauth, PRL 107, 155704 (2011); M. Engel et al., PRE 87, 042134 (2013)). A p_f above them puts the counted crystal tops in the hard-disk solid.</p>\n",
+        parts.join("; ")
+    )
+}
+
 impl Summary {
     /// The panel's table, one row per quantity.
     pub fn rows(&self) -> Vec<SummaryRow> {
@@ -525,6 +558,21 @@ impl Summary {
                 cells: cells(&|s| slope_cell(&s.density)),
             },
             SummaryRow {
+                label: "effective freezing pressure p_f = −slope (β P D²), counted layers; ν where the global EOS carries it".into(),
+                cells: cells(&|s| {
+                    let one = |name: &str, l: &Option<Slope>| match l {
+                        Some(l) if l.is_line() => {
+                            let p = -l.slope.0;
+                            let nu = freezing_density(&Eos::default(), p)
+                                .map_or("–".into(), |v| format!("{v:.3}"));
+                            format!("{name} <b>{}</b> <span class=\"d\">(ν {nu})</span>", pm(p, l.slope.1, 4))
+                        }
+                        _ => format!("{name} –"),
+                    };
+                    format!("{}<br>{}", one("mobility", &s.mobility), one("density", &s.density))
+                }),
+            },
+            SummaryRow {
                 label: "T_fit/T_kin − 1: range; farthest run".into(),
                 cells: cells(&|s| match &s.ratio {
                     Some(r) => format!(
@@ -562,7 +610,9 @@ impl Summary {
             }
             h.push_str("</tr>\n");
         }
-        h.push_str("</table>\n<ul class=\"criteria\">\n");
+        h.push_str("</table>\n");
+        h.push_str(&coexistence_note());
+        h.push_str("<ul class=\"criteria\">\n");
         for c in &self.criteria {
             let (cls, word) = match c.verdict {
                 Verdict::Holds => ("holds", "holds"),

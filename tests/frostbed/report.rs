@@ -229,6 +229,10 @@ fn report_of_a_full_store_references_only_well_formed_svgs() {
         "counted by mobility",
         "T_fit/T_kin",
         "σ",
+        "effective freezing pressure p_f",
+        "liquid-hexatic β P D² = 9.185",
+        "hexatic-solid β P D² = 9.23",
+        "Bernard and W. Krauth",
     ] {
         assert!(panel_html.contains(t), "summary panel lacks {t}");
     }

@@ -145,18 +145,14 @@ fn a_sweep_larger_than_max_array_size_is_split_into_arrays() {
     assert_eq!(j["array_jobs"], serde_json::json!(["1001", "1002", "1003"]));
     assert_eq!(j["array_job"].as_str(), Some("1001"));
     assert_eq!(j["analysis_job"].as_str(), Some("1004"));
-    let slurm = std::fs::canonicalize(&st)
+    let slurm = std::fs::canonicalize(st)
         .unwrap()
         .join(".pipelines/tiny/slurm");
     let log = std::fs::read_to_string(dir.join("bin/sbatch.log")).unwrap();
     let lines: Vec<&str> = log.lines().collect();
     assert_eq!(lines.len(), 4, "{log}");
-    for k in 0..3 {
-        assert!(
-            lines[k].ends_with(&format!("/sim-{k}.sbatch")),
-            "{}",
-            lines[k]
-        );
+    for (k, line) in lines.iter().take(3).enumerate() {
+        assert!(line.ends_with(&format!("/sim-{k}.sbatch")), "{line}");
     }
     assert!(
         lines[3].contains("--dependency=afterok:1001:1002:1003 ")

@@ -161,9 +161,12 @@ fn bin_engines_agree_and_the_cut_drops_whole_snapshots() {
 /// - the 1σ and 2σ coverage: binomial, `p ± z sqrt(p(1−p)/n)`;
 /// - and a fifth at the same `z`, the scatter of `T_fit` over its mean error (see below).
 ///
-/// With the former errors (the curvature scaled by the reduced χ²) the pulls pass the
-/// first four bounds (SD 1.21: they have too little power at 300 trials) and fail the
-/// fifth (CHANGELOG.md).
+/// With the former errors (the curvature scaled by the reduced χ², forced in
+/// `fit_profile`) this test fails only on its last check, the errors' degrees of freedom:
+/// its pooled pulls (SD 1.209, scatter over mean error 1.181 ± 0.051) stay inside the
+/// five statistical bounds, which at 300 trials cannot tell an SD of 1.21 from 1.07 at a
+/// flake rate below 1e-3. `frostbed study calibration` (200 trials per temperature) is
+/// the measurement; this test guards the method.
 #[test]
 fn fit_error_bars_are_calibrated() {
     use frostbed::stages::calibration::{calibrate, default_cases, CalibrationSpec};
