@@ -225,6 +225,19 @@ fn restart_steps(step: &[f64], x: &[f64], t: f64, map: Z0Map, caps: &[f64]) -> V
 }
 
 /// Standard errors of `T*` and `z0` and their correlation from `A⁻¹ · redchi`.
+/// The reduced `χ²`, AIC and BIC of a fit with `χ² = chi2` over `n` points and `k` free
+/// parameters, by lmfit's definitions: `χ²/max(1, n − k)`, and `−2 ln L = n ln(χ²/n)` (with
+/// `χ²` floored at `1e-250 n`) plus `2k` and `ln(n) k`.
+pub(crate) fn fit_statistics(chi2: f64, n: usize, k: usize) -> (f64, f64, f64) {
+    let (nf, kf) = (n as f64, k as f64);
+    let neg2ll = nf * (chi2.max(1e-250 * nf) / nf).ln();
+    (
+        chi2 / (n.saturating_sub(k)).max(1) as f64,
+        neg2ll + 2.0 * kf,
+        neg2ll + nf.ln() * kf,
+    )
+}
+
 fn uncertainties(
     obj: &Objective,
     loc: &Local,
@@ -407,9 +420,7 @@ pub fn fit(
         }
         None => (obj.cost(&x).min(COST_CAP), Vec::new(), (None, None, None)),
     };
-    let nf = n as f64;
-    // lmfit: -2 ln L = n ln(χ²/n), with χ² floored at 1e-250 n.
-    let neg2ll = nf * (chi2.max(1e-250 * nf) / nf).ln();
+    let (reduced_chi_square, aic, bic) = fit_statistics(chi2, n, k);
     Ok(FitResult {
         eos_model: spec.eos.model(),
         mu: spec.mu,
@@ -424,7 +435,7 @@ pub fn fit(
         z0_err,
         correlation,
         chi_square: chi2,
-        reduced_chi_square: chi2 / dof,
+        reduced_chi_square,
         n_points: n,
         n_free: k,
         n_evals: obj.evaluations(),
@@ -433,8 +444,8 @@ pub fn fit(
         converged,
         status,
         wall_time: start.elapsed().as_secs_f64(),
-        aic: neg2ll + 2.0 * k as f64,
-        bic: neg2ll + nf.ln() * k as f64,
+        aic,
+        bic,
         t_guess,
         t_init,
         z0_init,

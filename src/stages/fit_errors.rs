@@ -53,7 +53,7 @@ use std::f64::consts::FRAC_PI_4;
 use super::fit::{FitSettings, FitWindow};
 use super::fit_input::{fit_window, jackknife_t, JackknifeErrors, StoredProfile, Window};
 use crate::analysis::covariance::inverse;
-use crate::analysis::fit::{FitError, FitResult};
+use crate::analysis::fit::{fit_statistics, FitError, FitResult};
 use crate::eos::Eos;
 use crate::profile::Profile;
 
@@ -301,12 +301,8 @@ fn restate_chi_square(r: &mut FitResult, p: &StoredProfile, w: &Window) {
     if !chi2.is_finite() {
         return;
     }
-    let (n, k) = (r.n_points as f64, r.n_free as f64);
-    let neg2ll = n * (chi2.max(1e-250 * n) / n).ln();
     r.chi_square = chi2;
-    r.reduced_chi_square = chi2 / (n - k).max(1.0);
-    r.aic = neg2ll + 2.0 * k;
-    r.bic = neg2ll + n.ln() * k;
+    (r.reduced_chi_square, r.aic, r.bic) = fit_statistics(chi2, r.n_points, r.n_free);
 }
 
 /// The influence rows of the fit `r` of `q` (whose `nu_err` are the fit's weights) in

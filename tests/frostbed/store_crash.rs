@@ -55,18 +55,6 @@ fn concurrent_appends_keep_every_row_exactly_once() {
     assert!(leftovers(&store).is_empty(), "{:?}", leftovers(&store));
 }
 
-/// Tiny deterministic RNG for kill times.
-struct Lcg(u64);
-impl Lcg {
-    fn unit(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 #[test]
 fn sigkill_during_append_keeps_all_or_none() {
     let d = TempDir::new("killapp");

@@ -187,18 +187,6 @@ fn content_index_is_rebuilt_when_missing_or_damaged() {
     assert_eq!(scalar_i64(&store, "SELECT count(*) FROM runs"), 3);
 }
 
-/// Tiny deterministic RNG for kill times.
-struct Lcg(u64);
-impl Lcg {
-    fn unit(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn compact_cmd(store: &Path, delay_ms: &str) -> std::process::Command {
     let mut c = frostbed();
     c.args(["runs", "compact", "--store"])

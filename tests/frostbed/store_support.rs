@@ -260,3 +260,18 @@ pub fn append_ok(store: &Path, file: &Path, extra: &[&str]) -> String {
     args.extend_from_slice(extra);
     ok(store, &args)
 }
+
+/// Tiny deterministic RNG for kill times (a 64-bit LCG; the tests need a reproducible
+/// spread of times, not statistical quality).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// The next value in `[0, 1)`.
+    pub fn unit(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
