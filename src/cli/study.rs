@@ -131,6 +131,19 @@ fn calibration(a: CalibrationArgs) -> Result<()> {
     if a.trials < 2 {
         bail!("--trials must be at least 2");
     }
+    if a.n == 0 {
+        bail!("--n must be at least 1 disk");
+    }
+    if !(a.mu.is_finite() && a.mu > 0.0) {
+        bail!("--mu = {}: must be finite and > 0 layers", a.mu);
+    }
+    if a.snapshots < a.blocks {
+        bail!(
+            "--snapshots = {}: needs at least one snapshot per block (--blocks {})",
+            a.snapshots,
+            a.blocks
+        );
+    }
     let spec = CalibrationSpec {
         n: a.n,
         mu: a.mu,

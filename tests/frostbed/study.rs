@@ -1,6 +1,7 @@
 //! `frostbed study convergence`: the error of `T_fit` against simulated and wall time,
 //! from repeated seeds, over prefixes of the runs; scenes it cannot study are refused
-//! before anything is simulated.
+//! before anything is simulated; `study calibration` refuses settings that cannot make a
+//! trial.
 
 use super::common::{frostbed, frostbed_json};
 use super::pipeline::{write, BASE};
@@ -139,4 +140,26 @@ fn study_convergence_reports_every_prefix() {
         assert!(!fresh.exists(), "a refused study wrote a store");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `study calibration` refuses settings that cannot make a trial, naming the flag, before
+/// it draws anything.
+#[test]
+fn study_calibration_refuses_impossible_settings() {
+    for (args, want) in [
+        (&["--n", "0"][..], "--n must be at least 1"),
+        (&["--mu=0"][..], "--mu = 0: must be finite and > 0"),
+        (
+            &["--snapshots", "8"][..],
+            "--snapshots = 8: needs at least one snapshot per block",
+        ),
+        (&["--trials", "1"][..], "--trials must be at least 2"),
+    ] {
+        let mut all = vec!["study", "calibration"];
+        all.extend_from_slice(args);
+        let out = crate::common::frostbed(&all);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
 }
