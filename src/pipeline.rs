@@ -12,6 +12,7 @@
 //! threshold `pi/4` ([`crate::theory::Critical`]). Reduced units throughout.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
@@ -245,8 +246,10 @@ pub struct PlannedScene {
     pub label: String,
     /// The scene (reduced units).
     pub scene: Scene,
-    /// Its TOML text.
-    pub text: String,
+    /// The TOML table of its (set, temperature) or (set, kick width), shared by the
+    /// sweep's seeds; [`PlannedScene::text`] renders it with this scene's seed and name,
+    /// only for the scenes that are written out.
+    table: Arc<toml::Table>,
     /// SHA-256 (hex, 16) of the reduced parameters: equal for scenes identical in
     /// reduced units.
     pub sim_hash: String,
@@ -258,6 +261,20 @@ impl PlannedScene {
     /// The run id of this scene in its set: `<set>-<label>-<sim_hash>`.
     pub fn run_id(&self) -> String {
         format!("{}-{}-{}", self.set, self.label, &self.sim_hash[..12])
+    }
+
+    /// Its scene file's TOML text: the table [`PlannedScene::scene`] was read from.
+    pub fn text(&self) -> String {
+        let mut t = (*self.table).clone();
+        set(
+            &mut t,
+            &["seed"],
+            toml::Value::Integer(self.scene.seed as i64),
+        );
+        if let Some(name) = &self.scene.name {
+            set(&mut t, &["name"], toml::Value::String(name.clone()));
+        }
+        toml::to_string(&t).expect("a TOML table renders as TOML")
     }
 }
 
@@ -524,14 +541,23 @@ impl Pipeline {
             compare,
             frozen,
         };
-        // Expand once so that scene errors surface here, naming the key.
-        p.scenes()?;
+        // Expand once, with the first seed, so that scene errors surface here, naming the
+        // key: seeds change nothing but the seed and the name.
+        p.expand(&p.sweep.seeds[..1])?;
         Ok(p)
     }
 
     /// The scenes of the sweep, in a stable order (set, then elastic temperatures ×
     /// seeds, then driven runs).
     pub fn scenes(&self) -> Result<Vec<PlannedScene>, PipelineError> {
+        self.expand(&self.sweep.seeds)
+    }
+
+    /// The scenes for `seeds`. Each (set, temperature) or (set, kick width) is one scene
+    /// table, read once; its seeds differ only in `seed` and `name`, so each is that scene
+    /// with the two set (what reading each seed's table would give, tested), which keeps
+    /// planning a sweep of 100 000 seeds to its hashing.
+    fn expand(&self, seeds: &[u64]) -> Result<Vec<PlannedScene>, PipelineError> {
         let mut out = Vec::new();
         let eos = Eos::with_model(Model::Luding);
         for s in &self.sets {
@@ -539,22 +565,23 @@ impl Pipeline {
                 .map_err(|e| self.bad(&format!("set `{}`.mu", s.label), e.to_string()))?
                 .tc_reduced;
             for &f in &self.sweep.t_over_tc {
-                for &seed in &self.sweep.seeds {
-                    let mut t = self.base_for(s, seed);
-                    set(
-                        &mut t,
-                        &["initial", "temperature"],
-                        toml::Value::Float(f * tc),
-                    );
-                    if let Some(toml::Value::Table(th)) = t.get_mut("thermostat") {
-                        th.insert("temperature".into(), toml::Value::Float(f * tc));
-                    }
-                    t.remove("driving");
-                    if let Some(p) = self.production_for(&s.label, f) {
-                        set(&mut t, &["run", "production"], toml::Value::Float(p));
-                    }
+                let mut t = self.base_for(s, seeds[0]);
+                set(
+                    &mut t,
+                    &["initial", "temperature"],
+                    toml::Value::Float(f * tc),
+                );
+                if let Some(toml::Value::Table(th)) = t.get_mut("thermostat") {
+                    th.insert("temperature".into(), toml::Value::Float(f * tc));
+                }
+                t.remove("driving");
+                if let Some(p) = self.production_for(&s.label, f) {
+                    set(&mut t, &["run", "production"], toml::Value::Float(p));
+                }
+                let template = Template::new(t);
+                for &seed in seeds {
                     let label = format!("T{f:.2}-s{seed}");
-                    out.push(self.planned(s, &label, t, Some(f))?);
+                    out.push(self.planned(s, &label, &template, seed, Some(f))?);
                 }
             }
             for d in self
@@ -564,40 +591,41 @@ impl Pipeline {
                 .filter(|d| d.sets.contains(&s.label))
             {
                 for &w in &d.kick_widths {
-                    for &seed in &self.sweep.seeds {
-                        let mut t = self.base_for(s, seed);
-                        t.remove("thermostat");
+                    let mut t = self.base_for(s, seeds[0]);
+                    t.remove("thermostat");
+                    set(
+                        &mut t,
+                        &["particles", "restitution"],
+                        toml::Value::Float(d.restitution),
+                    );
+                    set(&mut t, &["particles", "tc"], toml::Value::Float(d.tc));
+                    set(
+                        &mut t,
+                        &["boundary", "floor_restitution"],
+                        toml::Value::Float(d.restitution),
+                    );
+                    if d.walls {
                         set(
                             &mut t,
-                            &["particles", "restitution"],
+                            &["boundary", "sides"],
+                            toml::Value::String("walls".into()),
+                        );
+                        set(
+                            &mut t,
+                            &["boundary", "wall_restitution"],
                             toml::Value::Float(d.restitution),
                         );
-                        set(&mut t, &["particles", "tc"], toml::Value::Float(d.tc));
-                        set(
-                            &mut t,
-                            &["boundary", "floor_restitution"],
-                            toml::Value::Float(d.restitution),
-                        );
-                        if d.walls {
-                            set(
-                                &mut t,
-                                &["boundary", "sides"],
-                                toml::Value::String("walls".into()),
-                            );
-                            set(
-                                &mut t,
-                                &["boundary", "wall_restitution"],
-                                toml::Value::Float(d.restitution),
-                            );
-                        }
-                        set(
-                            &mut t,
-                            &["driving", "kick_interval"],
-                            toml::Value::Float(d.kick_interval),
-                        );
-                        set(&mut t, &["driving", "kick_width"], toml::Value::Float(w));
+                    }
+                    set(
+                        &mut t,
+                        &["driving", "kick_interval"],
+                        toml::Value::Float(d.kick_interval),
+                    );
+                    set(&mut t, &["driving", "kick_width"], toml::Value::Float(w));
+                    let template = Template::new(t);
+                    for &seed in seeds {
                         let label = format!("e{}-w{w:.3}-s{seed}", d.restitution);
-                        let mut ps = self.planned(s, &label, t, None)?;
+                        let mut ps = self.planned(s, &label, &template, seed, None)?;
                         ps.set = format!("{}-driven", s.label);
                         out.push(ps);
                     }
@@ -655,22 +683,23 @@ impl Pipeline {
         &self,
         s: &SetSpec,
         label: &str,
-        mut t: toml::Table,
+        template: &Template,
+        seed: u64,
         f: Option<f64>,
     ) -> Result<PlannedScene, PipelineError> {
-        set(
-            &mut t,
-            &["name"],
-            toml::Value::String(format!("{}-{}-{label}", self.name, s.label)),
-        );
-        let text = toml::to_string(&t).map_err(|e| self.bad("scene", e.to_string()))?;
-        let scene = Scene::from_toml(&text).map_err(|e| self.bad("scene", e.to_string()))?;
-        let params = scene.to_params().map_err(|e| {
+        let bad_scene = |e: &dyn std::fmt::Display| {
             self.bad(
                 &format!("scene of set `{}` ({label})", s.label),
                 e.to_string(),
             )
-        })?;
+        };
+        let mut scene = match &template.scene {
+            Ok(scene) => scene.clone(),
+            Err(e) => return Err(self.bad("scene", e.clone())),
+        };
+        scene.seed = seed;
+        scene.name = Some(format!("{}-{}-{label}", self.name, s.label));
+        let params = scene.to_params().map_err(|e| bad_scene(&e))?;
         let json = serde_json::to_string(&params).map_err(|e| self.bad("scene", e.to_string()))?;
         let mut h = Sha256::new();
         h.update(json.as_bytes());
@@ -685,10 +714,30 @@ impl Pipeline {
             base_set: s.label.clone(),
             label: label.into(),
             scene,
-            text,
+            table: template.table.clone(),
             sim_hash: hex,
             t_over_tc: f,
         })
+    }
+}
+
+/// One scene table of a sweep, shared by its seeds, and the scene read from it.
+struct Template {
+    table: Arc<toml::Table>,
+    scene: Result<Scene, String>,
+}
+
+impl Template {
+    fn new(t: toml::Table) -> Template {
+        // Read from the table itself: the deserializer and checks of a scene file's text,
+        // without formatting and lexing it.
+        let scene = toml::Value::Table(t.clone())
+            .try_into::<Scene>()
+            .map_err(|e| e.to_string());
+        Template {
+            table: Arc::new(t),
+            scene,
+        }
     }
 }
 

@@ -345,7 +345,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             let id = &actions[i].1;
             let file = scene_dir.join(format!("{id}.toml"));
             if fresh {
-                frostbed::store::atomic::write_atomic(&file, s.text.as_bytes())?;
+                frostbed::store::atomic::write_atomic(&file, s.text().as_bytes())?;
             }
             prog.starting(slot + 1, id);
             let child = spawn(

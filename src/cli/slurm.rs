@@ -165,7 +165,7 @@ pub fn submit(
     let mut tasks = String::new();
     for (sc, id) in todo {
         let f = scenes_dir.join(format!("{id}.toml"));
-        frostbed::store::atomic::write_atomic(&f, sc.text.as_bytes())?;
+        frostbed::store::atomic::write_atomic(&f, sc.text().as_bytes())?;
         tasks += &format!(
             "{id}\t{}\t{}\n",
             sc.set,

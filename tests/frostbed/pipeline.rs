@@ -678,9 +678,12 @@ fn a_pipeline_without_compare_computes_no_comparison() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Every pipeline shipped in `pipelines/` parses and plans its scenes.
+/// Every pipeline shipped in `pipelines/` parses and plans its scenes; each planned scene
+/// is what its scene file's text reads as, with the hash of that text's parameters (the
+/// planner reads one table per temperature and sets each seed's seed and name).
 #[test]
 fn shipped_pipelines_parse_and_plan() {
+    use sha2::Digest;
     let dir = crate::common::repo().join("pipelines");
     let mut names = Vec::new();
     for e in std::fs::read_dir(&dir).unwrap().flatten() {
@@ -692,6 +695,21 @@ fn shipped_pipelines_parse_and_plan() {
                 .scenes()
                 .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
             assert!(!scenes.is_empty(), "{}", path.display());
+            let mut ids = std::collections::BTreeSet::new();
+            for s in &scenes {
+                let read = frostbed::sim::scene::Scene::from_toml(&s.text()).unwrap();
+                assert_eq!(read, s.scene, "{}", s.run_id());
+                // Each seed's own seed and name, not the first seed's.
+                let own = format!("-s{}", read.seed);
+                assert!(s.label.ends_with(&own), "{}: seed {}", s.label, read.seed);
+                let name = format!("{}-{}-{}", p.name, s.base_set, s.label);
+                assert_eq!(read.name.as_deref(), Some(name.as_str()));
+                let json = serde_json::to_string(&read.to_params().unwrap()).unwrap();
+                let hash = sha2::Sha256::digest(json.as_bytes());
+                let hex: String = hash[..8].iter().map(|b| format!("{b:02x}")).collect();
+                assert_eq!(hex, s.sim_hash, "{}", s.run_id());
+                assert!(ids.insert(s.run_id()), "{} twice", s.run_id());
+            }
             names.push(p.name);
         }
     }
