@@ -45,6 +45,11 @@ pub struct BenchCatalogArgs {
     /// Keep the stores in this directory [default: a temporary directory, removed].
     #[arg(long, value_name = "DIR")]
     pub dir: Option<PathBuf>,
+    /// Time again the stores a previous `--dir DIR` run kept, instead of making them (a
+    /// store of 100 000 runs takes most of an hour to make here). A store is reused only
+    /// when it holds every run of its pipeline.
+    #[arg(long, requires = "dir")]
+    pub reuse: bool,
 }
 
 /// Disks per generated run.
@@ -191,6 +196,9 @@ struct Figures {
     query: Vec<f64>,
     dry_run: Vec<f64>,
     compact: f64,
+    /// Appends made into this store by earlier timings (`--reuse`): this one's CSV runs
+    /// are numbered after them, so that their content is new.
+    first_append: usize,
 }
 
 /// A store of one size, made and compacted.
@@ -202,8 +210,11 @@ struct Sized {
 
 fn make(a: &BenchCatalogArgs, dir: &Path, size: usize) -> anyhow::Result<Sized> {
     let root = dir.join(format!("store-{size}"));
-    let _ = std::fs::remove_dir_all(&root);
     let pipeline = dir.join(format!("pipeline-{size}.toml"));
+    if a.reuse {
+        return reuse(root, pipeline, size);
+    }
+    let _ = std::fs::remove_dir_all(&root);
     write_pipeline(&pipeline, &a.scene, size)?;
     let store = Store::open(&root)?;
     let t0 = Instant::now();
@@ -229,6 +240,43 @@ fn make(a: &BenchCatalogArgs, dir: &Path, size: usize) -> anyhow::Result<Sized> 
     })
 }
 
+/// A store of `size` runs kept by an earlier run, checked to hold every run of its
+/// pipeline (and no more than the appends of earlier timings besides), then compacted.
+fn reuse(root: PathBuf, pipeline: PathBuf, size: usize) -> anyhow::Result<Sized> {
+    ensure!(
+        root.is_dir() && pipeline.is_file(),
+        "--reuse: no kept store of {size} runs ({} and {} are made by a run with --dir and without --reuse)",
+        root.display(),
+        pipeline.display()
+    );
+    let store = Store::open(&root)?;
+    let have: std::collections::BTreeSet<String> =
+        store.runs()?.into_iter().map(|e| e.run).collect();
+    let scenes = Pipeline::parse(&pipeline)?.scenes()?;
+    let missing = scenes
+        .iter()
+        .filter(|s| !have.contains(&s.run_id()))
+        .count();
+    ensure!(
+        scenes.len() == size && missing == 0,
+        "--reuse: {} lacks {missing} of the {} runs of {}",
+        root.display(),
+        scenes.len(),
+        pipeline.display()
+    );
+    store.compact()?;
+    Ok(Sized {
+        root,
+        pipeline: pipeline.to_string_lossy().into_owned(),
+        figures: Figures {
+            runs: size,
+            fill_s: f64::NAN,
+            first_append: have.len() - size,
+            ..Figures::default()
+        },
+    })
+}
+
 /// Time every operation, the sizes taking turns at each repetition (so that they share
 /// the machine's load alike), then one compaction of each.
 fn measure(a: &BenchCatalogArgs, dir: &Path, sizes: &mut [Sized]) -> anyhow::Result<()> {
@@ -245,9 +293,15 @@ fn measure(a: &BenchCatalogArgs, dir: &Path, sizes: &mut [Sized]) -> anyhow::Res
         }
     }
     let w = format!("{WIDTH}");
+    // Distinct content in every store, also after the appends of earlier timings.
+    let after = sizes
+        .iter()
+        .map(|s| s.figures.first_append)
+        .max()
+        .unwrap_or(0);
     for k in 0..a.appends {
-        let f = dir.join(format!("append-{k}.csv"));
-        write_csv(&f, 1_000_000 + k as u64)?;
+        let f = dir.join(format!("append-{}.csv", after + k));
+        write_csv(&f, 1_000_000 + (after + k) as u64)?;
         let f = f.to_string_lossy().into_owned();
         for s in sizes.iter_mut() {
             let t = timed(&exe, &["append", &f, "--width", &w], &s.root)?;
@@ -286,10 +340,17 @@ pub fn run(a: BenchCatalogArgs) -> anyhow::Result<()> {
     let mut sizes = Vec::new();
     for &size in &a.runs {
         let s = make(&a, &dir, size)?;
-        println!(
-            "--- {} runs (made in-process in {:.1} s)",
-            s.figures.runs, s.figures.fill_s
-        );
+        if a.reuse {
+            println!(
+                "--- {} runs (kept from an earlier run, with {} appended runs)",
+                s.figures.runs, s.figures.first_append
+            );
+        } else {
+            println!(
+                "--- {} runs (made in-process in {:.1} s)",
+                s.figures.runs, s.figures.fill_s
+            );
+        }
         sizes.push(s);
     }
     measure(&a, &dir, &mut sizes)?;
@@ -322,7 +383,12 @@ pub fn run(a: BenchCatalogArgs) -> anyhow::Result<()> {
         for f in &all {
             line.push_str(&format!("{:>14}", format_secs(get(f))));
         }
-        line.push_str(&format!("{:>8.2}x", get(last) / get(first)));
+        let ratio = get(last) / get(first);
+        if ratio.is_finite() {
+            line.push_str(&format!("{ratio:>8.2}x"));
+        } else {
+            line.push_str(&format!("{:>9}", "-"));
+        }
         println!("{line}");
     }
     Ok(())
@@ -330,7 +396,9 @@ pub fn run(a: BenchCatalogArgs) -> anyhow::Result<()> {
 
 /// `12.3 ms` or `1.23 s`.
 fn format_secs(s: f64) -> String {
-    if s < 1.0 {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 1.0 {
         format!("{:.1} ms", s * 1e3)
     } else {
         format!("{s:.2} s")

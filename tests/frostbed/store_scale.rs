@@ -343,3 +343,64 @@ fn a_store_written_before_checkpoints_opens_and_upgrades() {
     let out = append_ok(&store, &fixture.join("b.csv"), &[]);
     assert!(out.contains("already present"), "{out}");
 }
+
+/// `bench catalog` times its sizes, keeps its stores with `--dir`, and `--reuse` times the
+/// kept stores again (new appends, numbered after the earlier ones); a size with no kept
+/// store is refused, naming it.
+#[test]
+fn bench_catalog_reuses_the_stores_it_kept() {
+    let d = TempDir::new("benchcat");
+    let dir = d.join("bench");
+    let scene = crate::common::repo().join("data/scenes/elastic-mu40.toml");
+    let bench = |extra: &[&str]| {
+        let mut c = frostbed();
+        c.args([
+            "bench",
+            "catalog",
+            "--runs",
+            "3,5",
+            "--appends",
+            "2",
+            "--repeats",
+            "1",
+        ])
+        .arg("--scene")
+        .arg(&scene)
+        .arg("--dir")
+        .arg(&dir)
+        .args(extra);
+        c.output().unwrap()
+    };
+    let first = bench(&[]);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let text = String::from_utf8_lossy(&first.stdout);
+    assert!(text.contains("--- 5 runs (made in-process"), "{text}");
+    assert!(text.contains("run --dry-run, naming every run"), "{text}");
+    let again = bench(&["--reuse"]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let text = String::from_utf8_lossy(&again.stdout);
+    assert!(
+        text.contains("--- 5 runs (kept from an earlier run, with 2 appended runs)"),
+        "{text}"
+    );
+    // Each store now holds its runs and the four appends, each once.
+    let runs = Store::open(&dir.join("store-5")).unwrap().runs().unwrap();
+    assert_eq!(runs.len(), 5 + 4);
+    let mut c = frostbed();
+    c.args(["bench", "catalog", "--runs", "7", "--reuse", "--scene"])
+        .arg(&scene)
+        .arg("--dir")
+        .arg(&dir);
+    let o = c.output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no kept store of 7 runs"), "{err}");
+}
