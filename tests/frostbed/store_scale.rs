@@ -392,7 +392,7 @@ fn bench_catalog_reuses_the_stores_it_kept() {
         "{text}"
     );
     // Each store now holds its runs and the four appends, each once.
-    let runs = Store::open(&dir.join("store-5")).unwrap().runs().unwrap();
+    let runs = Store::open(dir.join("store-5")).unwrap().runs().unwrap();
     assert_eq!(runs.len(), 5 + 4);
     let mut c = frostbed();
     c.args(["bench", "catalog", "--runs", "7", "--reuse", "--scene"])
