@@ -687,19 +687,18 @@ impl Pipeline {
         seed: u64,
         f: Option<f64>,
     ) -> Result<PlannedScene, PipelineError> {
-        let bad_scene = |e: &dyn std::fmt::Display| {
-            self.bad(
-                &format!("scene of set `{}` ({label})", s.label),
-                e.to_string(),
-            )
-        };
         let mut scene = match &template.scene {
             Ok(scene) => scene.clone(),
             Err(e) => return Err(self.bad("scene", e.clone())),
         };
         scene.seed = seed;
         scene.name = Some(format!("{}-{}-{label}", self.name, s.label));
-        let params = scene.to_params().map_err(|e| bad_scene(&e))?;
+        let params = scene.to_params().map_err(|e| {
+            self.bad(
+                &format!("scene of set `{}` ({label})", s.label),
+                e.to_string(),
+            )
+        })?;
         let json = serde_json::to_string(&params).map_err(|e| self.bad("scene", e.to_string()))?;
         let mut h = Sha256::new();
         h.update(json.as_bytes());
