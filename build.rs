@@ -5,8 +5,9 @@
 //!   versions). Files record it (`frostbed.version`), and the report is redrawn when it
 //!   changes.
 //! - `FROSTBED_ANALYSIS_CODE`: the same without the code no stage result can depend on: the
-//!   binary (`src/main.rs`, `src/cli/`, which the library cannot call) and the report
-//!   (`src/report/`, which no other library module calls). Stage files record it, and a
+//!   binary (`src/main.rs`, `src/cli/`, which the library cannot call), the report
+//!   (`src/report/`), the study orchestration (`src/study/`) and the benchmarks
+//!   (`src/bench/`), which call the stages and which no stage calls. Stage files record it, and a
 //!   file of other analysis code is recomputed: a change to the library's analysis
 //!   recomputes the analysis (it is cheap), and none can be missed; a change to the command
 //!   line or the report alone recomputes nothing.
@@ -102,6 +103,8 @@ fn main() {
         .filter(|p| {
             !(p.starts_with("src/cli")
                 || p.starts_with("src/report")
+                || p.starts_with("src/study")
+                || p.starts_with("src/bench")
                 || *p == Path::new("src/main.rs"))
         })
         .cloned()

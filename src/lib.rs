@@ -33,6 +33,7 @@ pub mod report;
 pub mod sim;
 pub mod stages;
 pub mod store;
+pub mod study;
 pub mod table;
 pub mod theory;
 pub mod units;

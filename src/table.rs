@@ -6,7 +6,7 @@
 use serde_json::Value;
 
 /// A table of named columns.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone, PartialEq)]
 pub struct Table {
     pub columns: Vec<String>,
     pub rows: Vec<Vec<Value>>,
@@ -135,4 +135,3 @@ pub fn fmt_sig(x: f64, sig: usize) -> String {
         format!("{x:.prec$e}", prec = sig - 1)
     }
 }
-

@@ -58,10 +58,10 @@ mod tests {
             .all(|d| LONG.contains(d)));
     }
 
-    /// `ANALYSIS_CODE` leaves out `src/report/` because no other library module uses it
-    /// (the binary, `src/main.rs` and `src/cli/`, the library cannot use at all). If this
-    /// fails, a stage result may now depend on the report's code: add `src/report/` back to
-    /// the digest in `build.rs`.
+    /// `ANALYSIS_CODE` leaves out `src/report/`, `src/study/` and `src/bench/` because no
+    /// other library module uses them: they call the stages, never the reverse (the binary,
+    /// `src/main.rs` and `src/cli/`, the library cannot use at all). If this fails, a stage
+    /// result may now depend on that code: add it back to the digest in `build.rs`.
     #[test]
     fn the_analysis_digest_leaves_out_only_code_no_stage_can_call() {
         fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
@@ -86,21 +86,24 @@ mod tests {
             .iter()
             .filter(|p| {
                 let rel = p.strip_prefix(&src).unwrap();
-                !(rel.starts_with("report")
-                    || rel.starts_with("cli")
+                !(["report", "cli", "study", "bench"]
+                    .iter()
+                    .any(|d| rel.starts_with(d))
                     || rel == std::path::Path::new("main.rs"))
             })
             .collect();
         assert!(outside.len() > 20, "{} library files", outside.len());
         // Spelled in two parts, so that this file does not match itself.
-        let needle = ["crate", "::report"].concat();
-        for p in outside {
-            let text = std::fs::read_to_string(p).unwrap();
-            assert!(
-                !text.contains(&needle),
-                "{} uses the report module",
-                p.display()
-            );
+        for module in ["::report", "::study", "::bench"] {
+            let needle = ["crate", module].concat();
+            for p in &outside {
+                let text = std::fs::read_to_string(p).unwrap();
+                assert!(
+                    !text.contains(&needle),
+                    "{} uses the {module} module",
+                    p.display()
+                );
+            }
         }
     }
 }

@@ -1,10 +1,12 @@
-//! Progress of `frostbed run`: one status line with a bar for the whole pipeline and one
-//! for the current stage, redrawn in place on a terminal; plain lines elsewhere.
+//! Progress of `frostbed run`: the CLI's [`Observer`] of the library's study.
 //!
-//! - **Bar** (stderr is a terminal, or `FROSTBED_PROGRESS=bar`): one line, redrawn at most
-//!   10 times a second, e.g.
-//!   `[1/7 simulate] ########------------  41%  3/8 scenes  ETA 52 s | pipeline ###------- 7%`.
-//!   Warnings and notes are printed above it.
+//! - **Bar** (stderr is a terminal, or `FROSTBED_PROGRESS=bar`): an indicatif
+//!   `MultiProgress`, redrawn at most 10 times a second: one bar per running simulation
+//!   (simulated time, events per second, ETA), one for the current stage and one for the
+//!   pipeline, e.g.
+//!   `  set1-T0.90-s1-3f… ######-------------- t = 812/6000  2.31 M events/s  ETA 3 min`,
+//!   `[1/7 simulate] ########------------  41%  3/8 scenes  ETA 52 s`,
+//!   `pipeline ###-------   7%`. Warnings and notes are printed above the bars.
 //! - **Lines** (logs, CI; `FROSTBED_PROGRESS=lines`): one line per computed item, as
 //!   `run: [2/7 bin 3/40] RUN`.
 //! - **None** (`FROSTBED_PROGRESS=none`): notes and warnings only.
@@ -13,19 +15,18 @@
 //! Stages are not weighted by cost (a simulation stage dwarfs the others, and how much
 //! depends on the scenes), so the ETA is given for the current stage only. The simulation
 //! stage's fraction is the simulated time of every scene to simulate, weighted by its
-//! number of disks times its total time (`N (t_eq + t_prod)`), read from the children's
-//! `frostbed simulate --progress-lines` reports.
+//! number of disks times its total time (`N (t_eq + t_prod)`).
 
 use std::io::{IsTerminal, Write};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-/// Number of pipeline stages: simulate, bin, fit, compare, frozen, regress, report.
-pub const STAGES: usize = 7;
+use frostbed::study::{Observer, SimStatus, STAGES};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
 
 /// How progress is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
-    /// One status line redrawn in place.
+    /// Bars redrawn in place.
     Bar,
     /// One line per computed item.
     Lines,
@@ -58,219 +59,270 @@ impl Mode {
     }
 }
 
-/// The status of one pipeline run, drawn on stderr.
+/// The observer for `mode`.
+pub fn observer(mode: Mode) -> Box<dyn Observer> {
+    match mode {
+        Mode::Bar => Box::new(Bars::new()),
+        Mode::Lines => Box::new(Lines::default()),
+        Mode::None => Box::new(Notes),
+    }
+}
+
+/// Notes and warnings only.
+struct Notes;
+
+impl Observer for Notes {
+    fn note(&mut self, line: &str) {
+        diag!("{line}");
+    }
+}
+
+/// One line per computed item: `run: [STAGE/7 NAME INDEX/TOTAL] WHAT`.
+#[derive(Default)]
+struct Lines {
+    stage: usize,
+    name: &'static str,
+    total: usize,
+}
+
+impl Observer for Lines {
+    fn begin(&mut self, stage: usize, name: &'static str, total: usize, _unit: &'static str) {
+        (self.stage, self.name, self.total) = (stage, name, total);
+    }
+    fn starting(&mut self, index: usize, what: &str) {
+        diag!(
+            "run: [{}/{STAGES} {} {index}/{}] {what}",
+            self.stage,
+            self.name,
+            self.total
+        );
+    }
+    fn item(&mut self, done: usize, computed: Option<&str>) {
+        if let Some(what) = computed {
+            self.starting(done, what);
+        }
+    }
+    fn note(&mut self, line: &str) {
+        diag!("{line}");
+    }
+}
+
+/// Scale of the bars' positions: a fraction `f` is position `f * SCALE`.
+const SCALE: u64 = 1000;
+
+/// stderr as indicatif's terminal when `FROSTBED_PROGRESS=bar` forces bars off a terminal
+/// (write errors are dropped, as for every diagnostic). As on a terminal of [`WIDTH`]
+/// columns, indicatif pads each line with spaces to the width instead of a newline.
 #[derive(Debug)]
-pub struct Progress {
-    mode: Mode,
+struct Stderr;
+
+/// The width of [`Stderr`], in columns.
+const WIDTH: u16 = 200;
+
+impl Stderr {
+    /// Move the cursor `n` cells in direction `code` (`A` up … `D` left); none for 0
+    /// (terminals read `ESC[0A` as one).
+    fn move_cursor(&self, n: usize, code: char) -> std::io::Result<()> {
+        if n == 0 {
+            return Ok(());
+        }
+        self.write_str(&format!("\x1b[{n}{code}"))
+    }
+}
+
+impl TermLike for Stderr {
+    fn width(&self) -> u16 {
+        WIDTH
+    }
+    fn move_cursor_up(&self, n: usize) -> std::io::Result<()> {
+        self.move_cursor(n, 'A')
+    }
+    fn move_cursor_down(&self, n: usize) -> std::io::Result<()> {
+        self.move_cursor(n, 'B')
+    }
+    fn move_cursor_right(&self, n: usize) -> std::io::Result<()> {
+        self.move_cursor(n, 'C')
+    }
+    fn move_cursor_left(&self, n: usize) -> std::io::Result<()> {
+        self.move_cursor(n, 'D')
+    }
+    fn write_line(&self, s: &str) -> std::io::Result<()> {
+        self.write_str(&format!("{s}\n"))
+    }
+    fn write_str(&self, s: &str) -> std::io::Result<()> {
+        let _ = std::io::stderr().lock().write_all(s.as_bytes());
+        Ok(())
+    }
+    fn clear_line(&self) -> std::io::Result<()> {
+        self.write_str("\r\x1b[2K")
+    }
+    fn flush(&self) -> std::io::Result<()> {
+        let _ = std::io::stderr().flush();
+        Ok(())
+    }
+}
+
+/// The bars: simulations, the stage and the pipeline.
+struct Bars {
+    multi: MultiProgress,
+    stage_bar: ProgressBar,
+    pipeline: ProgressBar,
+    sims: Vec<Option<ProgressBar>>,
     stage: usize,
     name: &'static str,
     unit: &'static str,
     total: usize,
-    done: usize,
-    fraction: f64,
     started: Instant,
-    last_draw: Option<Instant>,
-    drawn: bool,
 }
 
-impl Progress {
-    /// A display in `mode`, before the first stage.
-    pub fn new(mode: Mode) -> Progress {
-        Progress {
-            mode,
+fn style(template: &str) -> ProgressStyle {
+    ProgressStyle::with_template(template)
+        .expect("a valid template")
+        .progress_chars("##-")
+}
+
+impl Bars {
+    fn new() -> Bars {
+        let target = if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr_with_hz(10)
+        } else {
+            ProgressDrawTarget::term_like_with_hz(Box::new(Stderr), 10)
+        };
+        let multi = MultiProgress::with_draw_target(target);
+        // Added to `multi` (and drawn) by the first `begin`, once they have their text.
+        let hidden = |template| {
+            ProgressBar::with_draw_target(Some(SCALE), ProgressDrawTarget::hidden())
+                .with_style(style(template))
+        };
+        let stage_bar = hidden("[{prefix}] {bar:20} {msg}");
+        let pipeline = hidden("pipeline {bar:10} {msg}");
+        Bars {
+            multi,
+            stage_bar,
+            pipeline,
+            sims: Vec::new(),
             stage: 0,
             name: "",
             unit: "",
             total: 0,
-            done: 0,
-            fraction: 0.0,
             started: Instant::now(),
-            last_draw: None,
-            drawn: false,
         }
     }
 
-    /// Start stage `stage` (1-based) of [`STAGES`], with `total` items of `unit`.
-    pub fn begin(&mut self, stage: usize, name: &'static str, total: usize, unit: &'static str) {
-        self.stage = stage;
-        self.name = name;
-        self.unit = unit;
-        self.total = total;
-        self.done = 0;
-        self.fraction = 0.0;
-        self.started = Instant::now();
-        self.draw(true);
+    /// Show the stage at `fraction` with `done` items.
+    fn show(&mut self, done: usize, fraction: f64) {
+        let f = if fraction.is_finite() {
+            fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let eta = match eta(f, self.started.elapsed().as_secs_f64()) {
+            Some(t) => format!("  ETA {}", duration(t)),
+            None => String::new(),
+        };
+        self.stage_bar
+            .set_position((f * SCALE as f64).round() as u64);
+        self.stage_bar.set_message(format!(
+            "{:3.0}%  {done}/{} {}{eta}",
+            100.0 * f,
+            self.total,
+            self.unit
+        ));
+        let overall = (self.stage.saturating_sub(1) as f64 + f) / STAGES as f64;
+        self.pipeline
+            .set_position((overall * SCALE as f64).round() as u64);
+        self.pipeline
+            .set_message(format!("{:3.0}%", 100.0 * overall));
     }
+}
 
-    /// `done` items of the stage finished; `computed` names the item if it was computed
-    /// now (not up to date). The stage fraction is `done / total`.
-    pub fn item(&mut self, done: usize, computed: Option<&str>) {
-        self.done = done;
-        self.fraction = if self.total == 0 {
+impl Observer for Bars {
+    fn begin(&mut self, stage: usize, name: &'static str, total: usize, unit: &'static str) {
+        (self.stage, self.name, self.unit, self.total) = (stage, name, unit, total);
+        self.started = Instant::now();
+        self.stage_bar
+            .set_prefix(format!("{stage}/{STAGES} {name}"));
+        self.show(0, 0.0);
+        if self.stage_bar.is_hidden() {
+            self.stage_bar = self.multi.add(self.stage_bar.clone());
+            self.pipeline = self.multi.add(self.pipeline.clone());
+        }
+        // Drawn now, however soon the stage ends (a redraw is otherwise at most 10 a second).
+        self.multi.suspend(|| ());
+    }
+    fn item(&mut self, done: usize, _computed: Option<&str>) {
+        let f = if self.total == 0 {
             1.0
         } else {
             done as f64 / self.total as f64
         };
-        if let Some(what) = computed {
-            self.line(done, what);
+        self.show(done, f);
+    }
+    fn fraction(&mut self, done: usize, fraction: f64) {
+        self.show(done, fraction);
+    }
+    fn sim_started(&mut self, slot: usize, run: &str) {
+        let bar = ProgressBar::with_draw_target(Some(SCALE), ProgressDrawTarget::hidden())
+            .with_style(style("  {prefix} {bar:20} {msg}"));
+        bar.set_prefix(run.to_string());
+        let bar = self.multi.insert_before(&self.stage_bar, bar);
+        if self.sims.len() <= slot {
+            self.sims.resize(slot + 1, None);
         }
-        self.draw(false);
+        self.sims[slot] = Some(bar);
     }
-
-    /// Lines mode: `run: [STAGE/7 NAME INDEX/TOTAL] WHAT`.
-    fn line(&self, index: usize, what: &str) {
-        if self.mode == Mode::Lines {
-            diag!(
-                "run: [{}/{STAGES} {} {}/{}] {what}",
-                self.stage,
-                self.name,
-                index,
-                self.total
-            );
-        }
-    }
-
-    /// Announce an item being started (lines mode: one line; bar: a redraw).
-    pub fn starting(&mut self, index: usize, what: &str) {
-        self.line(index, what);
-        self.draw(false);
-    }
-
-    /// Set the stage fraction directly (simulation: by simulated time), with `done` items
-    /// complete.
-    pub fn fraction(&mut self, done: usize, fraction: f64) {
-        self.done = done;
-        self.fraction = fraction.clamp(0.0, 1.0);
-        self.draw(false);
-    }
-
-    /// A note or warning: printed on its own line, above the bar.
-    pub fn note(&mut self, line: &str) {
-        self.clear();
-        diag!("{line}");
-        self.draw(true);
-    }
-
-    /// End the display: the bar's line is left complete.
-    pub fn finish(&mut self) {
-        if self.mode == Mode::Bar && self.drawn {
-            self.fraction = 1.0;
-            self.done = self.total;
-            self.draw(true);
-            diag!();
-            self.drawn = false;
-        }
-    }
-
-    fn clear(&mut self) {
-        if self.mode == Mode::Bar && self.drawn {
-            let mut e = std::io::stderr().lock();
-            let _ = write!(e, "\r\x1b[2K");
-            let _ = e.flush();
-        }
-    }
-
-    fn draw(&mut self, force: bool) {
-        if self.mode != Mode::Bar || self.stage == 0 {
+    fn sim_progress(&mut self, slot: usize, s: &SimStatus) {
+        let Some(Some(bar)) = self.sims.get(slot) else {
             return;
+        };
+        let f = s.fraction();
+        bar.set_position((f * SCALE as f64).round() as u64);
+        let rate = s
+            .events_per_s
+            .map_or(String::new(), |r| format!("  {:.2} M events/s", r / 1e6));
+        let eta = match eta(f, bar.elapsed().as_secs_f64()) {
+            Some(t) => format!("  ETA {}", duration(t)),
+            None => String::new(),
+        };
+        bar.set_message(format!("t = {:.0}/{:.0}{rate}{eta}", s.t, s.t_end));
+    }
+    fn sim_finished(&mut self, slot: usize, _ok: bool) {
+        if let Some(bar) = self.sims.get_mut(slot).and_then(Option::take) {
+            bar.finish_and_clear();
+            self.multi.remove(&bar);
         }
-        let now = Instant::now();
-        if !force
-            && self.fraction < 1.0
-            && self
-                .last_draw
-                .is_some_and(|t| now.duration_since(t) < Duration::from_millis(100))
-        {
-            return;
+    }
+    fn note(&mut self, line: &str) {
+        // Above the bars (or plainly, if nothing is drawn).
+        if self.multi.is_hidden() || self.multi.println(line).is_err() {
+            diag!("{line}");
         }
-        self.last_draw = Some(now);
-        let line = render(&Status {
-            stage: self.stage,
-            name: self.name,
-            fraction: self.fraction,
-            done: self.done,
-            total: self.total,
-            unit: self.unit,
-            elapsed: self.started.elapsed().as_secs_f64(),
-        });
-        let mut e = std::io::stderr().lock();
-        let _ = write!(e, "\r\x1b[2K{line}");
-        let _ = e.flush();
-        self.drawn = true;
+    }
+    fn finish(&mut self) {
+        for bar in self.sims.iter_mut().filter_map(Option::take) {
+            bar.finish_and_clear();
+        }
+        if self.stage > 0 {
+            self.show(self.total, 1.0);
+            self.stage_bar.finish();
+            self.pipeline.finish();
+        }
     }
 }
 
-/// What one status line shows.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Status<'a> {
-    /// Stage, 1-based.
-    pub stage: usize,
-    /// Stage name.
-    pub name: &'a str,
-    /// Fraction of the stage done, in [0, 1].
-    pub fraction: f64,
-    /// Items done.
-    pub done: usize,
-    /// Items in the stage.
-    pub total: usize,
-    /// What the items are.
-    pub unit: &'a str,
-    /// Wall time of the stage so far (s).
-    pub elapsed: f64,
-}
-
-/// A bar of `width` cells, `#` for done and `-` for the rest.
-pub fn bar(fraction: f64, width: usize) -> String {
-    let f = if fraction.is_finite() {
-        fraction.clamp(0.0, 1.0)
+/// A remaining time as `52 s` or, from 90 s, `3 min`.
+pub fn duration(t: f64) -> String {
+    if t >= 90.0 {
+        format!("{:.0} min", t / 60.0)
     } else {
-        0.0
-    };
-    let full = ((f * width as f64).round() as usize).min(width);
-    format!("{}{}", "#".repeat(full), "-".repeat(width - full))
+        format!("{t:.0} s")
+    }
 }
 
-/// The stage's remaining time from its rate so far (s), if there is a rate.
+/// The remaining time from the rate so far (s), if there is a rate.
 pub fn eta(fraction: f64, elapsed: f64) -> Option<f64> {
     (fraction > 0.0 && fraction < 1.0 && elapsed > 0.0)
         .then(|| elapsed * (1.0 - fraction) / fraction)
-}
-
-/// The status line (no control characters).
-pub fn render(s: &Status) -> String {
-    let overall = ((s.stage.saturating_sub(1)) as f64 + s.fraction.clamp(0.0, 1.0)) / STAGES as f64;
-    let eta = match eta(s.fraction, s.elapsed) {
-        Some(t) if t >= 90.0 => format!("  ETA {:.0} min", t / 60.0),
-        Some(t) => format!("  ETA {t:.0} s"),
-        None => String::new(),
-    };
-    format!(
-        "[{}/{STAGES} {}] {} {:3.0}%  {}/{} {}{eta} | pipeline {} {:3.0}%",
-        s.stage,
-        s.name,
-        bar(s.fraction, 20),
-        100.0 * s.fraction.clamp(0.0, 1.0),
-        s.done,
-        s.total,
-        s.unit,
-        bar(overall, 10),
-        100.0 * overall
-    )
-}
-
-/// The prefix of a `frostbed simulate --progress-lines` report.
-pub const REPORT_PREFIX: &str = "frostbed-progress";
-
-/// One progress report line of a simulation child: `frostbed-progress T T_END`, both in
-/// `sqrt(D/g)`. `None` for any other line.
-pub fn parse_report(line: &str) -> Option<(f64, f64)> {
-    let mut w = line.split_whitespace();
-    if w.next()? != REPORT_PREFIX {
-        return None;
-    }
-    let t: f64 = w.next()?.parse().ok()?;
-    let t_end: f64 = w.next()?.parse().ok()?;
-    (t.is_finite() && t_end.is_finite() && t_end > 0.0).then_some((t, t_end))
 }
 
 #[cfg(test)]
@@ -292,58 +344,11 @@ mod tests {
     }
 
     #[test]
-    fn bars_are_clamped_and_rounded() {
-        assert_eq!(bar(0.0, 4), "----");
-        assert_eq!(bar(0.5, 4), "##--");
-        assert_eq!(bar(1.0, 4), "####");
-        assert_eq!(bar(2.0, 4), "####");
-        assert_eq!(bar(-1.0, 4), "----");
-        assert_eq!(bar(f64::NAN, 4), "----");
-    }
-
-    #[test]
-    fn the_line_shows_stage_and_pipeline() {
-        let s = Status {
-            stage: 2,
-            name: "bin",
-            fraction: 0.5,
-            done: 3,
-            total: 6,
-            unit: "runs",
-            elapsed: 4.0,
-        };
-        let line = render(&s);
-        // Stage 2 of 7 half done: (1 + 0.5) / 7 = 21% of the pipeline; ETA 4 s.
-        assert!(
-            line.starts_with("[2/7 bin] ##########----------  50%  3/6 runs  ETA 4 s"),
-            "{line}"
-        );
-        assert!(line.ends_with("| pipeline ##--------  21%"), "{line}");
-        let done = render(&Status {
-            stage: 7,
-            fraction: 1.0,
-            ..s
-        });
-        assert!(done.ends_with("| pipeline ########## 100%"), "{done}");
-        assert!(!done.contains("ETA"), "{done}");
-    }
-
-    #[test]
     fn eta_needs_a_rate() {
         assert_eq!(eta(0.0, 10.0), None);
         assert_eq!(eta(1.0, 10.0), None);
         assert_eq!(eta(0.25, 10.0), Some(30.0));
-    }
-
-    #[test]
-    fn reports_parse_and_other_lines_do_not() {
-        assert_eq!(
-            parse_report("frostbed-progress 12.5 100"),
-            Some((12.5, 100.0))
-        );
-        assert_eq!(parse_report("frostbed-progress 1 0"), None);
-        assert_eq!(parse_report("frostbed-progress x 1"), None);
-        assert_eq!(parse_report("error: disk full"), None);
-        assert_eq!(parse_report(""), None);
+        assert_eq!(duration(52.4), "52 s");
+        assert_eq!(duration(180.0), "3 min");
     }
 }

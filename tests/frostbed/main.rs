@@ -23,6 +23,7 @@ mod store_locks;
 mod store_scale;
 mod store_support;
 mod study;
+mod study_lib;
 mod theory_cli;
 mod theory_extremes;
 mod theory_pressures;

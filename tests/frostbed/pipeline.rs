@@ -519,9 +519,10 @@ fn sweep_production_lengthens_only_its_points() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// On a terminal (forced here with `FROSTBED_PROGRESS=bar`) one status line covers every
-/// stage and the whole pipeline, and the simulation stage moves with the children's
-/// simulated time (`frostbed simulate --progress-lines`), not only when a scene ends.
+/// On a terminal (forced here with `FROSTBED_PROGRESS=bar`) a bar per running simulation,
+/// one for the stage and one for the whole pipeline; the simulation stage moves with the
+/// children's simulated time (`frostbed simulate --progress-lines`), not only when a scene
+/// ends.
 /// `frostbed run PIPE --store DIR/store --jobs 1 --report-dir DIR/report`.
 fn run_in(dir: &Path, pipe: &str) -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_frostbed"));
@@ -567,6 +568,17 @@ pub(crate) fn one_scene_pipeline(dir: &Path, production: &str) -> String {
     )
 }
 
+/// `f` without its leading ANSI escape sequences (`ESC [ digits letter`).
+fn strip_escapes(mut f: &str) -> &str {
+    while let Some(rest) = f.strip_prefix("\x1b[") {
+        let end = rest
+            .find(|c: char| c.is_ascii_alphabetic())
+            .map_or(rest.len(), |i| i + 1);
+        f = &rest[end..];
+    }
+    f
+}
+
 #[test]
 fn progress_bar_covers_the_pipeline_and_each_stage() {
     let dir = std::env::temp_dir().join(format!("frostbed-progress-{}", std::process::id()));
@@ -574,9 +586,12 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
     let pipe = one_scene_pipeline(&dir, "production = 2000.0");
     let out = succeed(run_in(&dir, &pipe).env("FROSTBED_PROGRESS", "bar"));
     let err = String::from_utf8_lossy(&out.stderr);
+    // Each bar's line is padded with spaces to the width (200) of the terminal it is drawn
+    // on, the bars' stand-in for a newline.
     let frames: Vec<&str> = err
         .split(['\r', '\n'])
-        .map(|f| f.trim_start_matches("\x1b[2K"))
+        .flat_map(|f| f.split("          "))
+        .map(|f| strip_escapes(f.trim_start()).trim_end())
         .filter(|f| !f.is_empty())
         .collect();
     let percent = |f: &str| -> f64 {
@@ -608,8 +623,25 @@ fn progress_bar_covers_the_pipeline_and_each_stage() {
             "{stage} missing"
         );
     }
+    // The last frame of the stage bar is the report's, complete; the pipeline bar ends full.
     let last = frames.iter().rev().find(|f| f.starts_with('[')).unwrap();
-    assert!(last.ends_with("| pipeline ########## 100%"), "{last}");
+    assert!(
+        last.starts_with("[7/7 report] ####################"),
+        "{last}"
+    );
+    let pipeline = frames
+        .iter()
+        .rev()
+        .find(|f| f.starts_with("pipeline "))
+        .unwrap();
+    assert_eq!(*pipeline, "pipeline ########## 100%");
+    // While it ran, the simulation had a bar of its own, with its event rate.
+    assert!(
+        frames
+            .iter()
+            .any(|f| f.starts_with("  a-") && f.contains(" M events/s") && f.contains("t = ")),
+        "no simulation bar in {frames:?}"
+    );
     // The child's own report line is passed through on a line of its own.
     assert!(
         err.lines()

@@ -1,25 +1,64 @@
-//! The study's result at the end of `frostbed run`: per parameter set, the slopes of the
-//! frozen layers against temperature beside theory, read back from the `regressions`
-//! table (docs/pipelines.md, "Progress"; docs/stages.md, `regress`).
+//! What a study ends with ([`RunSummary`]): per stage what was computed and what was up to
+//! date, what failed, and the study's result read back from the `regressions` table
+//! ([`result_table`]: per parameter set, the slopes of the frozen layers against
+//! temperature beside theory; docs/pipelines.md, "Progress"; docs/stages.md, `regress`).
 
-use frostbed::stages;
-use frostbed::store::Store;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
 use serde_json::Value;
 
-use super::output::Table;
+use crate::stages;
+use crate::store::Store;
+use crate::table::Table;
+
+/// The summary of a study run here ([`super::Outcome::Done`]).
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// The pipeline's name.
+    pub pipeline: String,
+    /// The store's root.
+    pub store: PathBuf,
+    /// The report's page, unless the report was off.
+    pub report: Option<PathBuf>,
+    /// Per stage (`simulate`, `share`, `bin`, `fit`, `compare`, `frozen`, `regress`,
+    /// `report`): (items computed now, items up to date).
+    pub counts: BTreeMap<&'static str, (usize, usize)>,
+    /// Per stage: the items that failed (warned about; left out downstream).
+    pub failed: BTreeMap<&'static str, usize>,
+    /// Items computed now, over all stages.
+    pub work_done: usize,
+    /// The scenes that shared another's simulation, one line each.
+    pub shared_simulations: Vec<String>,
+    /// Snapshot passes (binning, fit, cage test) reused from another run of the same
+    /// simulation.
+    pub shared_passes: usize,
+    /// The settings id of the `frozen` and `regressions` rows of the pipeline.
+    pub settings_id: String,
+    /// The study's result, when a set has a regression: see [`result_table`].
+    pub result: Option<Table>,
+}
+
+impl RunSummary {
+    /// Failed items over all stages.
+    pub fn n_failed(&self) -> usize {
+        self.failed.values().sum()
+    }
+}
 
 /// The study's result per parameter set, from the `regressions` rows of the pipeline's
 /// settings: the slope of the frozen layers against `T_fit` counted by mobility and by
 /// density, and of the seed's procedure (`eq16` against `T_kin`), beside the theory
 /// `-mu/T_c` (all in 1/(m g D)), and the mobility line's `T_c` estimate. Nothing when
-/// the table cannot be read or has no such rows (no set below `T_c`).
-pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<String> {
+/// the table cannot be read or has no such rows (no set below `T_c`). The slopes are
+/// text: value ± error, % from theory and the number of runs.
+pub fn result_table(store: &Store, labels: &[String], frozen_id: &str) -> Option<Table> {
     let sql = format!(
         "SELECT set, measure, t_source, n, slope, slope_err, slope_theory, pct_diff, tc, tc_est, \
          tc_est_err FROM regressions WHERE settings_id = '{frozen_id}'"
     );
     let Ok(df) = store.query(&sql) else {
-        return Vec::new();
+        return None;
     };
     let cols = (|| {
         Some((
@@ -46,7 +85,7 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
         [Some(n), Some(b), Some(be), Some(bt), Some(pct), Some(tc), Some(est), Some(este)],
     )) = cols
     else {
-        return Vec::new();
+        return None;
     };
     let find = |label: &str, m: &str, t: &str| {
         (0..set.len())
@@ -90,17 +129,5 @@ pub fn result_lines(store: &Store, labels: &[String], frozen_id: &str) -> Vec<St
             Value::from(tc_est),
         ]);
     }
-    if t.rows.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![
-        "slopes of zeta_f against T in 1/(m g D), % from theory -mu/T_c (+ shallower), n runs \
-         below T_c; T_c in m g D."
-            .to_string(),
-        "mobility and density count the frozen layers; eq16 is the seed's procedure, Eq. 16 \
-         at T_fit against T_kin (not a count):"
-            .to_string(),
-    ];
-    out.extend(t.to_text().lines().map(|l| format!("  {l}")));
-    out
+    (!t.rows.is_empty()).then_some(t)
 }

@@ -1,20 +1,31 @@
-//! The plan of `frostbed run` ([`plan`]): what happens to each scene of a pipeline —
+//! The plan of a study ([`plan`], [`Plan`]): what happens to each scene of a pipeline —
 //! kept, simulated, resumed, sharing another scene's simulation, or failed earlier — and
 //! the notes and counts about it (other engine builds, unplanned runs, failed scenes).
+//!
+//! A scene's run id is `<set>-<label>-<hash of its reduced parameters>`
+//! ([`PlannedScene::run_id`]). A complete run is kept, a killed one (`running`) is resumed
+//! from its checkpoint, and a scene identical in reduced units to one already simulated
+//! (the seed's sets 1–4) shares its files instead of being simulated again.
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use frostbed::pipeline::PlannedScene;
-use frostbed::store::{RunEntry, RunStatus, SourceKind};
+use serde_json::Value;
 
-use super::progress::Progress;
+use super::observer::Observer;
+use crate::pipeline::PlannedScene;
+use crate::store::{RunEntry, RunStatus, SourceKind};
+use crate::table::Table;
 
 /// What happens to one scene.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimAction {
+    /// Complete in the store: kept.
     Keep,
+    /// Not in the store: simulated.
     Simulate,
+    /// Killed (`running`): resumed from its checkpoint.
     Resume,
+    /// Identical in reduced units to this run, which provides its files.
     Link(String),
     /// Failed in an earlier run (catalog status `failed`): not simulated again, since it
     /// would stop the same way; left out of the analysis.
@@ -83,7 +94,7 @@ pub fn other_engine_note(
         .collect();
     let other: Vec<&str> = kept
         .iter()
-        .filter(|e| e.engine_code.as_deref() != Some(frostbed::version::ENGINE_CODE))
+        .filter(|e| e.engine_code.as_deref() != Some(crate::version::ENGINE_CODE))
         .map(|e| e.run.as_str())
         .collect();
     other.first().map(|first| {
@@ -95,7 +106,7 @@ pub fn other_engine_note(
             other.len(),
             kept.len(),
             if other.len() > 1 { ", …" } else { "" },
-            frostbed::version::ENGINE_CODE
+            crate::version::ENGINE_CODE
         )
     })
 }
@@ -121,14 +132,14 @@ pub fn unplanned_note(unplanned: &[RunEntry]) -> Option<String> {
 
 /// The scenes that failed: earlier (catalog status `failed`), in this run (`new`: index
 /// into `actions` and reason), and those sharing a failed simulation. Each is warned about
-/// on `prog`. Returns their indices and the `simulate` stage's (computed, up to date)
+/// on `obs`. Returns their indices and the `simulate` stage's (computed, up to date)
 /// counts for `n_sims` simulations started.
 pub fn failed_scenes(
     actions: &[(SimAction, String)],
     scenes: &[PlannedScene],
     new: Vec<(usize, String)>,
     n_sims: usize,
-    prog: &mut Progress,
+    obs: &mut dyn Observer,
 ) -> (BTreeSet<usize>, usize, usize) {
     let n_new = new.len();
     let mut failed: Vec<(usize, String)> = actions
@@ -159,7 +170,7 @@ pub fn failed_scenes(
         } else {
             ""
         };
-        prog.note(&format!(
+        obs.note(&format!(
             "warning: simulation of {id} (set {}, scene {}) failed{when}: {why}; it is left out \
              of the analysis",
             scenes[*i].set, scenes[*i].label
@@ -170,4 +181,94 @@ pub fn failed_scenes(
     // up to date.
     let up_to_date = actions.len() - n_sims - (skip.len() - n_new);
     (skip, n_sims - n_new, up_to_date)
+}
+
+/// What a study will do with each scene, and what it says about it.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// `(action, run id)` per scene, in the pipeline's scene order.
+    pub actions: Vec<(SimAction, String)>,
+    /// Notes for the user before anything runs: the scenes that share a simulation, and
+    /// kept simulations made by another engine build.
+    pub notes: Vec<String>,
+    /// The scenes that share another's simulation, one line each (also in `notes`).
+    pub shared: Vec<String>,
+    /// The catalog's complete runs of the pipeline's sets that it no longer plans.
+    pub unplanned: Vec<RunEntry>,
+}
+
+impl Plan {
+    /// The plan for `scenes` given the catalog `runs` (by id), with the pipeline's set
+    /// labels `labels`.
+    pub fn new(
+        runs: &BTreeMap<String, RunEntry>,
+        scenes: &[PlannedScene],
+        labels: &[String],
+    ) -> Plan {
+        let actions = plan(runs, scenes);
+        let shared: Vec<String> = actions
+            .iter()
+            .zip(scenes)
+            .filter_map(|((act, id), s)| match act {
+                SimAction::Link(src) => Some(format!(
+                    "{id} shares the simulation of {src} (identical in reduced units, set {})",
+                    s.set
+                )),
+                _ => None,
+            })
+            .collect();
+        let mut notes = shared.clone();
+        notes.extend(other_engine_note(runs, &actions));
+        let planned: BTreeSet<&str> = actions.iter().map(|(_, id)| id.as_str()).collect();
+        let unplanned = runs
+            .values()
+            .filter(|e| {
+                e.status == RunStatus::Complete
+                    && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
+                    && !in_analysis(e, &planned)
+            })
+            .cloned()
+            .collect();
+        Plan {
+            actions,
+            notes,
+            shared,
+            unplanned,
+        }
+    }
+
+    /// The plan as a table: set, scene, run and what happens to its simulation.
+    pub fn table(&self, scenes: &[PlannedScene]) -> Table {
+        let mut t = Table::new(&["set", "scene", "run", "simulation"]);
+        for ((act, id), s) in self.actions.iter().zip(scenes) {
+            let what = match act {
+                SimAction::Keep => "done".to_string(),
+                SimAction::Simulate => "simulate".into(),
+                SimAction::Resume => "resume from checkpoint".into(),
+                SimAction::Link(src) => format!("share {src}"),
+                SimAction::Failed(_) => "failed".into(),
+            };
+            t.push(vec![
+                Value::from(s.set.clone()),
+                Value::from(s.label.clone()),
+                Value::from(id.clone()),
+                Value::from(what),
+            ]);
+        }
+        t
+    }
+
+    /// The scenes to simulate, by index into the scenes: `(index, fresh)`, `fresh` false
+    /// for a resume.
+    pub fn to_simulate(&self) -> Vec<(usize, bool)> {
+        self.actions
+            .iter()
+            .enumerate()
+            .filter_map(|(i, (act, _))| match act {
+                SimAction::Simulate => Some((i, true)),
+                SimAction::Resume => Some((i, false)),
+                _ => None,
+            })
+            .collect()
+    }
 }

@@ -1,4 +1,4 @@
-//! `frostbed run PIPELINE --executor slurm`: the missing simulations as Slurm job arrays
+//! The Slurm executor (`frostbed run PIPELINE --executor slurm`): the missing simulations as Slurm job arrays
 //! (as few as the cluster's `MaxArraySize` allows, [`array_chunks`]), then one analysis
 //! job that waits for all of them (`--dependency=afterok:A0:A1:…`) and runs the
 //! rest of the pipeline with the local executor (which then only shares, bins, fits,
@@ -20,31 +20,61 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use anyhow::{bail, Context, Result};
-use frostbed::pipeline::{Pipeline, PlannedScene};
-use frostbed::store::{RunStatus, Store};
 use serde_json::{json, Value};
 
-use super::output::{emit, Format, Table};
+use super::observer::Observer;
+use super::{io, Context, Executed, Executor, Result, SimTask, Study, StudyError};
+use crate::pipeline::{Pipeline, PlannedScene};
+use crate::store::{RunStatus, Store};
+use crate::table::Table;
 
-/// Slurm options of `run`.
-#[derive(Debug, Clone, clap::Args)]
-pub struct SlurmArgs {
+/// Slurm options of a submission.
+#[derive(Debug, Clone, Default)]
+pub struct SlurmOptions {
     /// Slurm partition (sbatch --partition).
-    #[arg(long)]
-    pub slurm_partition: Option<String>,
+    pub partition: Option<String>,
     /// Time limit per task (sbatch --time), e.g. 01:00:00.
-    #[arg(long)]
-    pub slurm_time: Option<String>,
-    /// Any other sbatch arguments, split on whitespace (e.g. "--mem=2G --qos=short").
-    #[arg(long, allow_hyphen_values = true)]
-    pub slurm_extra: Option<String>,
+    pub time: Option<String>,
+    /// Any other sbatch arguments, split on whitespace.
+    pub extra: Option<String>,
     /// Tasks per job array at most [default: MaxArraySize of `scontrol show config`, else 1001].
-    #[arg(long, value_name = "N", value_parser = super::args::at_least_one())]
-    pub slurm_max_array: Option<usize>,
+    pub max_array: Option<usize>,
     /// Write the sbatch scripts here and do not submit them.
-    #[arg(long, value_name = "DIR")]
     pub emit: Option<PathBuf>,
+}
+
+/// Slurm job arrays for the simulations, then an analysis job: what `run --executor slurm`
+/// submits ([`Executor::execute`] returns [`Executed::Submitted`]).
+#[derive(Debug, Clone)]
+pub struct SlurmExecutor {
+    /// The sbatch options.
+    pub opts: SlurmOptions,
+    /// The `frostbed` executable the jobs run.
+    pub exe: PathBuf,
+    /// The report directory the analysis job writes (`None`: `--no-report`).
+    pub report: Option<PathBuf>,
+}
+
+/// What a submission (or `--emit`) did, as key/value pairs for the CLI to print.
+#[derive(Debug, Clone)]
+pub struct Submission {
+    /// E.g. `array_jobs`, `analysis_job`, `tasks`, `max_array`; or `emitted` and `submit`.
+    pub fields: Vec<(&'static str, Value)>,
+}
+
+impl Executor for SlurmExecutor {
+    fn execute(
+        &mut self,
+        study: &Study,
+        tasks: &[SimTask],
+        obs: &mut dyn Observer,
+    ) -> Result<Executed> {
+        let todo: Vec<(&PlannedScene, String)> = tasks
+            .iter()
+            .map(|t| (&study.scenes[t.index], t.run.clone()))
+            .collect();
+        submit(self, study, &todo, obs).map(Executed::Submitted)
+    }
 }
 
 /// Slurm's default `MaxArraySize`.
@@ -62,8 +92,8 @@ pub fn parse_max_array_size(config: &str) -> Option<usize> {
 
 /// Tasks per array: `--slurm-max-array`, else the cluster's `MaxArraySize`, else
 /// [`DEFAULT_MAX_ARRAY`]; and where the figure came from.
-fn max_array(s: &SlurmArgs) -> Result<(usize, &'static str)> {
-    if let Some(n) = s.slurm_max_array {
+fn max_array(s: &SlurmOptions) -> Result<(usize, &'static str)> {
+    if let Some(n) = s.max_array {
         return Ok((n, "--slurm-max-array"));
     }
     let config = Command::new("scontrol")
@@ -73,9 +103,10 @@ fn max_array(s: &SlurmArgs) -> Result<(usize, &'static str)> {
         .filter(|o| o.status.success())
         .and_then(|o| parse_max_array_size(&String::from_utf8_lossy(&o.stdout)));
     match config {
-        Some(0) => {
-            bail!("scontrol show config: MaxArraySize = 0, job arrays are disabled on this cluster")
-        }
+        Some(0) => Err(StudyError::Refused(
+            "scontrol show config: MaxArraySize = 0, job arrays are disabled on this cluster"
+                .into(),
+        )),
         Some(n) => Ok((n, "MaxArraySize of scontrol show config")),
         None => Ok((DEFAULT_MAX_ARRAY, "Slurm's default MaxArraySize")),
     }
@@ -99,18 +130,18 @@ fn sim_script_name(k: usize, n: usize) -> String {
     }
 }
 
-fn sbatch_header(s: &SlurmArgs, name: &str, log: &Path) -> String {
+fn sbatch_header(s: &SlurmOptions, name: &str, log: &Path) -> String {
     let mut h = format!(
         "#!/bin/bash\n#SBATCH --job-name={name}\n#SBATCH --output={}\n",
         log.display()
     );
-    if let Some(p) = &s.slurm_partition {
+    if let Some(p) = &s.partition {
         h += &format!("#SBATCH --partition={p}\n");
     }
-    if let Some(t) = &s.slurm_time {
+    if let Some(t) = &s.time {
         h += &format!("#SBATCH --time={t}\n");
     }
-    for x in s.slurm_extra.iter().flat_map(|e| e.split_whitespace()) {
+    for x in s.extra.iter().flat_map(|e| e.split_whitespace()) {
         h += &format!("#SBATCH {x}\n");
     }
     h
@@ -125,30 +156,25 @@ pub fn slurm_dir(store: &Store, p: &Pipeline) -> PathBuf {
     store.root().join(".pipelines").join(&p.name).join("slurm")
 }
 
-/// Submit (or emit) the array of missing simulations and the analysis job.
-///
-/// `report`: the report directory the analysis job writes, or `None` for `--no-report`.
-#[allow(clippy::too_many_arguments)] // the submission's whole configuration
-pub fn submit(
-    s: &SlurmArgs,
-    pipeline_path: &Path,
-    p: &Pipeline,
-    store: &Store,
+/// Submit (or emit) the arrays of missing simulations `todo` and the analysis job.
+fn submit(
+    x: &SlurmExecutor,
+    study: &Study,
     todo: &[(&PlannedScene, String)],
-    report: Option<&Path>,
-    format: Format,
-) -> Result<()> {
-    let exe = std::env::current_exe()?;
+    obs: &mut dyn Observer,
+) -> Result<Submission> {
+    let (s, p, store) = (&x.opts, &study.pipeline, &study.store);
+    let exe = &x.exe;
     let dir = match &s.emit {
         Some(d) => d.clone(),
         None => slurm_dir(store, p),
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     // Absolute, so the scripts work from any directory they are submitted from; and
     // without whitespace, which an `#SBATCH --output=` line cannot hold.
-    let dir = std::fs::canonicalize(&dir).with_context(|| format!("{}", dir.display()))?;
+    let dir = std::fs::canonicalize(&dir).map_err(io(&dir))?;
     if dir.display().to_string().chars().any(char::is_whitespace) {
-        bail!(
+        return Err(StudyError::Refused(format!(
             "{}: the Slurm log paths (#SBATCH --output) cannot contain whitespace; {}",
             dir.display(),
             if s.emit.is_some() {
@@ -156,24 +182,24 @@ pub fn submit(
             } else {
                 "use a --store path without it, or --emit DIR"
             }
-        );
+        )));
     }
-    let scenes_dir = store.root().join(".pipelines").join(&p.name);
-    std::fs::create_dir_all(&scenes_dir)?;
-    let root = std::fs::canonicalize(store.root())?;
-    let pipe = std::fs::canonicalize(pipeline_path)?;
+    let scenes_dir = study.pipeline_dir();
+    std::fs::create_dir_all(&scenes_dir).map_err(io(&scenes_dir))?;
+    let root = std::fs::canonicalize(store.root()).map_err(io(store.root()))?;
+    let pipe = std::fs::canonicalize(&study.pipeline_path).map_err(io(&study.pipeline_path))?;
     let mut tasks = String::new();
     for (sc, id) in todo {
         let f = scenes_dir.join(format!("{id}.toml"));
-        frostbed::store::atomic::write_atomic(&f, sc.text().as_bytes())?;
+        crate::store::atomic::write_atomic(&f, sc.text().as_bytes())?;
         tasks += &format!(
             "{id}\t{}\t{}\n",
             sc.set,
-            std::fs::canonicalize(&f)?.display()
+            std::fs::canonicalize(&f).map_err(io(&f))?.display()
         );
     }
     let tasks_file = dir.join("tasks.tsv");
-    std::fs::write(&tasks_file, &tasks)?;
+    std::fs::write(&tasks_file, &tasks).map_err(io(&tasks_file))?;
     let (max, max_from) = max_array(s)?;
     let chunks = array_chunks(todo.len(), max);
     // Scripts of an earlier submission with more arrays must not be mistaken for these.
@@ -181,12 +207,11 @@ pub fn submit(
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             if name.starts_with("sim") && name.ends_with(".sbatch") {
-                std::fs::remove_file(e.path())
-                    .with_context(|| format!("{}", e.path().display()))?;
+                std::fs::remove_file(e.path()).map_err(io(&e.path()))?;
             }
         }
     }
-    let tasks_path = std::fs::canonicalize(&tasks_file)?;
+    let tasks_path = std::fs::canonicalize(&tasks_file).map_err(io(&tasks_file))?;
     // One script per array (at least one, as before: `sim.sbatch` with no `--array` when
     // nothing is left, never submitted).
     let mut sims = Vec::new();
@@ -197,7 +222,8 @@ pub fn submit(
         .enumerate()
     {
         let path = dir.join(sim_script_name(k, chunks.len().max(1)));
-        std::fs::write(&path, sim_script(s, p, &dir, &exe, &root, &tasks_path, &r))?;
+        let script = sim_script(s, p, &dir, exe, &root, &tasks_path, &r);
+        std::fs::write(&path, script).map_err(io(&path))?;
         sims.push(path);
     }
     let mut ana = sbatch_header(
@@ -205,18 +231,21 @@ pub fn submit(
         &format!("frostbed-{}-analysis", p.name),
         &dir.join("analysis-%j.out"),
     );
-    let report_args = match report {
-        Some(r) => format!("--report-dir {}", quote(&std::path::absolute(r)?)),
+    let report_args = match &x.report {
+        Some(r) => format!(
+            "--report-dir {}",
+            quote(&std::path::absolute(r).map_err(io(r))?)
+        ),
         None => "--no-report".into(),
     };
     ana += &format!(
         "# After every simulation task succeeded: share, bin, fit, frozen, regress, report.\n{} run {} --store {} --executor local --jobs 1 {report_args}\n",
-        quote(&exe),
+        quote(exe),
         quote(&pipe),
         quote(&root),
     );
-    std::fs::write(dir.join("analysis.sbatch"), &ana)?;
     let ana_path = dir.join("analysis.sbatch");
+    std::fs::write(&ana_path, &ana).map_err(io(&ana_path))?;
     if s.emit.is_some() {
         // `A0=$(sbatch --parsable sim-0) && … && sbatch --dependency=afterok:$A0:… analysis`
         let vars: Vec<String> = (0..chunks.len())
@@ -244,9 +273,8 @@ pub fn submit(
                 quote(&ana_path)
             )
         });
-        emit(
-            format,
-            &[
+        return Ok(Submission {
+            fields: vec![
                 ("emitted", Value::from(dir.display().to_string())),
                 ("tasks", Value::from(todo.len())),
                 ("arrays", Value::from(chunks.len())),
@@ -254,20 +282,18 @@ pub fn submit(
                 ("max_array_from", Value::from(max_from)),
                 ("submit", Value::from(line.join(" && "))),
             ],
-            None,
-        );
-        return Ok(());
+        });
     }
     let sbatch = |args: &[&str]| -> Result<String> {
         let out = Command::new("sbatch")
             .args(args)
             .output()
-            .context("running sbatch (is Slurm installed and on PATH?)")?;
+            .ctx(|| "running sbatch (is Slurm installed and on PATH?)")?;
         if !out.status.success() {
-            bail!(
+            return Err(StudyError::Refused(format!(
                 "sbatch {args:?} failed: {}",
                 String::from_utf8_lossy(&out.stderr)
-            );
+            )));
         }
         Ok(String::from_utf8_lossy(&out.stdout)
             .trim()
@@ -289,7 +315,9 @@ pub fn submit(
             .map(|o| !String::from_utf8_lossy(&o.stdout).trim().is_empty())
             .unwrap_or(false);
         if queued {
-            diag!("run: cancelling the earlier analysis job {old} (replaced by this submission)");
+            obs.note(&format!(
+                "run: cancelling the earlier analysis job {old} (replaced by this submission)"
+            ));
             let _ = Command::new("scancel").arg(&old).status();
         }
     }
@@ -302,12 +330,14 @@ pub fn submit(
                 if !arrays.is_empty() {
                     let _ = Command::new("scancel").args(&arrays).status();
                 }
-                return Err(e.context(format!(
-                    "submitting array {} of {} (the {} submitted before it were cancelled)",
-                    arrays.len() + 1,
-                    chunks.len(),
-                    arrays.len()
-                )));
+                return Err(e).ctx(|| {
+                    format!(
+                        "submitting array {} of {} (the {} submitted before it were cancelled)",
+                        arrays.len() + 1,
+                        chunks.len(),
+                        arrays.len()
+                    )
+                });
             }
         }
     }
@@ -323,7 +353,7 @@ pub fn submit(
             if !arrays.is_empty() {
                 let _ = Command::new("scancel").args(&arrays).status();
             }
-            return Err(e.context("submitting the analysis job (the arrays were cancelled)"));
+            return Err(e).ctx(|| "submitting the analysis job (the arrays were cancelled)");
         }
     };
     let listed: Vec<Value> = arrays
@@ -333,10 +363,9 @@ pub fn submit(
         .collect();
     let jobs = json!({"array": arrays.first(), "arrays": listed, "analysis": analysis,
                       "tasks": todo.iter().map(|(_, id)| id.clone()).collect::<Vec<_>>()});
-    frostbed::store::atomic::write_atomic(&dir.join("jobs.json"), jobs.to_string().as_bytes())?;
-    emit(
-        format,
-        &[
+    crate::store::atomic::write_atomic(&dir.join("jobs.json"), jobs.to_string().as_bytes())?;
+    Ok(Submission {
+        fields: vec![
             ("pipeline", Value::from(p.name.clone())),
             (
                 "array_job",
@@ -350,14 +379,12 @@ pub fn submit(
             ("max_array", Value::from(max)),
             ("max_array_from", Value::from(max_from)),
         ],
-        None,
-    );
-    Ok(())
+    })
 }
 
 /// The sbatch script of the array running tasks `r` of `tasks.tsv`.
 fn sim_script(
-    s: &SlurmArgs,
+    s: &SlurmOptions,
     p: &Pipeline,
     dir: &Path,
     exe: &Path,
@@ -425,13 +452,11 @@ fn submitted_arrays(jobs: &Value) -> Vec<(String, usize)> {
     }
 }
 
-/// `--status`: each scene as done, running (job id), pending, failed or not submitted.
-pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Format) -> Result<()> {
-    let runs: BTreeMap<String, frostbed::store::RunEntry> = store
-        .runs()?
-        .into_iter()
-        .map(|e| (e.run.clone(), e))
-        .collect();
+/// `--status`: each scene as done, running (job id), pending, failed or not submitted,
+/// with the submission's job ids.
+pub fn status(study: &Study) -> Result<(Submission, Table)> {
+    let (p, store, scenes) = (&study.pipeline, &study.store, &study.scenes);
+    let runs = study.catalog()?;
     let dir = slurm_dir(store, p);
     let jobs: Value = std::fs::read(dir.join("jobs.json"))
         .ok()
@@ -514,25 +539,25 @@ pub fn status(p: &Pipeline, store: &Store, scenes: &[PlannedScene], format: Form
             job,
         ]);
     }
-    emit(
-        format,
-        &[
-            ("pipeline", Value::from(p.name.clone())),
-            (
-                "array_job",
-                arrays
-                    .first()
-                    .map_or(Value::Null, |(j, _)| Value::from(j.clone())),
-            ),
-            (
-                "array_jobs",
-                Value::from(arrays.iter().map(|(j, _)| j.clone()).collect::<Vec<_>>()),
-            ),
-            ("analysis_job", jobs["analysis"].clone()),
-        ],
-        Some(("scenes", &t)),
-    );
-    Ok(())
+    Ok((
+        Submission {
+            fields: vec![
+                ("pipeline", Value::from(p.name.clone())),
+                (
+                    "array_job",
+                    arrays
+                        .first()
+                        .map_or(Value::Null, |(j, _)| Value::from(j.clone())),
+                ),
+                (
+                    "array_jobs",
+                    Value::from(arrays.iter().map(|(j, _)| j.clone()).collect::<Vec<_>>()),
+                ),
+                ("analysis_job", jobs["analysis"].clone()),
+            ],
+        },
+        t,
+    ))
 }
 
 #[cfg(test)]

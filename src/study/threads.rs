@@ -1,0 +1,147 @@
+//! The in-process executor: each simulation runs on a thread of this process
+//! ([`super::simulate`]), up to `jobs` at once, with no `frostbed` binary needed. It is
+//! what a library user (another program, `examples/study.rs`) runs a study with. The
+//! rows are those of a `frostbed simulate` child: the same engine, seed and sink.
+//!
+//! Progress and notes travel to the calling thread, which alone talks to the observer. A
+//! run the engine marks failed is returned, as by the local executor; any other error
+//! stops the study once the running simulations have ended (they stay resumable).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+use super::observer::{Observer, SimStatus};
+use super::simulate;
+use super::{io, Executed, Executor, Result, SimTask, Study, StudyError};
+use crate::store::RunStatus;
+
+/// Simulations on threads of this process, `jobs` at once.
+#[derive(Debug, Clone)]
+pub struct ThreadExecutor {
+    /// Simulations at once (at least 1).
+    pub jobs: usize,
+}
+
+enum Msg {
+    Started(usize, String),
+    Note(String),
+    At(usize, SimStatus),
+    Done(usize, usize, Result<()>),
+}
+
+/// Run one task: its scene file written (as the local executor does), started or resumed,
+/// simulated to its end.
+fn run_task(study: &Study, task: &SimTask, slot: usize, tx: &mpsc::Sender<Msg>) -> Result<()> {
+    let store = &study.store;
+    let prepared = if task.fresh {
+        let s = &study.scenes[task.index];
+        let dir = study.pipeline_dir();
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let file = dir.join(format!("{}.toml", task.run));
+        let text = s.text();
+        crate::store::atomic::write_atomic(&file, text.as_bytes())?;
+        simulate::start(store, &file, &text, Some(&task.run), Some(&s.set))?
+    } else {
+        simulate::resume(store, &task.run)?
+    };
+    for n in &prepared.notes {
+        let _ = tx.send(Msg::Note(n.clone()));
+    }
+    let mut on_progress = |p: &simulate::RunProgress| {
+        let s = SimStatus {
+            t: p.t,
+            t_end: p.t_end,
+            events_per_s: Some(p.events_per_s()),
+        };
+        let _ = tx.send(Msg::At(slot, s));
+        Ok(())
+    };
+    let e = simulate::simulate(store, prepared, &mut on_progress)?;
+    let _ = tx.send(Msg::Note(format!(
+        "run {}: {} snapshots, {} rows, content hash {}",
+        e.run,
+        e.n_snapshots,
+        e.n_rows,
+        e.content_hash.as_deref().unwrap_or("-")
+    )));
+    Ok(())
+}
+
+impl Executor for ThreadExecutor {
+    fn execute(
+        &mut self,
+        study: &Study,
+        tasks: &[SimTask],
+        obs: &mut dyn Observer,
+    ) -> Result<Executed> {
+        let n = tasks.len();
+        obs.begin(1, "simulate", n, "scenes");
+        let weight: Vec<f64> = tasks
+            .iter()
+            .map(|t| {
+                let sc = &study.scenes[t.index].scene;
+                (sc.system.n as f64 * (sc.run.equilibration + sc.run.production)).max(1e-300)
+            })
+            .collect();
+        let w_total: f64 = weight.iter().sum();
+        let mut frac = vec![0.0f64; n];
+        let next = AtomicUsize::new(0);
+        let (tx, rx) = mpsc::channel::<Msg>();
+        let mut failed = Vec::new();
+        let mut error: Option<StudyError> = None;
+        std::thread::scope(|scope| {
+            for _ in 0..self.jobs.max(1).min(n) {
+                let (tx, next) = (tx.clone(), &next);
+                scope.spawn(move || loop {
+                    let slot = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(task) = tasks.get(slot) else { break };
+                    let _ = tx.send(Msg::Started(slot, task.run.clone()));
+                    let r = run_task(study, task, slot, &tx);
+                    let stop = r.is_err();
+                    let _ = tx.send(Msg::Done(slot, task.index, r));
+                    if stop {
+                        // No new simulation after a failure.
+                        next.store(tasks.len(), Ordering::SeqCst);
+                    }
+                });
+            }
+            drop(tx);
+            let mut finished = 0;
+            for msg in rx {
+                match msg {
+                    Msg::Started(slot, run) => {
+                        obs.starting(slot + 1, &run);
+                        obs.sim_started(slot, &run);
+                    }
+                    Msg::Note(l) => obs.note(&l),
+                    Msg::At(slot, s) => {
+                        frac[slot] = s.fraction();
+                        obs.sim_progress(slot, &s);
+                    }
+                    Msg::Done(slot, index, r) => {
+                        frac[slot] = 1.0;
+                        finished += 1;
+                        obs.sim_finished(slot, r.is_ok());
+                        if let Err(e) = r {
+                            match study.store.run(&tasks[slot].run) {
+                                Ok(entry) if entry.status == RunStatus::Failed => {
+                                    failed.push((index, entry.failure.unwrap_or_default()))
+                                }
+                                _ => {
+                                    error.get_or_insert(e);
+                                }
+                            }
+                        }
+                    }
+                }
+                let done: f64 = frac.iter().zip(&weight).map(|(f, w)| f * w).sum();
+                obs.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
+            }
+        });
+        if let Some(e) = error {
+            return Err(e);
+        }
+        obs.fraction(n, 1.0);
+        Ok(Executed::Finished { failed })
+    }
+}
