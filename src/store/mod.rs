@@ -79,6 +79,7 @@ pub mod index;
 pub mod ingest;
 pub mod lock;
 pub mod read;
+pub mod render;
 pub mod schema;
 pub mod session;
 pub mod txn;
