@@ -1,11 +1,14 @@
 //! `frostbed bin | fit | frozen | regress`: the analysis stages (see `docs/stages.md`).
-//! Each works on all complete runs, or on `--run ID`/`--set LABEL` (repeatable).
+//! Each works on all complete runs, or on `--run ID`/`--set LABEL` (repeatable); the
+//! stage over the runs and its rows are [`frostbed::stages::batch`]'s, this file parses
+//! the flags and prints.
 
 use clap::Args;
-use frostbed::stages::{self, Selection};
+use frostbed::stages::{self, batch, Selection};
+use frostbed::store::{RunEntry, Store};
 use serde_json::Value;
 
-use super::output::{emit, num, Format, Table};
+use super::output::{emit, Format};
 use super::store_args::StoreArgs;
 
 /// Which runs (shared by every stage).
@@ -30,6 +33,13 @@ impl SelectArgs {
             runs: self.runs.clone(),
             sets: self.sets.clone(),
         }
+    }
+
+    /// The store, which must exist, and the selected runs.
+    fn open(&self) -> anyhow::Result<(Store, Vec<RunEntry>)> {
+        let store = self.store.open_existing()?;
+        let runs = self.selection().resolve(&store)?;
+        Ok((store, runs))
     }
 }
 
@@ -99,32 +109,8 @@ impl BinArgs {
 pub fn run_bin(a: BinArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open_existing()?;
-    let runs = a.select.selection().resolve(&store)?;
-    let mut t = Table::new(&[
-        "run",
-        "snapshots",
-        "bins",
-        "t_kin",
-        "t_kin_err",
-        "rows",
-        "seconds",
-        "key",
-    ]);
-    for e in &runs {
-        let t0 = std::time::Instant::now();
-        let b = stages::bin::bin_run(&store, e, &s)?;
-        t.push(vec![
-            Value::from(b.run.clone()),
-            Value::from(b.estimate.snapshots),
-            Value::from(b.estimate.bins.len()),
-            num(b.estimate.t_kin),
-            num(b.estimate.t_kin_err),
-            Value::from(b.rows),
-            num(t0.elapsed().as_secs_f64()),
-            Value::from(b.key),
-        ]);
-    }
+    let (store, runs) = a.select.open()?;
+    let t = batch::bin_runs(&store, &runs, &s)?;
     emit(
         a.select.format,
         &[
@@ -212,126 +198,18 @@ fn parse_window(s: &str) -> Result<stages::fit::FitWindow, String> {
 pub fn run_fit(a: FitArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open_existing()?;
-    let runs = a.select.selection().resolve(&store)?;
-    let mut t = Table::new(&[
-        "run",
-        "model",
-        "window",
-        "t_fit",
-        "t_fit_err",
-        "t_fit_err_jk4",
-        "t_kin",
-        "t_ratio",
-        "chi2",
-        "redchi",
-        "n_points",
-        "window_lo",
-        "window_hi",
-        "evals",
-        "converged",
-        "ms",
-    ]);
-    let mut failed = 0;
-    let mut run_errors = RunErrors::default();
-    for e in &runs {
-        let Some(fits) = run_errors.take(stages::fit::fit_run(&store, e, &s)) else {
-            continue;
-        };
-        for f in fits {
-            let r = &f.result;
-            if a.report {
-                diag!(
-                    "== run {} · profile {} · fit {}",
-                    f.run,
-                    f.profile_key,
-                    f.key
-                );
-                diag!("{}", frostbed::analysis::report::report(r, 0.1));
-            }
-            if let Some(w) = f.not_converged() {
-                failed += 1;
-                diag!("{w}");
-            }
-            for w in f.thin_window().into_iter().chain(f.error_too_small()) {
-                diag!("{w}");
-            }
-            t.push(vec![
-                Value::from(f.run.clone()),
-                Value::from(r.eos_model.name()),
-                Value::from(s.window.name()),
-                num(r.temperature),
-                r.temperature_err.map_or(Value::Null, num),
-                f.t_err_jk.quarters.map_or(Value::Null, num),
-                num(f.t_kin.0),
-                num(r.temperature / f.t_kin.0),
-                num(r.chi_square),
-                num(r.reduced_chi_square),
-                Value::from(r.n_points),
-                num(f.z_window.0),
-                num(f.z_window.1),
-                Value::from(r.n_evals),
-                Value::from(r.converged),
-                num(1e3 * r.wall_time),
-            ]);
-        }
-    }
-    if run_errors.all_failed() {
-        return run_errors.finish("fitted");
-    }
+    let (store, runs) = a.select.open()?;
+    let (b, failed) = batch::fit_runs(&store, &runs, &s, a.report, &mut |m| diag!("{m}"));
+    b.errors.some_done("fitted")?;
     emit(
         a.select.format,
         &[
             ("table", Value::from(stages::fit::TABLE)),
             ("not_converged", Value::from(failed)),
         ],
-        Some(("fits", &t)),
+        Some(("fits", &b.rows)),
     );
-    run_errors.finish("fitted")
-}
-
-/// Per-run failures of a stage over several runs: each is reported and the other runs go
-/// on; the command fails at the end, naming how many runs failed.
-#[derive(Default)]
-struct RunErrors {
-    n: usize,
-    ok: usize,
-}
-
-impl RunErrors {
-    /// The stage's rows of one run, or `None` after reporting its error.
-    fn take<T>(&mut self, r: Result<T, stages::StageError>) -> Option<T> {
-        match r {
-            Ok(v) => {
-                self.ok += 1;
-                Some(v)
-            }
-            Err(e) => {
-                diag!("error: {e}");
-                self.n += 1;
-                None
-            }
-        }
-    }
-
-    /// Whether every run failed (then nothing is printed on stdout).
-    fn all_failed(&self) -> bool {
-        self.n > 0 && self.ok == 0
-    }
-
-    /// `Ok` if no run failed.
-    fn finish(self, what: &str) -> anyhow::Result<()> {
-        if self.all_failed() {
-            anyhow::bail!("no run could be {what} (errors above); nothing is written");
-        }
-        if self.n > 0 {
-            anyhow::bail!(
-                "{} run(s) could not be {what} (errors above); the other runs' rows are written",
-                self.n
-            );
-        }
-        Ok(())
-    }
+    Ok(b.errors.finish("fitted")?)
 }
 
 /// Count frozen layers by mobility and density, beside theory (table `frozen`).
@@ -373,48 +251,18 @@ impl FrozenArgs {
 pub fn run_frozen(a: FrozenArgs) -> anyhow::Result<()> {
     let s = a.settings();
     s.check()?;
-    let store = a.select.store.open_existing()?;
-    let runs = a.select.selection().resolve(&store)?;
-    let mut t = Table::new(&[
-        "run",
-        "t_fit",
-        "tc",
-        "zeta_mobility",
-        "zeta_mobility_err",
-        "zeta_density",
-        "zeta_theory_fit",
-        "zeta_theory_kin",
-    ]);
-    let mut run_errors = RunErrors::default();
-    for e in &runs {
-        let Some(rows) = run_errors.take(stages::frozen::frozen_run(&store, e, &s)) else {
-            continue;
-        };
-        for r in rows {
-            t.push(vec![
-                Value::from(r.run.clone()),
-                num(r.t_fit),
-                num(r.tc),
-                num(r.zeta_mobility.0),
-                r.zeta_mobility.1.map_or(Value::Null, num),
-                num(r.zeta_density),
-                num(r.zeta_theory_fit.0),
-                num(r.zeta_theory_kin.0),
-            ]);
-        }
-    }
-    if run_errors.all_failed() {
-        return run_errors.finish("counted");
-    }
+    let (store, runs) = a.select.open()?;
+    let b = batch::frozen_runs(&store, &runs, &s, &mut |m| diag!("{m}"));
+    b.errors.some_done("counted")?;
     emit(
         a.select.format,
         &[
             ("table", Value::from(stages::frozen::TABLE)),
             ("settings", s.to_json()),
         ],
-        Some(("frozen", &t)),
+        Some(("frozen", &b.rows)),
     );
-    run_errors.finish("counted")
+    Ok(b.errors.finish("counted")?)
 }
 
 /// Regress frozen layers against temperature per parameter set (table `regressions`).
@@ -429,66 +277,13 @@ pub fn run_regress(a: RegressArgs) -> anyhow::Result<()> {
     let store = a.select.store.open_existing()?;
     let rs = stages::regress::regress(&store, &a.select.selection())?;
     // Rows without a line (fewer than two runs below T_c) are written, but said.
-    let mut sets: Vec<&str> = rs.iter().map(|r| r.set.as_str()).collect();
-    sets.dedup();
-    for set in sets {
-        let missing: Vec<String> = rs
-            .iter()
-            .filter(|r| r.set == set && r.line.is_none())
-            .map(|r| format!("{}/{} (n {})", r.measure, r.t_source, r.runs.len()))
-            .collect();
-        if !missing.is_empty() {
-            diag!(
-                "warning: set {set}: no line for {}: a line needs at least 2 runs below T_c; \
-                 these rows have no slope",
-                missing.join(", ")
-            );
-        }
-    }
-    let mut t = Table::new(&[
-        "set",
-        "measure",
-        "t_source",
-        "n",
-        "slope",
-        "slope_err",
-        "slope_theory",
-        "pct_diff",
-        "intercept",
-        "r2",
-        "tc_est",
-        "tc_est_err",
-        "tc",
-        "p_f",
-        "p_f_err",
-        "nu_f_luding",
-    ]);
-    for r in &rs {
-        let l = r.line.as_ref();
-        let opt = |v: Option<f64>| v.map_or(Value::Null, num);
-        t.push(vec![
-            Value::from(r.set.clone()),
-            Value::from(r.measure.clone()),
-            Value::from(r.t_source.clone()),
-            Value::from(l.map_or(r.runs.len(), |l| l.n)),
-            opt(l.map(|l| l.slope)),
-            opt(l.and_then(|l| l.slope_err)),
-            num(r.slope_theory),
-            opt(r.pct_diff()),
-            opt(l.map(|l| l.intercept)),
-            opt(l.map(|l| l.r2)),
-            opt(l.map(|l| l.root)),
-            opt(l.and_then(|l| l.root_err)),
-            num(r.tc),
-            opt(r.p_f().map(|p| p.0)),
-            opt(r.p_f().and_then(|p| p.1)),
-            opt(r.nu_f(frostbed::eos::Model::Luding)),
-        ]);
+    for w in batch::regress_warnings(&rs) {
+        diag!("{w}");
     }
     emit(
         a.select.format,
         &[("table", Value::from(stages::regress::TABLE))],
-        Some(("regressions", &t)),
+        Some(("regressions", &batch::regress_table(&rs))),
     );
     Ok(())
 }

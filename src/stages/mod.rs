@@ -20,6 +20,7 @@
 //!
 //! The numerics live in [`crate::analysis`] (no storage); this module only moves data.
 
+pub mod batch;
 pub mod bin;
 pub mod bin_kernel;
 pub mod calibration;
