@@ -13,6 +13,7 @@
 //! - [`analysis`]: the numerics of the analysis stages (binning, fits, frozen layers, regressions; no storage);
 //! - [`report`]: the HTML report of the stage tables with SVG figures (plotters);
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
+//! - [`study`]: the studies of the whole chain (`frostbed study`): convergence against run time, calibration of the error bars;
 //! - [`pipeline`]: pipeline files (scenes × stage settings) for `frostbed run`;
 //! - [`hugepages`]: the binary's global allocator (2 MiB pages for the engine's large arrays);
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
@@ -33,6 +34,7 @@ pub mod report;
 pub mod sim;
 pub mod stages;
 pub mod store;
+pub mod study;
 pub mod table;
 pub mod theory;
 pub mod units;
