@@ -17,6 +17,15 @@
 //! Progress and notes go to an [`Observer`] (observer.rs); the library never prints. The
 //! simulation of one scene into the store (`frostbed simulate`) is [`simulate`].
 //!
+//! `frostbed study` runs two studies of the accuracy of the whole chain, simulation to
+//! fit, which return their results as values ([`crate::table::Table`] and small structs)
+//! and report progress through a callback:
+//!
+//! - [`convergence`]: the error of the fitted temperature against simulated time and
+//!   wall time, from repeated seeds of an elastic scene;
+//! - [`calibration`]: whether `fit`'s error bars match their scatter, on particle-level
+//!   synthetic runs of known temperature ([`crate::stages::calibration`]).
+//!
 //! - Stage outputs are named by a hash of their inputs and settings; existing files are
 //!   skipped. A set's regression is redone only when the keys of its `frozen` rows changed.
 //! - Every finished step is durable, so after Ctrl-C or a crash the next run continues.
@@ -26,6 +35,8 @@
 //! library, observers report progress).
 
 pub mod analysis;
+pub mod calibration;
+pub mod convergence;
 pub mod local;
 pub mod observer;
 pub mod plan;
