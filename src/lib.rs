@@ -13,6 +13,8 @@
 //! - [`analysis`]: the numerics of the analysis stages (binning, fits, frozen layers, regressions; no storage);
 //! - [`report`]: the HTML report of the stage tables with SVG figures (plotters);
 //! - [`stages`]: the analysis stages `bin`, `fit`, `frozen`, `regress`, reading and writing store tables;
+//! - [`bench`](mod@bench): the benchmarks of `frostbed bench` (profile solvers, engine, store, catalog,
+//!   stages, a pipeline run), returning their figures as tables and structs;
 //! - [`pipeline`]: pipeline files (scenes × stage settings) for `frostbed run`;
 //! - [`hugepages`]: the binary's global allocator (2 MiB pages for the engine's large arrays);
 //! - [`units`]: the one place where SI and reduced units (lengths in `D`, energies in `m g D`) meet;
@@ -25,6 +27,7 @@
 //! - S. Luding, Phys. Rev. E 63, 042201 (2001).
 
 pub mod analysis;
+pub mod bench;
 pub mod eos;
 pub mod hugepages;
 pub mod pipeline;

@@ -135,4 +135,3 @@ pub fn fmt_sig(x: f64, sig: usize) -> String {
         format!("{x:.prec$e}", prec = sig - 1)
     }
 }
-

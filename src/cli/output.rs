@@ -6,7 +6,7 @@
 use serde_json::Value;
 use std::io::Write;
 
-pub use frostbed::table::{fmt_sig, num, text_cell, Table};
+pub use frostbed::table::{num, text_cell, Table};
 
 /// Write to stdout; a closed pipe (e.g. `| head`) ends the program quietly with success.
 pub fn out(text: &str) {

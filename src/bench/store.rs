@@ -1,73 +1,54 @@
-//! `frostbed bench store`: streaming write throughput of snapshot rows, full-scan read
-//! throughput with polars, and peak memory (VmHWM) at 1× and N× the data.
+//! Streaming write throughput of snapshot rows, full-scan read throughput with polars, and
+//! peak memory (`VmHWM`) at 1× and N× the data.
 //!
-//! The data are synthetic snapshots of `--particles` disks in a bed of `mu = 40`,
-//! with full-precision positions and velocities (a pool of 64 distinct snapshots is
-//! cycled, more than zstd's window, so compression sees realistic data). The timed
-//! write covers `push_snapshot`, encoding, compression, fsync and rename; the timed read
-//! is `SELECT count(*), sum(x), sum(vz) …` over the run's files, which decodes every
-//! value. Without `--rows-only`, the command runs itself twice as child processes (1×
-//! and `--factor`×) so that each peak-RSS figure belongs to one size.
+//! The data are synthetic snapshots of [`StoreOptions::particles`] disks in a bed of
+//! `mu = 40`, with full-precision positions and velocities (a pool of 64 distinct snapshots
+//! is cycled, more than zstd's window, so compression sees realistic data). The timed write
+//! covers `push_snapshot`, encoding, compression, fsync and rename; the timed read is
+//! `SELECT count(*), sum(x), sum(vz) …` over the run's files, which decodes every value.
+//! Without [`StoreOptions::rows_only`], the benchmark runs itself twice as child processes
+//! (1× and [`StoreOptions::factor`]×, `frostbed` [`INVOCATION`]) so that each peak-RSS
+//! figure belongs to one size.
 //!
-//! With `--store DIR --run ID --commit-every K` it streams into a real store and prints
-//! `committed ROWS` after every commit; the crash tests use this to kill a streaming
-//! writer at random points.
+//! With [`StoreOptions::store`], [`StoreOptions::run`] and [`StoreOptions::commit_every`]
+//! it streams into a real store and sends `committed ROWS` after every commit; the crash
+//! tests use this to kill a streaming writer at random points.
 
-use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
 use std::time::Instant;
 
-use std::sync::Arc;
-
-use anyhow::Context;
 use arrow::array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
-use clap::Args;
-use frostbed::store::{schema, RunEntry, Scales, SourceKind, Store, WriterOptions};
 
-/// Benchmark the store.
-#[derive(Debug, Args)]
-pub struct BenchStoreArgs {
+use super::{io, peak_rss_mib, BenchError, Result, Sink, XorShift};
+use crate::store::{schema, RunEntry, Scales, SourceKind, Store, TableWriter, WriterOptions};
+
+/// Settings of the benchmark.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoreOptions {
     /// Snapshot rows to write at 1× (rounded up to whole snapshots).
-    #[arg(long, default_value_t = 5_000_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub rows: u64,
     /// Particles per snapshot.
-    #[arg(long, default_value_t = 1000, value_parser = super::args::at_least_one())]
     pub particles: usize,
     /// The larger run is this many times longer (peak memory must not grow with it).
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub factor: u64,
     /// Measure one size only, in this process.
-    #[arg(long)]
     pub rows_only: bool,
     /// Rows per row group.
-    #[arg(long, default_value_t = WriterOptions::default().row_group_rows,
-          value_parser = super::args::at_least_one())]
     pub row_group_rows: usize,
-    /// Write into this store (kept) instead of a temporary one.
-    #[arg(long, value_name = "DIR")]
+    /// Write into this store (kept) instead of a temporary one; measures in this process.
     pub store: Option<PathBuf>,
-    /// Run id when writing into --store.
-    #[arg(long)]
+    /// Run id when writing into [`Self::store`] (`None`: a new one).
     pub run: Option<String>,
-    /// Commit every K snapshots and print `committed ROWS` (0: only at the end).
-    #[arg(long, default_value_t = 0)]
+    /// Commit every K snapshots and send `committed ROWS` (0: only at the end).
     pub commit_every: u64,
     /// Skip the read benchmark.
-    #[arg(long)]
     pub no_read: bool,
 }
 
-/// How this benchmark is invoked, for its child processes. Change to `["bench", "store"]`
-/// when it moves under the shared `bench` subcommand.
+/// The subcommand of this benchmark, after the executable, for its child processes.
 pub const INVOCATION: &[&str] = &["bench", "store"];
-
-/// Peak resident set size (VmHWM) in MiB, from /proc/self/status.
-pub fn peak_rss_mib() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}
 
 struct Pool {
     x: Vec<Vec<f64>>,
@@ -77,13 +58,8 @@ struct Pool {
 }
 
 fn pool(n: usize, width: f64) -> Pool {
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut u = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);
+    let mut u = move || rng.unit();
     let mut p = Pool {
         x: vec![],
         z: vec![],
@@ -99,18 +75,37 @@ fn pool(n: usize, width: f64) -> Pool {
     p
 }
 
-/// One measurement (write, then read) in this process.
-fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
+/// Write the pending per-sample summary rows `(t, kinetic energy, sum of z)` of `n` disks.
+fn flush_summary(sw: &mut TableWriter, rows: &mut Vec<(f64, f64, f64)>, n: usize) -> Result<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let col = |f: &dyn Fn(&(f64, f64, f64)) -> f64| -> ArrayRef {
+        Arc::new(Float64Array::from(rows.iter().map(f).collect::<Vec<_>>()))
+    };
+    let cols: Vec<ArrayRef> = vec![
+        col(&|r| r.0),
+        Arc::new(Int64Array::from(vec![0i64; rows.len()])),
+        col(&|r| r.1),
+        col(&|r| r.2),
+        col(&|r| r.1 / n as f64),
+    ];
+    sw.write(&RecordBatch::try_new(schema::summary_schema(), cols)?)?;
+    rows.clear();
+    Ok(())
+}
+
+/// One measurement (write, then read) in this process, its lines sent to `sink`.
+fn measure(args: &StoreOptions, sink: &mut dyn Sink) -> Result<()> {
     let n = args.particles.max(1);
     let snaps = args.rows.div_ceil(n as u64);
     let width = n as f64 / 40.0;
-    let tmp;
     let (root, keep) = match &args.store {
         Some(d) => (d.clone(), true),
-        None => {
-            tmp = std::env::temp_dir().join(format!("frostbed-bench-{}", std::process::id()));
-            (tmp, false)
-        }
+        None => (
+            std::env::temp_dir().join(format!("frostbed-bench-{}", std::process::id())),
+            false,
+        ),
     };
     let store = Store::open(&root)?;
     let run = args
@@ -156,32 +151,6 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         })
         .collect();
     let mut summary: Vec<(f64, f64, f64)> = Vec::with_capacity(4096);
-    let flush_summary = |sw: &mut frostbed::store::TableWriter,
-                         rows: &mut Vec<(f64, f64, f64)>|
-     -> anyhow::Result<()> {
-        if rows.is_empty() {
-            return Ok(());
-        }
-        let cols: Vec<ArrayRef> = vec![
-            Arc::new(Float64Array::from(
-                rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-            )),
-            Arc::new(Int64Array::from(vec![0i64; rows.len()])),
-            Arc::new(Float64Array::from(
-                rows.iter().map(|r| r.1).collect::<Vec<_>>(),
-            )),
-            Arc::new(Float64Array::from(
-                rows.iter().map(|r| r.2).collect::<Vec<_>>(),
-            )),
-            Arc::new(Float64Array::from(
-                rows.iter().map(|r| r.1 / n as f64).collect::<Vec<_>>(),
-            )),
-        ];
-        sw.write(&RecordBatch::try_new(schema::summary_schema(), cols)?)?;
-        rows.clear();
-        Ok(())
-    };
-    let stdout = std::io::stdout();
     let start = Instant::now();
     for k in 0..snaps {
         let j = (k % 64) as usize;
@@ -189,24 +158,22 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         w.push_snapshot(t, &ids, &p.x[j], &p.z[j], &p.vx[j], &p.vz[j], None)?;
         summary.push((t, energies[j].0, energies[j].1));
         if summary.len() >= 4096 {
-            flush_summary(&mut sw, &mut summary)?;
+            flush_summary(&mut sw, &mut summary, n)?;
         }
         if args.commit_every > 0 && (k + 1) % args.commit_every == 0 {
-            flush_summary(&mut sw, &mut summary)?;
+            flush_summary(&mut sw, &mut summary, n)?;
             sw.commit()?;
             let c = w.commit()?;
-            let mut o = stdout.lock();
-            writeln!(o, "committed {c}")?;
-            o.flush()?;
+            sink.line(&format!("committed {c}"));
         }
     }
-    flush_summary(&mut sw, &mut summary)?;
+    flush_summary(&mut sw, &mut summary, n)?;
     sw.finish()?;
     let files = w.finish()?;
     let write_s = start.elapsed().as_secs_f64();
     let rows = snaps * n as u64;
     if args.commit_every > 0 {
-        println!("committed {rows}");
+        sink.line(&format!("committed {rows}"));
     }
     let bytes: u64 = files
         .iter()
@@ -214,12 +181,12 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         .map(|m| m.len())
         .sum();
     let rss_write = peak_rss_mib().unwrap_or(f64::NAN);
-    println!(
+    sink.line(&format!(
         "write: {rows} rows ({snaps} snapshots x {n}) in {write_s:.3} s = {:.2} M rows/s, {:.1} MB on disk ({:.2} B/row), peak RSS {rss_write:.1} MiB",
         rows as f64 / write_s / 1e6,
         bytes as f64 / 1e6,
         bytes as f64 / rows as f64
-    );
+    ));
     store.complete_run(&run)?;
     if !args.no_read {
         let start = Instant::now();
@@ -228,39 +195,41 @@ fn measure(args: &BenchStoreArgs) -> anyhow::Result<()> {
         ))?;
         let read_s = start.elapsed().as_secs_f64();
         let got = df.column("n")?.get(0)?.extract::<u64>().unwrap_or(0);
-        anyhow::ensure!(got == rows, "read back {got} rows, wrote {rows}");
-        println!(
+        if got != rows {
+            return Err(BenchError::Check(format!(
+                "read back {got} rows, wrote {rows}"
+            )));
+        }
+        sink.line(&format!(
             "read:  {rows} rows, full scan of t,x,z,vx,vz with polars in {read_s:.3} s = {:.2} M rows/s, peak RSS {:.1} MiB",
             rows as f64 / read_s / 1e6,
             peak_rss_mib().unwrap_or(f64::NAN)
-        );
+        ));
     }
     if !keep {
-        std::fs::remove_dir_all(&root).with_context(|| format!("removing {}", root.display()))?;
+        std::fs::remove_dir_all(&root).map_err(io("removing", &root))?;
     }
     Ok(())
 }
 
-/// Run `bench store`.
-pub fn run(args: BenchStoreArgs) -> anyhow::Result<()> {
+/// Run the benchmark: in this process with [`StoreOptions::rows_only`] or
+/// [`StoreOptions::store`], else as two children of the `frostbed` executable `exe` (which
+/// print their own lines); its own lines go to `sink`.
+pub fn run(exe: &Path, args: &StoreOptions, sink: &mut dyn Sink) -> Result<()> {
     if args.rows_only || args.store.is_some() {
-        return measure(&args);
+        return measure(args, sink);
     }
-    let exe = std::env::current_exe()?;
-    println!(
+    sink.line(&format!(
         "frostbed bench store: {} particles/snapshot, row groups of {} rows, zstd(1), one writer thread",
         args.particles, args.row_group_rows
-    );
+    ));
     for (label, rows) in [
-        ("1x", args.rows),
-        (
-            &format!("{}x", args.factor) as &str,
-            args.rows * args.factor,
-        ),
+        ("1x".to_string(), args.rows),
+        (format!("{}x", args.factor), args.rows * args.factor),
     ] {
-        println!("--- {label}: {rows} rows");
-        let status = std::process::Command::new(&exe)
-            .args(INVOCATION)
+        sink.line(&format!("--- {label}: {rows} rows"));
+        let mut cmd = Command::new(exe);
+        cmd.args(INVOCATION)
             .args(["--rows-only", "--rows", &rows.to_string()])
             .args(["--particles", &args.particles.to_string()])
             .args(["--row-group-rows", &args.row_group_rows.to_string()])
@@ -268,9 +237,14 @@ pub fn run(args: BenchStoreArgs) -> anyhow::Result<()> {
                 vec!["--no-read"]
             } else {
                 vec![]
-            })
-            .status()?;
-        anyhow::ensure!(status.success(), "benchmark child failed");
+            });
+        let status = cmd.status().map_err(|e| super::spawn_error(&cmd, e))?;
+        if !status.success() {
+            return Err(BenchError::ChildFailed {
+                command: "benchmark child".into(),
+                stderr: None,
+            });
+        }
     }
     Ok(())
 }
