@@ -345,10 +345,53 @@ fn format_secs(s: f64) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::{CatalogReport, Figures};
+
     #[test]
     fn seconds_read_as_ms_or_s() {
         assert_eq!(super::format_secs(0.0123), "12.3 ms");
         assert_eq!(super::format_secs(1.234), "1.23 s");
         assert_eq!(super::format_secs(f64::NAN), "-");
+    }
+
+    #[test]
+    fn the_table_has_a_column_per_size_and_the_ratio() {
+        let size = |runs: usize, s: f64| Figures {
+            runs,
+            fill_s: if runs > 10 { f64::NAN } else { 0.5 },
+            appends: vec![s, 3.0 * s],
+            list: vec![s],
+            query: vec![s],
+            dry_run: vec![s],
+            compact: s,
+            first_append: 0,
+        };
+        let r = CatalogReport {
+            sizes: vec![size(10, 0.01), size(100, 0.02)],
+        };
+        let lines = r.table_lines();
+        assert_eq!(lines.len(), 8);
+        assert_eq!(
+            lines[0],
+            format!(
+                "{:<44}{:>14}{:>14}{:>9}",
+                "operation (time per operation)", "10 runs", "100 runs", "ratio"
+            )
+        );
+        assert!(
+            lines[1].ends_with("       40.0 ms    2.00x"),
+            "{}",
+            lines[1]
+        );
+        assert!(
+            lines[2].ends_with("       60.0 ms    2.00x"),
+            "{}",
+            lines[2]
+        );
+        assert!(
+            lines[7].ends_with("50.0 ms             -        -"),
+            "{}",
+            lines[7]
+        );
     }
 }

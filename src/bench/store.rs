@@ -248,3 +248,41 @@ pub fn run(exe: &Path, args: &StoreOptions, sink: &mut dyn Sink) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{run, StoreOptions};
+    use crate::bench::Collect;
+
+    #[test]
+    fn one_size_in_this_process_reports_its_write_and_read() {
+        let dir = std::env::temp_dir().join(format!("frostbed-bench-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let o = StoreOptions {
+            rows: 1950,
+            particles: 100,
+            factor: 10,
+            rows_only: true,
+            row_group_rows: 1000,
+            store: Some(dir.clone()),
+            run: Some("r1".into()),
+            commit_every: 10,
+            no_read: false,
+        };
+        let mut sink = Collect::default();
+        // In this process: the executable is not run.
+        run(std::path::Path::new("/nonexistent"), &o, &mut sink).unwrap();
+        let l = &sink.lines;
+        assert_eq!(
+            l[..3],
+            ["committed 1000", "committed 2000", "committed 2000"]
+        );
+        assert!(
+            l[3].starts_with("write: 2000 rows (20 snapshots x 100) in "),
+            "{l:?}"
+        );
+        assert!(l[4].starts_with("read:  2000 rows, full scan"), "{l:?}");
+        assert_eq!((l.len(), sink.notes.len()), (5, 0));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

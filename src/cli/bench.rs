@@ -174,10 +174,27 @@ impl Sink for Print {
     }
 }
 
+/// Run `bench …`.
 pub fn run(cmd: BenchCmd) -> Result<()> {
     let exe = std::env::current_exe;
     match cmd.what {
-        BenchWhat::Profile(b) => profile_bench(b)?,
+        BenchWhat::Profile(b) => {
+            let r = bench::profile::run(&bench::profile::ProfileOptions {
+                mu: b.mu,
+                t_over_tc: b.t_over_tc,
+                min_seconds: b.min_seconds,
+                max_seconds: b.max_seconds,
+            })?;
+            match b.format {
+                Format::Json => out(&(serde_json::to_string_pretty(&r.to_json())? + "\n")),
+                f => {
+                    emit(f, &r.summary, Some(("rows", &r.rows)));
+                    if f == Format::Table {
+                        out(&r.comparison_text());
+                    }
+                }
+            }
+        }
         BenchWhat::Sim(b) => {
             let r = bench::sim::run(&bench::sim::SimOptions {
                 quick: b.quick,
@@ -236,25 +253,6 @@ pub fn run(cmd: BenchCmd) -> Result<()> {
                 jobs: b.jobs,
             };
             bench::run::run(&exe()?, &o, &mut Print)?;
-        }
-    }
-    Ok(())
-}
-
-fn profile_bench(b: ProfileBench) -> Result<()> {
-    let r = bench::profile::run(&bench::profile::ProfileOptions {
-        mu: b.mu,
-        t_over_tc: b.t_over_tc,
-        min_seconds: b.min_seconds,
-        max_seconds: b.max_seconds,
-    })?;
-    match b.format {
-        Format::Json => out(&(serde_json::to_string_pretty(&r.to_json())? + "\n")),
-        f => {
-            emit(f, &r.summary, Some(("rows", &r.rows)));
-            if f == Format::Table {
-                out(&r.comparison_text());
-            }
         }
     }
     Ok(())
