@@ -23,9 +23,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use super::catalog_data::{fill, write_csv, write_pipeline, N, SNAPSHOTS, WIDTH};
+use super::catalog_data::{make, write_csv, Sized, N, SNAPSHOTS, WIDTH};
 use super::{io, median, BenchError, Result, Sink};
-use crate::pipeline::Pipeline;
 use crate::store::Store;
 
 /// Settings of the benchmark.
@@ -73,101 +72,6 @@ pub struct Figures {
 pub struct CatalogReport {
     /// The figures of each size, in the order of [`CatalogOptions::runs`].
     pub sizes: Vec<Figures>,
-}
-
-/// A store of one size, made and compacted.
-struct Sized {
-    root: PathBuf,
-    pipeline: String,
-    figures: Figures,
-}
-
-fn make(a: &CatalogOptions, dir: &Path, size: usize) -> Result<Sized> {
-    let root = dir.join(format!("store-{size}"));
-    let pipeline = dir.join(format!("pipeline-{size}.toml"));
-    if a.reuse {
-        return reuse(root, pipeline, size);
-    }
-    let _ = std::fs::remove_dir_all(&root);
-    write_pipeline(&pipeline, &a.scene, size)?;
-    let store = Store::open(&root)?;
-    let t0 = Instant::now();
-    // Made without fsync (a throw-away store), then flushed to disk once, so the timed
-    // commands do not share the disk with its write-back.
-    crate::store::atomic::set_durable(false);
-    let runs = fill(&store, &pipeline);
-    crate::store::atomic::set_durable(true);
-    let runs = runs?;
-    let status = Command::new("sync")
-        .status()
-        .map_err(|source| BenchError::Start {
-            command: "`sync`".into(),
-            source,
-        })?;
-    if !status.success() {
-        return Err(BenchError::ChildFailed {
-            command: "`sync`".into(),
-            stderr: None,
-        });
-    }
-    let fill_s = t0.elapsed().as_secs_f64();
-    // Every size starts from a compacted catalog, so no timed command compacts.
-    store.compact()?;
-    Ok(Sized {
-        root,
-        pipeline: pipeline.to_string_lossy().into_owned(),
-        figures: Figures {
-            runs,
-            fill_s,
-            ..Figures::default()
-        },
-    })
-}
-
-fn refuse_reuse(reason: String) -> BenchError {
-    BenchError::Setting {
-        setting: "--reuse",
-        reason,
-    }
-}
-
-/// A store of `size` runs kept by an earlier run, checked to hold every run of its
-/// pipeline (and no more than the appends of earlier timings besides), then compacted.
-fn reuse(root: PathBuf, pipeline: PathBuf, size: usize) -> Result<Sized> {
-    if !(root.is_dir() && pipeline.is_file()) {
-        return Err(refuse_reuse(format!(
-            "no kept store of {size} runs ({} and {} are made by a run with --dir and without --reuse)",
-            root.display(),
-            pipeline.display()
-        )));
-    }
-    let store = Store::open(&root)?;
-    let have: std::collections::BTreeSet<String> =
-        store.runs()?.into_iter().map(|e| e.run).collect();
-    let scenes = Pipeline::parse(&pipeline)?.scenes()?;
-    let missing = scenes
-        .iter()
-        .filter(|s| !have.contains(&s.run_id()))
-        .count();
-    if !(scenes.len() == size && missing == 0) {
-        return Err(refuse_reuse(format!(
-            "{} lacks {missing} of the {} runs of {}",
-            root.display(),
-            scenes.len(),
-            pipeline.display()
-        )));
-    }
-    store.compact()?;
-    Ok(Sized {
-        root,
-        pipeline: pipeline.to_string_lossy().into_owned(),
-        figures: Figures {
-            runs: size,
-            fill_s: f64::NAN,
-            first_append: have.len() - size,
-            ..Figures::default()
-        },
-    })
 }
 
 /// Wall time of one `frostbed ARGS --store STORE` (which must succeed), s.
