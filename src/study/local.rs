@@ -13,7 +13,7 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use super::observer::{parse_report, Observer, SimStatus};
-use super::{io, Context, Executed, Executor, Result, SimTask, Study, StudyError};
+use super::{io, Context, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError};
 use crate::store::{RunStatus, Store};
 
 /// `frostbed simulate` child processes, `jobs` at once.
@@ -94,16 +94,7 @@ impl Executor for LocalExecutor {
         std::fs::create_dir_all(&scene_dir).map_err(io(&scene_dir))?;
         let n_sims = tasks.len();
         obs.begin(1, "simulate", n_sims, "scenes");
-        // Each scene's share of the stage: N (t_eq + t_prod).
-        let weight: Vec<f64> = tasks
-            .iter()
-            .map(|t| {
-                let sc = &study.scenes[t.index].scene;
-                (sc.system.n as f64 * (sc.run.equilibration + sc.run.production)).max(1e-300)
-            })
-            .collect();
-        let w_total: f64 = weight.iter().sum();
-        let mut frac = vec![0.0f64; n_sims];
+        let mut frac = StageFraction::new(study, tasks);
         let (tx, rx) = mpsc::channel::<(usize, ChildMsg)>();
         let mut running: Vec<(usize, usize, Child)> = Vec::new();
         let mut queue = tasks.iter().enumerate();
@@ -135,7 +126,7 @@ impl Executor for LocalExecutor {
                 for (slot, msg) in std::iter::once(first).chain(rx.try_iter()) {
                     match msg {
                         ChildMsg::At(s) => {
-                            frac[slot] = s.fraction();
+                            frac.set(slot, s.fraction());
                             obs.sim_progress(slot, &s);
                         }
                         ChildMsg::Line(l) => obs.note(&l),
@@ -153,7 +144,7 @@ impl Executor for LocalExecutor {
                     continue;
                 };
                 let (slot, i, _) = running.remove(k);
-                frac[slot] = 1.0;
+                frac.set(slot, 1.0);
                 finished += 1;
                 obs.sim_finished(slot, status.success());
                 if !status.success() {
@@ -187,8 +178,7 @@ impl Executor for LocalExecutor {
                     study.scenes[i].run_id()
                 )));
             }
-            let done: f64 = frac.iter().zip(&weight).map(|(f, w)| f * w).sum();
-            obs.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
+            obs.fraction(finished, frac.value());
         }
         obs.fraction(n_sims, 1.0);
         Ok(Executed::Finished { failed })

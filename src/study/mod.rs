@@ -270,3 +270,45 @@ pub trait Executor {
         obs: &mut dyn Observer,
     ) -> Result<Executed>;
 }
+
+/// The simulation stage's fraction done: each task's fraction of its simulated time,
+/// weighted by its scene's `N (t_eq + t_prod)`.
+#[derive(Debug, Clone)]
+pub struct StageFraction {
+    weight: Vec<f64>,
+    total: f64,
+    done: Vec<f64>,
+}
+
+impl StageFraction {
+    /// Nothing done yet of `tasks` of `study`.
+    pub fn new(study: &Study, tasks: &[SimTask]) -> StageFraction {
+        let weight: Vec<f64> = tasks
+            .iter()
+            .map(|t| {
+                let sc = &study.scenes[t.index].scene;
+                (sc.system.n as f64 * (sc.run.equilibration + sc.run.production)).max(1e-300)
+            })
+            .collect();
+        StageFraction {
+            total: weight.iter().sum(),
+            done: vec![0.0; weight.len()],
+            weight,
+        }
+    }
+
+    /// Task `slot` is at fraction `f` of its run.
+    pub fn set(&mut self, slot: usize, f: f64) {
+        self.done[slot] = f.clamp(0.0, 1.0);
+    }
+
+    /// The stage's fraction, in [0, 1].
+    pub fn value(&self) -> f64 {
+        let done: f64 = self.done.iter().zip(&self.weight).map(|(f, w)| f * w).sum();
+        if self.total > 0.0 {
+            done / self.total
+        } else {
+            1.0
+        }
+    }
+}

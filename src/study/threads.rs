@@ -12,7 +12,7 @@ use std::sync::mpsc;
 
 use super::observer::{Observer, SimStatus};
 use super::simulate;
-use super::{io, Executed, Executor, Result, SimTask, Study, StudyError};
+use super::{io, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError};
 use crate::store::RunStatus;
 
 /// Simulations on threads of this process, `jobs` at once.
@@ -76,15 +76,7 @@ impl Executor for ThreadExecutor {
     ) -> Result<Executed> {
         let n = tasks.len();
         obs.begin(1, "simulate", n, "scenes");
-        let weight: Vec<f64> = tasks
-            .iter()
-            .map(|t| {
-                let sc = &study.scenes[t.index].scene;
-                (sc.system.n as f64 * (sc.run.equilibration + sc.run.production)).max(1e-300)
-            })
-            .collect();
-        let w_total: f64 = weight.iter().sum();
-        let mut frac = vec![0.0f64; n];
+        let mut frac = StageFraction::new(study, tasks);
         let next = AtomicUsize::new(0);
         let (tx, rx) = mpsc::channel::<Msg>();
         let mut failed = Vec::new();
@@ -115,11 +107,11 @@ impl Executor for ThreadExecutor {
                     }
                     Msg::Note(l) => obs.note(&l),
                     Msg::At(slot, s) => {
-                        frac[slot] = s.fraction();
+                        frac.set(slot, s.fraction());
                         obs.sim_progress(slot, &s);
                     }
                     Msg::Done(slot, index, r) => {
-                        frac[slot] = 1.0;
+                        frac.set(slot, 1.0);
                         finished += 1;
                         obs.sim_finished(slot, r.is_ok());
                         if let Err(e) = r {
@@ -134,8 +126,7 @@ impl Executor for ThreadExecutor {
                         }
                     }
                 }
-                let done: f64 = frac.iter().zip(&weight).map(|(f, w)| f * w).sum();
-                obs.fraction(finished, if w_total > 0.0 { done / w_total } else { 1.0 });
+                obs.fraction(finished, frac.value());
             }
         });
         if let Some(e) = error {
