@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! Pipeline file + Store ──Study::open──▶ Study ──Study::plan──▶ Plan (plan.rs)
+//!   Study::stale(plan): per stage, the outputs the run would compute and keep (stale.rs)
 //!   Plan ──Study::run(executor, observer)──▶ Executor::execute (simulations)
 //!        ├─ LocalExecutor (local.rs): `frostbed simulate` child processes, --jobs at once
 //!        ├─ ThreadExecutor (threads.rs): threads of this process (no binary needed)
@@ -42,6 +43,7 @@ pub mod observer;
 pub mod plan;
 pub mod simulate;
 pub mod slurm;
+pub mod stale;
 pub mod summary;
 pub mod threads;
 

@@ -1,6 +1,7 @@
 //! The study as a library (`frostbed::study`): a pipeline run in-process, on threads
-//! (`ThreadExecutor`), gives the runs and fits of `frostbed run` (child processes), and the
-//! observer hears of every simulation and stage.
+//! (`ThreadExecutor`), gives the runs and fits of `frostbed run` (child processes), the
+//! observer hears of every simulation and stage, and `Study::stale` says beforehand what a
+//! run will compute.
 
 use std::collections::BTreeMap;
 
@@ -70,6 +71,11 @@ fn a_study_on_threads_equals_frostbed_run() {
     // The library, threads of this process.
     let study = Study::open(pipe.as_ref(), Store::open(dir.join("lib")).unwrap()).unwrap();
     let plan = study.plan().unwrap();
+    // Before anything ran, every output of the one scene is stale.
+    let stale = study.stale(&plan).unwrap();
+    assert_eq!(stale["bin"], (1, 0), "{stale:?}");
+    assert_eq!(stale["frozen"], (1, 0), "{stale:?}");
+    assert_eq!(stale["fit"].0, study.pipeline.fit.models.len(), "{stale:?}");
     let mut count = Count::default();
     let mut exec = ThreadExecutor { jobs: 2 };
     let Outcome::Done(s) = study
@@ -93,8 +99,11 @@ fn a_study_on_threads_equals_frostbed_run() {
     assert_eq!(a.0.len(), 1);
     assert!(a.0[0].1.is_some());
     assert_eq!(a, b, "the library's runs and fits differ from the binary's");
-    // Again: everything is up to date.
+    // Again: everything is up to date, as the plan's staleness says beforehand.
     let plan = study.plan().unwrap();
+    let stale = study.stale(&plan).unwrap();
+    assert!(stale.values().all(|(s, _)| *s == 0), "{stale:?}");
+    assert_eq!(stale["bin"], (0, 1), "{stale:?}");
     let Outcome::Done(again) = study
         .run(
             &plan,
@@ -108,5 +117,16 @@ fn a_study_on_threads_equals_frostbed_run() {
     };
     assert_eq!(again.work_done, 0, "{:?}", again.counts);
     assert_eq!(again.settings_id, s.settings_id);
+    // A profile removed: its bin is stale again, and nothing else is yet.
+    let run = &study.store.runs().unwrap()[0].run;
+    let dir_p = study.store.run_dir(frostbed::stages::bin::TABLE, run);
+    for f in std::fs::read_dir(&dir_p).unwrap().flatten() {
+        std::fs::remove_file(f.path()).unwrap();
+    }
+    let stale = study.stale(&study.plan().unwrap()).unwrap();
+    assert_eq!(stale["bin"], (1, 0), "{stale:?}");
+    // The comparison's wide bins were in the same directory; its fits still exist.
+    assert_eq!(stale["compare"].0, 1, "{stale:?}");
+    assert_eq!(stale["fit"].0, 0, "{stale:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
