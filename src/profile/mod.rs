@@ -25,6 +25,7 @@
 //! - S. Luding, Phys. Rev. E 63, 042201 (2001).
 
 pub mod baselines;
+pub mod field;
 
 use crate::eos::{Eos, Eval, Model, Point};
 use std::f64::consts::FRAC_PI_4;
@@ -84,6 +85,16 @@ pub enum ProfileError {
         model: Model,
         pressure: f64,
         max: f64,
+    },
+    /// A temperature field parameter out of range (see [`field::TemperatureField`]).
+    #[error("temperature field {parameter} = {value}: {reason}")]
+    Field {
+        /// The parameter, e.g. `slope` or `heights[3]`.
+        parameter: String,
+        /// Its value (for a table length mismatch, the length).
+        value: f64,
+        /// Why it is refused.
+        reason: String,
     },
     /// Root finding failed (should not happen inside the validated ranges).
     #[error("root solve for {what} did not converge")]
