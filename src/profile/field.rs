@@ -56,7 +56,7 @@
 //! Why by hand: the maintained Rust ODE crate with dense output, `ode_solvers`, is built on
 //! `nalgebra`, which the project keeps out of the build; the dependency-free crates found
 //! offer low-order Runge–Kutta (order 5) only, short of the `~1e-14` this needs. The
-//! scalar ODE makes a collocation method short (about 150 lines here).
+//! scalar ODE keeps a collocation method short (a few hundred lines with its step control).
 //!
 //! ## Above the top
 //! The range ends at `z_top`, where the mass above has fallen to [`MASS_CUTOFF`] of the

@@ -74,6 +74,7 @@ fn constant_field_equals_the_isothermal_profile() {
             assert!(rel(my, mx) < 1e-12, "mu {mu} T {t} z {z}: q {my} vs {mx}");
         }
         assert!(fp.nu_at(z0 - 1e-9).abs() < f64::MIN_POSITIVE);
+        eprintln!("mu {mu} T {t}: {} panels", fp.panel_count());
         let top = iso.default_top().unwrap();
         assert!(
             (fp.z_top() - top).abs() < 1e-12 * top,
@@ -123,6 +124,12 @@ fn fields() -> Vec<(f64, TemperatureField)> {
                 z_scale: 5.0,
                 exponent: -0.3,
             },
+        ),
+        (
+            40.0,
+            TemperatureField::Tabulated(
+                TemperatureTable::new(vec![2.0, 6.0, 15.0], vec![0.4, 0.9, 1.5]).unwrap(),
+            ),
         ),
     ]
 }
@@ -254,6 +261,7 @@ fn ideal_gas_in_a_power_field() {
     let eos = Eos::new(Model::Ideal, Constants::default()).unwrap();
     let (mu, z0) = (20.0, 0.5);
     let q0 = FRAC_PI_4 * mu;
+    let mut worst: f64 = 0.0;
     for &(t0, l, a) in &[(1.0, 4.0, 0.5), (0.5, 2.0, -0.4), (0.8, 10.0, 0.9)] {
         let field = TemperatureField::Power {
             t0,
@@ -269,9 +277,11 @@ fn ideal_gas_in_a_power_field() {
         for i in 1..300 {
             let z = z0 + (top - z0) * i as f64 / 300.0;
             let r = rel(fp.q_at(z), q(z));
+            worst = worst.max(r);
             assert!(r < 1e-12, "t0 {t0} L {l} a {a} z {z}: rel {r:e}");
         }
     }
+    eprintln!("ideal power: worst {worst:e}");
     // With a > 1 the integral of 1/T converges: q never falls below q0 e^(-L/(t0 (a-1)))
     // (here 3.7e-6 q0 > MASS_CUTOFF q0), so there is no top.
     let field = TemperatureField::Power {
@@ -315,11 +325,24 @@ fn ideal_gas_in_a_tabulated_field_with_kinks() {
         }
     };
     let top = fp.z_top();
+    // The steps end on the kinks (two table heights inside the range): without that, step
+    // control alone also reaches 1e-12 here, but with ~140 panels instead of ~24.
+    assert!(h2 < top);
+    for h in [h1, h2] {
+        assert!(
+            fp.panels.iter().any(|p| (p.z.0 - h).abs() < 1e-13),
+            "no panel starts at the kink {h}"
+        );
+    }
+    assert!(fp.panel_count() <= 40, "{} panels", fp.panel_count());
+    let mut worst: f64 = 0.0;
     for i in 1..500 {
         let z = z0 + (top - z0) * i as f64 / 500.0;
         let r = rel(fp.q_at(z), q(z));
+        worst = worst.max(r);
         assert!(r < 1e-12, "z {z}: {} vs {} (rel {r:e})", fp.q_at(z), q(z));
     }
+    eprintln!("ideal table: worst {worst:e}");
     for z in [h1, h2, h1 - 1e-9, h2 + 1e-9] {
         assert!(rel(fp.q_at(z), q(z)) < 1e-12, "z {z}");
     }
@@ -427,4 +450,30 @@ fn bad_fields_are_refused_with_the_parameter_named() {
         FieldProfile::new(&enskog, 40.0, TemperatureField::Constant(0.3), 0.5),
         Err(ProfileError::PressureTooHigh { .. })
     ));
+}
+
+/// Timing of one solve and one 200-bin evaluation (run with `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn timing() {
+    let eos = luding();
+    for field in [
+        TemperatureField::Constant(1.0),
+        TemperatureField::Linear {
+            t0: 0.5,
+            slope: 0.05,
+        },
+    ] {
+        let t = std::time::Instant::now();
+        let fp = FieldProfile::new(&eos, 40.0, field.clone(), 0.5).unwrap();
+        let solve = t.elapsed();
+        let t = std::time::Instant::now();
+        let mut out = Vec::new();
+        fp.bin_means(&edges(0.5, 200, 0.35), &mut out);
+        eprintln!(
+            "{field:?}: solve {solve:?} ({} panels), 200 bins {:?}",
+            fp.panel_count(),
+            t.elapsed()
+        );
+    }
 }
