@@ -256,10 +256,8 @@ impl TemperatureField {
                 positive("z_scale", *z_scale, "in D")?;
                 finite("exponent", *exponent)
             }
-            // Validated when built; rebuilt here to guard a table edited through a clone.
-            Self::Tabulated(tab) => {
-                TemperatureTable::new(tab.heights.clone(), tab.temperatures.clone()).map(|_| ())
-            }
+            // Validated by `TemperatureTable::new`, the only way to build one (private fields).
+            Self::Tabulated(_) => Ok(()),
         }
     }
 
