@@ -29,6 +29,7 @@ pub mod covariance;
 pub mod fit;
 pub mod frozen;
 pub mod jackknife;
+pub mod model_check;
 pub mod objective;
 pub mod ols;
 pub mod report;

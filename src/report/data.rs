@@ -91,6 +91,10 @@ pub struct FitRec {
     pub converged: bool,
     /// Whether the fit's data were slice-area fractions (`fit --area`, the bed window).
     pub area: bool,
+    /// Whether the model passes the χ² test of its fit (`model_ok`; for files without the
+    /// column, the same test from `chi2` and `redchi`): see
+    /// [`crate::analysis::model_check`].
+    pub model_ok: bool,
 }
 
 /// One binned profile of `profiles` (all its bins, in order).
@@ -316,6 +320,7 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
     let conv = str_or(df, "converged", "true")?;
     let set = str_or(df, "param_set", crate::stages::regress::UNLABELLED)?;
     let area = str_or(df, "area", "false")?;
+    let ok = str_or(df, "model_ok", "")?;
     Ok((0..df.height())
         .map(|i| FitRec {
             run: run[i].clone(),
@@ -338,6 +343,14 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             region: region[i].clone(),
             converged: conv[i] == "true",
             area: area[i] == "true",
+            model_ok: match ok[i].as_str() {
+                "" => {
+                    let dof = (chi2[i] / redchi[i]).round();
+                    !(dof.is_finite() && dof >= 1.0)
+                        || crate::analysis::model_check::model_ok(chi2[i], dof as usize)
+                }
+                v => v == "true",
+            },
         })
         .collect())
 }

@@ -572,6 +572,7 @@ mod tests {
             region: "fluid".into(),
             converged: true,
             area: false,
+            model_ok: true,
         }
     }
 

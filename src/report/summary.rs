@@ -265,7 +265,7 @@ pub fn summarize(inp: &Inputs, catalog: &[RunEntry], ranking: Option<&Ranking>) 
     let criteria = vec![
         slope_criterion(&sets, None),
         slope_criterion(&sets, Some(40.0)),
-        ratio_criterion(&elastic_fits, fits.len()),
+        ratio_criterion(&elastic_fits, &fits),
         si_criterion(&sets),
         ranking_criterion(ranking),
     ];
@@ -348,7 +348,7 @@ fn slope_criterion(sets: &[SetSummary], mu: Option<f64>) -> Criterion {
 }
 
 /// `|T_fit/T_kin - 1| <= 2%` in every elastic run.
-fn ratio_criterion(elastic: &[&FitRec], all: usize) -> Criterion {
+fn ratio_criterion(elastic: &[&FitRec], all: &[&FitRec]) -> Criterion {
     let r = ratio_range(elastic);
     let failed = elastic
         .iter()
@@ -368,10 +368,26 @@ fn ratio_criterion(elastic: &[&FitRec], all: usize) -> Criterion {
     if failed > 0 {
         detail.push_str(&format!("; {failed} beyond 2%"));
     }
-    if all > elastic.len() {
+    let mismatch: Vec<&str> = elastic
+        .iter()
+        .filter(|f| !f.model_ok)
+        .map(|f| f.run.as_str())
+        .collect();
+    if let Some(first) = mismatch.first() {
         detail.push_str(&format!(
-            "; {} driven run(s) are not held to it (no equilibrium profile)",
-            all - elastic.len()
+            "; {} of them fail the model check (χ² above its 1 − 1e-6 quantile, column model_ok: \
+             {first}{}), so their T_fit is not a measured temperature",
+            mismatch.len(),
+            if mismatch.len() > 1 { ", …" } else { "" }
+        ));
+    }
+    if all.len() > elastic.len() {
+        // The elastic fits are a part of `all`.
+        let driven_bad = all.iter().filter(|f| !f.model_ok).count() - mismatch.len();
+        detail.push_str(&format!(
+            "; {} driven run(s) are not held to it (no equilibrium profile; {driven_bad} fail the \
+             model check)",
+            all.len() - elastic.len()
         ));
     }
     Criterion {

@@ -366,6 +366,7 @@ mod tests {
             region: "bed".into(),
             converged: true,
             area: true,
+            model_ok: true,
         }
     }
 

@@ -160,6 +160,7 @@ pub fn fit_runs(
         "t_ratio",
         "chi2",
         "redchi",
+        "model_ok",
         "n_points",
         "window_lo",
         "window_hi",
@@ -186,7 +187,8 @@ pub fn fit_runs(
                 failed += 1;
                 note(&w);
             }
-            for w in f.thin_window().into_iter().chain(f.error_too_small()) {
+            let checks = [f.model_mismatch(), f.thin_window(), f.error_too_small()];
+            for w in checks.into_iter().flatten() {
                 note(&w);
             }
             t.push(vec![
@@ -200,6 +202,7 @@ pub fn fit_runs(
                 num(r.temperature / f.t_kin.0),
                 num(r.chi_square),
                 num(r.reduced_chi_square),
+                Value::from(f.model_mismatch().is_none()),
                 Value::from(r.n_points),
                 num(f.z_window.0),
                 num(f.z_window.1),

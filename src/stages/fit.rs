@@ -51,6 +51,7 @@ use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{positive, settings_key, Result, StageError};
 use crate::analysis::fit::{FitOptions, FitResult};
+use crate::analysis::model_check;
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
 
@@ -351,6 +352,25 @@ impl FitRow {
         )
     }
 
+    /// The warning for a fit whose model fails the χ² test ([`model_check`]): its `T_fit`
+    /// is not a measurement of the bed's temperature.
+    pub fn model_mismatch(&self) -> Option<String> {
+        let r = &self.result;
+        let dof = r.n_points.saturating_sub(r.n_free);
+        (!model_check::model_ok(r.chi_square, dof)).then(|| {
+            format!(
+                "warning: run {}: the {} model does not describe this profile: chi2/dof {:.1} \
+                 at {dof} degrees of freedom, above {:.3} (the 1 - {:e} quantile; column \
+                 model_ok); its T_fit is not the bed's temperature",
+                self.run,
+                r.eos_model.name(),
+                r.reduced_chi_square,
+                model_check::chi2_max(dof) / dof as f64,
+                model_check::MODEL_CHECK_P
+            )
+        })
+    }
+
     /// See [`thin_window_warning`].
     pub fn thin_window(&self) -> Option<String> {
         thin_window_warning(
@@ -512,6 +532,7 @@ fn write_row(
 ) -> Result<()> {
     let (r, jk, w) = (&o.result, &o.jackknife, &o.window);
     let energy = entry.scales.energy_j();
+    let dof = r.n_points.saturating_sub(r.n_free);
     let mut b = TableBuilder::new();
     b.str("key", vec![key.into()])
         .str("settings_id", vec![settings_id.into()])
@@ -537,6 +558,8 @@ fn write_row(
         .f64_opt("correlation", "1", vec![r.correlation])
         .f64("chi2", "1", vec![r.chi_square])
         .f64("redchi", "1", vec![r.reduced_chi_square])
+        .bool("model_ok", vec![model_check::model_ok(r.chi_square, dof)])
+        .f64("chi2_max", "1", vec![model_check::chi2_max(dof)])
         .i64("n_points", "1", vec![r.n_points as i64])
         .i64("n_free", "1", vec![r.n_free as i64])
         .i64("n_evals", "1", vec![r.n_evals as i64])

@@ -311,9 +311,13 @@ fn bin_and_fit(
             };
         let what = format!("{} ({} model(s))", e.run, rows.len());
         obs.item(i + 1, (!rows.is_empty()).then_some(what.as_str()));
+        // The model check is said for the model the study counts with (the others are
+        // comparisons, and the ideal gas fails it by design); the table has it for all.
+        let counted = |r: &&stages::fit::FitRow| r.result.eos_model == p.frozen.model;
         for w in rows.iter().flat_map(|r| {
             r.not_converged()
                 .into_iter()
+                .chain(Some(r).filter(counted).and_then(|r| r.model_mismatch()))
                 .chain(r.thin_window())
                 .chain(r.error_too_small())
         }) {
