@@ -91,9 +91,8 @@ pub struct FitRec {
     pub converged: bool,
     /// Whether the fit's data were slice-area fractions (`fit --area`, the bed window).
     pub area: bool,
-    /// Whether the model passes the χ² test of its fit (`model_ok`; for files without the
-    /// column, the same test from `chi2` and `redchi`): see
-    /// [`crate::analysis::model_check`].
+    /// Whether the model passes the check of its fit (`model_ok`; `true` for files written
+    /// before the check): see [`crate::analysis::model_check`].
     pub model_ok: bool,
 }
 
@@ -343,14 +342,8 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             region: region[i].clone(),
             converged: conv[i] == "true",
             area: area[i] == "true",
-            model_ok: match ok[i].as_str() {
-                "" => {
-                    let dof = (chi2[i] / redchi[i]).round();
-                    !(dof.is_finite() && dof >= 1.0)
-                        || crate::analysis::model_check::model_ok(chi2[i], dof as usize)
-                }
-                v => v == "true",
-            },
+            // Files written before the check have no mark.
+            model_ok: ok[i] != "false",
         })
         .collect())
 }

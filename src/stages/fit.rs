@@ -272,6 +272,16 @@ pub struct FitRow {
     pub t_err_dof: Option<usize>,
     /// How the errors were computed.
     pub error_method: ErrorMethod,
+    /// The model check's statistic ([`model_check::score_chi2`], dimensionless).
+    pub model_stat: f64,
+}
+
+/// The model check's statistic of outcome `o` on profile `p`: its residuals in the fitted
+/// window against the bins' block errors, as normal scores ([`model_check::score_chi2`]).
+fn model_stat(p: &StoredProfile, o: &FitOutcome) -> f64 {
+    let (w, r) = (&o.window, &o.result);
+    let (nu, err) = (&p.nu[w.first..w.end], &p.nu_err[w.first..w.end]);
+    model_check::score_chi2(nu, err, &r.model, p.blocks - 1.0)
 }
 
 /// The jackknife error over quarters must exceed the reported error by this factor before
@@ -357,14 +367,14 @@ impl FitRow {
     pub fn model_mismatch(&self) -> Option<String> {
         let r = &self.result;
         let dof = r.n_points.saturating_sub(r.n_free);
-        (!model_check::model_ok(r.chi_square, dof)).then(|| {
+        (!model_check::model_ok(self.model_stat, dof)).then(|| {
             format!(
-                "warning: run {}: the {} model does not describe this profile: chi2/dof {:.1} \
-                 at {dof} degrees of freedom, above {:.3} (the 1 - {:e} quantile; column \
-                 model_ok); its T_fit is not the bed's temperature",
+                "warning: run {}: the {} model does not describe this profile: its residuals \
+                 give {:.1} per degree of freedom at {dof}, above {:.3} (the 1 - {:e} quantile; \
+                 columns model_stat, model_ok); its T_fit is not the bed's temperature",
                 self.run,
                 r.eos_model.name(),
-                r.reduced_chi_square,
+                self.model_stat / dof as f64,
                 model_check::chi2_max(dof) / dof as f64,
                 model_check::MODEL_CHECK_P
             )
@@ -502,6 +512,7 @@ pub fn fit_run_shared(
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
             write_row(store, entry, &key, &settings_id, &p, &o, s)?;
             let w = o.window;
+            let stat = model_stat(&p, &o);
             out.push(FitRow {
                 run: run.to_string(),
                 key,
@@ -514,6 +525,7 @@ pub fn fit_run_shared(
                 t_err_jk: o.jackknife,
                 t_err_dof: o.err_dof,
                 error_method: o.method,
+                model_stat: stat,
             });
         }
     }
@@ -533,6 +545,7 @@ fn write_row(
     let (r, jk, w) = (&o.result, &o.jackknife, &o.window);
     let energy = entry.scales.energy_j();
     let dof = r.n_points.saturating_sub(r.n_free);
+    let stat = model_stat(p, o);
     let mut b = TableBuilder::new();
     b.str("key", vec![key.into()])
         .str("settings_id", vec![settings_id.into()])
@@ -558,7 +571,8 @@ fn write_row(
         .f64_opt("correlation", "1", vec![r.correlation])
         .f64("chi2", "1", vec![r.chi_square])
         .f64("redchi", "1", vec![r.reduced_chi_square])
-        .bool("model_ok", vec![model_check::model_ok(r.chi_square, dof)])
+        .f64("model_stat", "1", vec![stat])
+        .bool("model_ok", vec![model_check::model_ok(stat, dof)])
         .f64("chi2_max", "1", vec![model_check::chi2_max(dof)])
         .i64("n_points", "1", vec![r.n_points as i64])
         .i64("n_free", "1", vec![r.n_free as i64])

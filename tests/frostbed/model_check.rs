@@ -82,7 +82,7 @@ fn a_driven_bed_fails_the_isothermal_model_check_and_an_elastic_bed_passes() {
     // The table carries the check and its threshold for every fit.
     let q = frostbed_json(&[
         "query",
-        "SELECT run, model, model_ok, chi2, chi2_max FROM fits WHERE model = 'luding' ORDER BY run",
+        "SELECT run, model, model_ok, model_stat, chi2_max FROM fits WHERE model = 'luding' ORDER BY run",
         "--store",
         store,
         "--format",
@@ -95,8 +95,11 @@ fn a_driven_bed_fails_the_isothermal_model_check_and_an_elastic_bed_passes() {
         .clone();
     assert_eq!(rows.len(), 2, "{q}");
     for r in &rows {
-        let (chi2, max) = (r["chi2"].as_f64().unwrap(), r["chi2_max"].as_f64().unwrap());
-        assert_eq!(r["model_ok"].as_bool().unwrap(), chi2 <= max, "{r}");
+        let (stat, max) = (
+            r["model_stat"].as_f64().unwrap(),
+            r["chi2_max"].as_f64().unwrap(),
+        );
+        assert_eq!(r["model_ok"].as_bool().unwrap(), stat <= max, "{r}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
