@@ -331,7 +331,7 @@ impl<'a> FieldProfile<'a> {
         let mut grow = 2.0;
         let mut last_err: Option<ProfileError> = None;
         let mut steps = 0usize;
-        while u > u_top {
+        'steps: while u > u_top {
             steps += 1;
             if steps > MAX_STEPS {
                 return Err(ProfileError::NoConvergence {
@@ -390,9 +390,16 @@ impl<'a> FieldProfile<'a> {
                         Ok(r) => r,
                         Err(Fail::Eval(e)) => return Err(e),
                         Err(Fail::Diverged) => {
-                            return Err(ProfileError::NoConvergence {
-                                what: "field profile step onto a table height",
-                            })
+                            // The stage iteration of the shortened step diverged (a
+                            // steep table segment): retry the whole step shorter.
+                            h *= 0.5;
+                            grow = 1.0;
+                            if h.abs() < H_MIN {
+                                return Err(ProfileError::NoConvergence {
+                                    what: "field profile step onto a table height",
+                                });
+                            }
+                            continue 'steps;
                         }
                     };
                     let end = dd_add(dd_add(z, a2.dz), b2.dz);

@@ -1,5 +1,5 @@
 //! Unit tests of the field profile. Tolerances are stated per test; the worst measured
-//! differences are in the report of issue 29's physics core.
+//! differences are in docs/theory.md ("The profile in a temperature field").
 
 use super::*;
 use crate::eos::{Constants, Model};
@@ -476,4 +476,74 @@ fn timing() {
             t.elapsed()
         );
     }
+}
+
+/// A measured table (`t_kin_bin` of the fluid window of `set5-T0.60-s1` of the
+/// koser-quinn store: 47 bins of 0.5 D from 31 D, mu 10.0568 above): its jagged steps once
+/// made the step onto a table height diverge; the step is now retried shorter.
+#[test]
+fn a_jagged_measured_table_is_solved() {
+    let heights: Vec<f64> = (0..47).map(|i| 31.25 + 0.5 * i as f64).collect();
+    let temps = vec![
+        1.6034418720007442,
+        1.5860436946086696,
+        1.5842523692333477,
+        1.597649322189771,
+        1.6046509440443597,
+        1.5864376595924734,
+        1.5825787921959422,
+        1.5720757392877609,
+        1.5745512851238721,
+        1.5977222846817032,
+        1.5912706917436281,
+        1.5924112934559644,
+        1.601042640333652,
+        1.6172584684150795,
+        1.5771895002986309,
+        1.5759338175632396,
+        1.6133707017267682,
+        1.5925843199295109,
+        1.5897844446924663,
+        1.6298273366416072,
+        1.6030544740292112,
+        1.5800781963910524,
+        1.6103123987047898,
+        1.578618105089121,
+        1.6140635244902908,
+        1.615133783462122,
+        1.6117583870760803,
+        1.5776667402802007,
+        1.6243599563279121,
+        1.5967947114039698,
+        1.5749680140821549,
+        1.5664760229656727,
+        1.5916808482455325,
+        1.5740485106239408,
+        1.6637363743585785,
+        1.6372149942790128,
+        1.6019445651344861,
+        1.5540012390324964,
+        1.6480593273089623,
+        1.6385547846088349,
+        1.5383047387585385,
+        1.4596035761486208,
+        1.6649487516071988,
+        1.4580269807310289,
+        1.4111147093516407,
+        1.4659033061589777,
+        1.3423005085992366,
+    ];
+    let field = TemperatureField::Tabulated(TemperatureTable::new(heights, temps).unwrap());
+    let eos = luding();
+    let mu = 10.056_752_706_078_273;
+    let fp = FieldProfile::new(&eos, mu, field, 31.0).expect("the measured field solves");
+    let e = edges(31.0, 400, 0.25);
+    let mut m = Vec::new();
+    fp.bin_means(&e, &mut m);
+    let mass: f64 = m.iter().map(|v| v * 0.25).sum::<f64>() + fp.q_at(*e.last().unwrap());
+    assert!(
+        rel(mass, FRAC_PI_4 * mu) < 1e-12,
+        "{}",
+        rel(mass, FRAC_PI_4 * mu)
+    );
 }
