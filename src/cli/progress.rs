@@ -169,7 +169,6 @@ struct Bars {
     pipeline: ProgressBar,
     sims: Vec<Option<ProgressBar>>,
     stage: usize,
-    name: &'static str,
     unit: &'static str,
     total: usize,
     started: Instant,
@@ -202,7 +201,6 @@ impl Bars {
             pipeline,
             sims: Vec::new(),
             stage: 0,
-            name: "",
             unit: "",
             total: 0,
             started: Instant::now(),
@@ -238,7 +236,7 @@ impl Bars {
 
 impl Observer for Bars {
     fn begin(&mut self, stage: usize, name: &'static str, total: usize, unit: &'static str) {
-        (self.stage, self.name, self.unit, self.total) = (stage, name, unit, total);
+        (self.stage, self.unit, self.total) = (stage, unit, total);
         self.started = Instant::now();
         self.stage_bar
             .set_prefix(format!("{stage}/{STAGES} {name}"));

@@ -114,12 +114,7 @@ pub fn run(cmd: SimulateCmd) -> Result<()> {
     if show == Show::Bar {
         diag!();
     }
-    diag!(
-        "run {run}: {} snapshots, {} rows, content hash {}",
-        e.n_snapshots,
-        e.n_rows,
-        e.content_hash.as_deref().unwrap_or("-")
-    );
+    diag!("{}", simulate::done_line(&e));
     println!("{run}");
     Ok(())
 }

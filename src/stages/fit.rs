@@ -510,9 +510,9 @@ pub fn fit_run_shared(
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
             let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
-            write_row(store, entry, &key, &settings_id, &p, &o, s)?;
-            let w = o.window;
             let stat = model_stat(&p, &o);
+            write_row(store, entry, &key, &settings_id, &p, &o, stat, s)?;
+            let w = o.window;
             out.push(FitRow {
                 run: run.to_string(),
                 key,
@@ -540,12 +540,12 @@ fn write_row(
     settings_id: &str,
     p: &StoredProfile,
     o: &FitOutcome,
+    stat: f64,
     s: &FitSettings,
 ) -> Result<()> {
     let (r, jk, w) = (&o.result, &o.jackknife, &o.window);
     let energy = entry.scales.energy_j();
     let dof = r.n_points.saturating_sub(r.n_free);
-    let stat = model_stat(p, o);
     let mut b = TableBuilder::new();
     b.str("key", vec![key.into()])
         .str("settings_id", vec![settings_id.into()])

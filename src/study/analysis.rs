@@ -12,13 +12,13 @@ use std::path::Path;
 use serde_json::json;
 
 use super::observer::Observer;
-use super::plan::{failed_scenes, in_analysis, unplanned_note, Plan, SimAction};
+use super::plan::{failed_scenes, unplanned_note, Plan, SimAction};
 use super::summary::{result_table, RunSummary};
 use super::{Result, RunOptions, Study};
 use crate::pipeline::Pipeline;
 use crate::stages::shared::SharedPasses;
 use crate::stages::{self, Selection};
-use crate::store::{RunEntry, RunStatus, Scales, Store};
+use crate::store::{RunEntry, Scales, Store};
 
 /// Per stage: (computed now, up to date).
 type Counts = BTreeMap<&'static str, (usize, usize)>;
@@ -75,11 +75,7 @@ fn compare_pass(
     obs.begin(4, "compare", runs.len(), "runs");
     for (i, e) in runs.iter().enumerate() {
         let (key, computed) = bin_if_missing(store, e, &c.bin, obs, i + 1, shared)?;
-        if computed {
-            done += 1;
-        } else {
-            skip += 1;
-        }
+        *if computed { &mut done } else { &mut skip } += 1;
         match stages::fit::fit_run_shared(store, e, &c.fit, Some(&key), true, shared) {
             Ok((rows, skipped)) => {
                 for w in rows.iter().filter_map(|r| r.not_converged()) {
@@ -158,19 +154,7 @@ pub fn analyse(
         counts.insert("share", (linked, 0));
     }
     let labels = p.labels();
-    let planned: BTreeSet<&str> = plan.actions.iter().map(|(_, id)| id.as_str()).collect();
-    // The complete runs of its sets, by id (a set may have none: its scenes failed).
-    let mut in_sets: Vec<RunEntry> = store
-        .runs()?
-        .into_iter()
-        .filter(|e| {
-            e.status == RunStatus::Complete
-                && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
-        })
-        .collect();
-    in_sets.sort_by(|a, b| a.run.cmp(&b.run));
-    let (runs, superseded): (Vec<RunEntry>, Vec<RunEntry>) =
-        in_sets.into_iter().partition(|e| in_analysis(e, &planned));
+    let (runs, superseded) = study.analysed_runs(plan)?;
     if let Some(line) = unplanned_note(&superseded) {
         obs.note(&format!("run: {line}"));
     }
@@ -284,11 +268,7 @@ fn bin_and_fit(
     obs.begin(2, "bin", runs.len(), "runs");
     for (i, e) in runs.iter().enumerate() {
         let (key, computed) = bin_if_missing(store, e, &p.bin, obs, i + 1, passes)?;
-        if computed {
-            b_done += 1;
-        } else {
-            b_skip += 1;
-        }
+        *if computed { &mut b_done } else { &mut b_skip } += 1;
         obs.item(i + 1, None);
         profile_keys.push(key);
     }

@@ -13,7 +13,9 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use super::observer::{parse_report, Observer, SimStatus};
-use super::{io, Context, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError};
+use super::{
+    write_scene, Context, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError,
+};
 use crate::store::{RunStatus, Store};
 
 /// `frostbed simulate` child processes, `jobs` at once.
@@ -90,13 +92,12 @@ impl Executor for LocalExecutor {
         obs: &mut dyn Observer,
     ) -> Result<Executed> {
         let store = &study.store;
-        let scene_dir = study.pipeline_dir();
-        std::fs::create_dir_all(&scene_dir).map_err(io(&scene_dir))?;
+        let scene_dir = study.make_pipeline_dir()?;
         let n_sims = tasks.len();
         obs.begin(1, "simulate", n_sims, "scenes");
         let mut frac = StageFraction::new(study, tasks);
         let (tx, rx) = mpsc::channel::<(usize, ChildMsg)>();
-        let mut running: Vec<(usize, usize, Child)> = Vec::new();
+        let mut running: Vec<(usize, &SimTask, Child)> = Vec::new();
         let mut queue = tasks.iter().enumerate();
         let mut finished = 0;
         // Scenes whose simulation failed in this run: (index, reason).
@@ -107,15 +108,22 @@ impl Executor for LocalExecutor {
                     break;
                 };
                 let s = &study.scenes[task.index];
-                let file = scene_dir.join(format!("{}.toml", task.run));
-                if task.fresh {
-                    crate::store::atomic::write_atomic(&file, s.text().as_bytes())?;
-                }
+                let file = match task.fresh {
+                    true => Some(write_scene(&scene_dir, s, &task.run)?.0),
+                    false => None,
+                };
                 obs.starting(slot + 1, &task.run);
                 obs.sim_started(slot, &task.run);
-                let scene_file = task.fresh.then_some(file.as_path());
-                let child = spawn(&self.exe, store, scene_file, &task.run, &s.set, slot, &tx)?;
-                running.push((slot, task.index, child));
+                let child = spawn(
+                    &self.exe,
+                    store,
+                    file.as_deref(),
+                    &task.run,
+                    &s.set,
+                    slot,
+                    &tx,
+                )?;
+                running.push((slot, task, child));
             }
             if running.is_empty() {
                 break;
@@ -143,7 +151,7 @@ impl Executor for LocalExecutor {
                     k += 1;
                     continue;
                 };
-                let (slot, i, _) = running.remove(k);
+                let (slot, task, _) = running.remove(k);
                 frac.set(slot, 1.0);
                 finished += 1;
                 obs.sim_finished(slot, status.success());
@@ -151,18 +159,18 @@ impl Executor for LocalExecutor {
                     // A run the child marked failed stops the same way every time: said,
                     // counted, and the other scenes go on. Any other exit (a crash, a
                     // kill, a full disk) stops the pipeline for a resume.
-                    match store.run(&study.scenes[i].run_id()) {
+                    match store.run(&task.run) {
                         Ok(e) if e.status == RunStatus::Failed => {
-                            failed.push((i, e.failure.unwrap_or_default()));
+                            failed.push((task.index, e.failure.unwrap_or_default()));
                         }
                         _ => {
-                            failure = Some((i, status));
+                            failure = Some((&task.run, status));
                             break;
                         }
                     }
                 }
             }
-            if let Some((i, status)) = failure {
+            if let Some((run, status)) = failure {
                 for (_, _, mut c) in running {
                     let _ = c.kill();
                 }
@@ -174,8 +182,7 @@ impl Executor for LocalExecutor {
                     }
                 }
                 return Err(StudyError::Refused(format!(
-                    "simulation of {} failed ({status}); its checkpoint is kept, run again to resume",
-                    study.scenes[i].run_id()
+                    "simulation of {run} failed ({status}); its checkpoint is kept, run again to resume"
                 )));
             }
             obs.fraction(finished, frac.value());

@@ -204,6 +204,35 @@ impl Study {
             .join(&self.pipeline.name)
     }
 
+    /// [`Study::pipeline_dir`], created if missing.
+    pub fn make_pipeline_dir(&self) -> Result<PathBuf> {
+        let dir = self.pipeline_dir();
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        Ok(dir)
+    }
+
+    /// The analysis set of `plan`, from the catalog now: the complete runs of the
+    /// pipeline's sets that it analyses (its planned scenes and the runs appended to its
+    /// sets), and those it no longer plans (left out, and said), each sorted by id.
+    pub fn analysed_runs(&self, plan: &Plan) -> Result<(Vec<RunEntry>, Vec<RunEntry>)> {
+        let labels = self.pipeline.labels();
+        let planned: std::collections::BTreeSet<&str> =
+            plan.actions.iter().map(|(_, id)| id.as_str()).collect();
+        let mut in_sets: Vec<RunEntry> = self
+            .store
+            .runs()?
+            .into_iter()
+            .filter(|e| {
+                e.status == crate::store::RunStatus::Complete
+                    && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
+            })
+            .collect();
+        in_sets.sort_by(|a, b| a.run.cmp(&b.run));
+        Ok(in_sets
+            .into_iter()
+            .partition(|e| plan::in_analysis(e, &planned)))
+    }
+
     /// Run the plan: its simulations through `exec`, then (unless they were submitted
     /// elsewhere) the shares, the analysis stages and the report, with progress on `obs`.
     pub fn run(
@@ -234,6 +263,14 @@ impl Study {
         obs.finish();
         r.map(|s| Outcome::Done(Box::new(s)))
     }
+}
+
+/// Write the scene file of `scene` as run `run` into `dir` (atomically): its path and text.
+fn write_scene(dir: &Path, scene: &PlannedScene, run: &str) -> Result<(PathBuf, String)> {
+    let file = dir.join(format!("{run}.toml"));
+    let text = scene.text();
+    crate::store::atomic::write_atomic(&file, text.as_bytes())?;
+    Ok((file, text))
 }
 
 /// One simulation to run: scene `index` of the study, as run `run`.

@@ -435,6 +435,17 @@ impl Observer for Sink<'_, '_> {
     }
 }
 
+/// The line that says a run is complete: its snapshots, rows and content hash.
+pub fn done_line(e: &RunEntry) -> String {
+    format!(
+        "run {}: {} snapshots, {} rows, content hash {}",
+        e.run,
+        e.n_snapshots,
+        e.n_rows,
+        e.content_hash.as_deref().unwrap_or("-")
+    )
+}
+
 /// Simulate a prepared run to its end, streaming into the store, and mark it complete:
 /// its catalog entry. A run the engine stops deterministically (a clock that cannot
 /// advance) is marked `failed` and returned as an error saying so; any other error leaves

@@ -23,7 +23,7 @@ use std::process::Command;
 use serde_json::{json, Value};
 
 use super::observer::Observer;
-use super::{io, Context, Executed, Executor, Result, SimTask, Study, StudyError};
+use super::{io, write_scene, Context, Executed, Executor, Result, SimTask, Study, StudyError};
 use crate::pipeline::{Pipeline, PlannedScene};
 use crate::store::{RunStatus, Store};
 use crate::table::Table;
@@ -184,14 +184,12 @@ fn submit(
             }
         )));
     }
-    let scenes_dir = study.pipeline_dir();
-    std::fs::create_dir_all(&scenes_dir).map_err(io(&scenes_dir))?;
+    let scenes_dir = study.make_pipeline_dir()?;
     let root = std::fs::canonicalize(store.root()).map_err(io(store.root()))?;
     let pipe = std::fs::canonicalize(&study.pipeline_path).map_err(io(&study.pipeline_path))?;
     let mut tasks = String::new();
     for (sc, id) in todo {
-        let f = scenes_dir.join(format!("{id}.toml"));
-        crate::store::atomic::write_atomic(&f, sc.text().as_bytes())?;
+        let f = write_scene(&scenes_dir, sc, id)?.0;
         tasks += &format!(
             "{id}\t{}\t{}\n",
             sc.set,

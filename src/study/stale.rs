@@ -7,10 +7,10 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::plan::{in_analysis, Plan, SimAction};
+use super::plan::{Plan, SimAction};
 use super::{Result, Study};
 use crate::stages;
-use crate::store::{RunEntry, RunStatus, Store};
+use crate::store::Store;
 
 /// Per stage (`bin`, `fit`, `compare`, `frozen`, `regress`): (stale, up to date).
 pub type Staleness = BTreeMap<&'static str, (usize, usize)>;
@@ -33,16 +33,7 @@ impl Study {
     pub fn stale(&self, plan: &Plan) -> Result<Staleness> {
         let (store, p) = (&self.store, &self.pipeline);
         let labels = p.labels();
-        let planned: BTreeSet<&str> = plan.actions.iter().map(|(_, id)| id.as_str()).collect();
-        let runs: Vec<RunEntry> = store
-            .runs()?
-            .into_iter()
-            .filter(|e| {
-                e.status == RunStatus::Complete
-                    && e.param_set.as_ref().is_some_and(|l| labels.contains(l))
-                    && in_analysis(e, &planned)
-            })
-            .collect();
+        let runs = self.analysed_runs(plan)?.0;
         let mut s = Staleness::new();
         let n_models = p.fit.models.len();
         let n_compare = p.compare.as_ref().map_or(0, |c| 1 + c.fit.models.len());

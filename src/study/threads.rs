@@ -7,12 +7,13 @@
 //! run the engine marks failed is returned, as by the local executor; any other error
 //! stops the study once the running simulations have ended (they stay resumable).
 
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 use super::observer::{Observer, SimStatus};
 use super::simulate;
-use super::{io, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError};
+use super::{write_scene, Executed, Executor, Result, SimTask, StageFraction, Study, StudyError};
 use crate::store::RunStatus;
 
 /// Simulations on threads of this process, `jobs` at once.
@@ -31,15 +32,17 @@ enum Msg {
 
 /// Run one task: its scene file written (as the local executor does), started or resumed,
 /// simulated to its end.
-fn run_task(study: &Study, task: &SimTask, slot: usize, tx: &mpsc::Sender<Msg>) -> Result<()> {
+fn run_task(
+    study: &Study,
+    dir: &Path,
+    task: &SimTask,
+    slot: usize,
+    tx: &mpsc::Sender<Msg>,
+) -> Result<()> {
     let store = &study.store;
     let prepared = if task.fresh {
         let s = &study.scenes[task.index];
-        let dir = study.pipeline_dir();
-        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let file = dir.join(format!("{}.toml", task.run));
-        let text = s.text();
-        crate::store::atomic::write_atomic(&file, text.as_bytes())?;
+        let (file, text) = write_scene(dir, s, &task.run)?;
         simulate::start(store, &file, &text, Some(&task.run), Some(&s.set))?
     } else {
         simulate::resume(store, &task.run)?
@@ -57,13 +60,7 @@ fn run_task(study: &Study, task: &SimTask, slot: usize, tx: &mpsc::Sender<Msg>) 
         Ok(())
     };
     let e = simulate::simulate(store, prepared, &mut on_progress)?;
-    let _ = tx.send(Msg::Note(format!(
-        "run {}: {} snapshots, {} rows, content hash {}",
-        e.run,
-        e.n_snapshots,
-        e.n_rows,
-        e.content_hash.as_deref().unwrap_or("-")
-    )));
+    let _ = tx.send(Msg::Note(simulate::done_line(&e)));
     Ok(())
 }
 
@@ -75,6 +72,7 @@ impl Executor for ThreadExecutor {
         obs: &mut dyn Observer,
     ) -> Result<Executed> {
         let n = tasks.len();
+        let dir = study.make_pipeline_dir()?;
         obs.begin(1, "simulate", n, "scenes");
         let mut frac = StageFraction::new(study, tasks);
         let next = AtomicUsize::new(0);
@@ -83,12 +81,12 @@ impl Executor for ThreadExecutor {
         let mut error: Option<StudyError> = None;
         std::thread::scope(|scope| {
             for _ in 0..self.jobs.max(1).min(n) {
-                let (tx, next) = (tx.clone(), &next);
+                let (tx, next, dir) = (tx.clone(), &next, &dir);
                 scope.spawn(move || loop {
                     let slot = next.fetch_add(1, Ordering::SeqCst);
                     let Some(task) = tasks.get(slot) else { break };
                     let _ = tx.send(Msg::Started(slot, task.run.clone()));
-                    let r = run_task(study, task, slot, &tx);
+                    let r = run_task(study, dir, task, slot, &tx);
                     let stop = r.is_err();
                     let _ = tx.send(Msg::Done(slot, task.index, r));
                     if stop {
