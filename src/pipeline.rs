@@ -21,7 +21,7 @@ use crate::analysis::fit::FitOptions;
 use crate::eos::{Eos, Model};
 use crate::sim::scene::Scene;
 use crate::stages::bin::BinSettings;
-use crate::stages::fit::FitSettings;
+use crate::stages::fit::{FitModel, FitSettings};
 use crate::stages::frozen::FrozenSettings;
 use crate::theory::{Critical, NU_TH_DEFAULT};
 
@@ -153,6 +153,7 @@ struct FitToml {
     interface_exclusion: Option<f64>,
     min_count: Option<f64>,
     max_iters: Option<u64>,
+    field_smooth: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -466,12 +467,20 @@ impl Pipeline {
                 .collect()
         };
         if let Some(ms) = &f.models {
-            fit.models = models("fit.models", ms)?;
+            let parsed: Vec<FitModel> = ms
+                .iter()
+                .map(|m| {
+                    m.parse::<FitModel>()
+                        .map_err(|e| bad("fit.models", format!("`{m}`: {e}")))
+                })
+                .collect::<Result<_, _>>()?;
+            fit.set_models(&parsed);
         }
         fit.floor_exclusion = f.floor_exclusion.unwrap_or(fit.floor_exclusion);
         fit.ordered_nu = f.ordered_nu.unwrap_or(fit.ordered_nu);
         fit.interface_exclusion = f.interface_exclusion.unwrap_or(fit.interface_exclusion);
         fit.min_count = f.min_count.unwrap_or(fit.min_count);
+        fit.field_smooth = f.field_smooth.unwrap_or(fit.field_smooth);
         fit.options = FitOptions {
             max_iters: f.max_iters.unwrap_or(fit.options.max_iters),
             ..fit.options

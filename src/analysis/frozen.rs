@@ -446,6 +446,36 @@ pub fn density_layers(
     }
 }
 
+/// Half-width of the slab around a front over which [`front_temperature`] averages (`D`).
+pub const FRONT_HALF_WIDTH: f64 = 1.0;
+
+/// The kinetic temperature at a front at height `front` (`D`): the mean of the bins'
+/// `t_kin` (`m g D`, with errors `t_err`) whose centres lie within [`FRONT_HALF_WIDTH`]
+/// of it, and the error of that mean (bins taken as independent). By force balance the
+/// top of the crystal carries the weight of the fluid above it whatever the field is,
+/// `(pi/4)(mu - zeta_f) = nu_f Z(nu_f) T_front`, so this, not a global temperature, is
+/// the one the frozen layers follow in a bed whose temperature varies with height
+/// (docs/driven-beds.md). `None` when no usable bin is in reach.
+pub fn front_temperature(
+    z_lo: &[f64],
+    z_hi: &[f64],
+    t: &[f64],
+    t_err: &[f64],
+    front: f64,
+) -> Option<(f64, f64)> {
+    let mut n = 0usize;
+    let (mut sum, mut var) = (0.0, 0.0);
+    for i in 0..z_lo.len().min(z_hi.len()).min(t.len()).min(t_err.len()) {
+        let mid = 0.5 * (z_lo[i] + z_hi[i]);
+        if (mid - front).abs() <= FRONT_HALF_WIDTH + 1e-12 && t[i].is_finite() && t[i] > 0.0 {
+            n += 1;
+            sum += t[i];
+            var += if t_err[i].is_finite() { t_err[i] * t_err[i] } else { 0.0 };
+        }
+    }
+    (front.is_finite() && n > 0).then(|| (sum / n as f64, var.sqrt() / n as f64))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -620,5 +650,19 @@ mod tests {
         // A profile below the threshold has no frozen layers.
         let low = vec![0.3; 40];
         assert_eq!(density_layers(&lo, &hi, &low, 0.6, 2.0).z_th, None);
+    }
+
+    #[test]
+    fn the_front_temperature_is_the_mean_of_the_bins_within_a_diameter() {
+        let z_lo: Vec<f64> = (0..10).map(|i| 0.5 * i as f64).collect();
+        let z_hi: Vec<f64> = z_lo.iter().map(|z| z + 0.5).collect();
+        let t: Vec<f64> = (0..10).map(|i| 1.0 + i as f64).collect();
+        let e = vec![0.2; 10];
+        // Front at 2.0 D: bin centres 1.25, 1.75, 2.25, 2.75 (t = 3, 4, 5, 6).
+        let (m, s) = front_temperature(&z_lo, &z_hi, &t, &e, 2.0).unwrap();
+        assert_eq!(m, 4.5);
+        assert!((s - 0.2 * 2.0 / 4.0).abs() < 1e-15, "{s}");
+        assert!(front_temperature(&z_lo, &z_hi, &t, &e, 20.0).is_none());
+        assert!(front_temperature(&z_lo, &z_hi, &t, &e, f64::NAN).is_none());
     }
 }

@@ -125,9 +125,9 @@ pub fn run_bin(a: BinArgs) -> anyhow::Result<()> {
 /// Fit the temperature of each profile with each EOS model (table `fits`).
 #[derive(Debug, Args)]
 pub struct FitArgs {
-    /// EOS models to fit (comma-separated): luding (global), enskog (P4 only), ideal, henderson.
+    /// Models to compare (comma-separated): the EOS fitted isothermally, luding (global), enskog (P4 only), ideal, henderson; and luding-tz, the global EOS in the measured t_kin_bin field (no free parameter).
     #[arg(long, value_delimiter = ',', default_value = "luding,enskog,ideal")]
-    pub model: Vec<frostbed::eos::Model>,
+    pub model: Vec<stages::fit::FitModel>,
     /// Automatic window: `fluid` (above the crystal: the temperature) or `bed` (the whole bed above --floor-exclusion on slice areas: the model comparison; implies --area).
     #[arg(long, default_value = "fluid", value_parser = parse_window)]
     pub window: stages::fit::FitWindow,
@@ -161,6 +161,9 @@ pub struct FitArgs {
     /// Maximum Nelder–Mead iterations.
     #[arg(long, default_value_t = 1000)]
     pub max_iters: u64,
+    /// luding-tz: width of the running mean of the measured t_kin_bin (D; 0 keeps it raw).
+    #[arg(long, default_value_t = 2.5, value_name = "D")]
+    pub field_smooth: f64,
     /// Print an lmfit-style report of every fit.
     #[arg(long)]
     pub report: bool,
@@ -172,7 +175,6 @@ impl FitArgs {
     /// The stage settings.
     pub fn settings(&self) -> stages::fit::FitSettings {
         let mut s = stages::fit::FitSettings {
-            models: self.model.clone(),
             window: self.window,
             z_lo: self.z_lo,
             z_hi: self.z_hi,
@@ -183,8 +185,10 @@ impl FitArgs {
             free_z0: self.free_z0,
             z0_range: self.z0_range,
             area: self.area || self.window == stages::fit::FitWindow::Bed,
+            field_smooth: self.field_smooth,
             ..Default::default()
         };
+        s.set_models(&self.model);
         s.options.max_iters = self.max_iters;
         s
     }

@@ -193,7 +193,7 @@ pub fn fit_runs(
             }
             t.push(vec![
                 Value::from(f.run.clone()),
-                Value::from(r.eos_model.name()),
+                Value::from(f.fit_model.name()),
                 Value::from(s.window.name()),
                 num(r.temperature),
                 opt(r.temperature_err),

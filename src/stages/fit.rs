@@ -44,6 +44,7 @@
 use serde_json::json;
 
 pub use super::fit_errors::{fit_profile, ErrorMethod, FitOutcome};
+pub use super::fit_field::{field_outcome, FitModel, FIELD_MODEL};
 pub use super::fit_input::{
     fit_window, jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
 };
@@ -122,6 +123,11 @@ pub struct FitSettings {
     pub area: bool,
     /// Optimiser settings.
     pub options: FitOptions,
+    /// Also compare each profile with the global EOS in its measured temperature field
+    /// (`luding-tz`, [`super::fit_field`]).
+    pub measured_field: bool,
+    /// Width of the running mean of `t_kin_bin` for `luding-tz` (`D`, `>= 0`).
+    pub field_smooth: f64,
 }
 
 impl Default for FitSettings {
@@ -139,6 +145,8 @@ impl Default for FitSettings {
             z0_range: 1.0,
             area: false,
             options: FitOptions::default(),
+            measured_field: false,
+            field_smooth: crate::analysis::field_fit::DEFAULT_SMOOTH,
         }
     }
 }
@@ -157,8 +165,17 @@ impl FitSettings {
 
     /// Validate; errors name the setting.
     pub fn check(&self) -> Result<()> {
-        if self.models.is_empty() {
+        if self.models.is_empty() && !self.measured_field {
             return Err(StageError::setting("model", "give at least one model"));
+        }
+        if self.measured_field && self.window == FitWindow::Bed {
+            return Err(StageError::setting(
+                "model",
+                "luding-tz compares the fluid window (the measured field is a fluid's temperature)",
+            ));
+        }
+        if !(self.field_smooth.is_finite() && self.field_smooth >= 0.0) {
+            return Err(StageError::setting("field-smooth", "must be finite and >= 0"));
         }
         if self.window == FitWindow::Bed && !self.area {
             return Err(StageError::setting(
@@ -239,6 +256,10 @@ pub fn fit_estimate(
         snapshots: est.snapshots as f64,
         blocks: est.block_snapshots.len() as f64,
         t_kin: (est.t_kin, est.t_kin_err),
+        t_kin_bin: (
+            bins.iter().map(|b| b.t_kin.unwrap_or(f64::NAN)).collect(),
+            bins.iter().map(|b| b.t_kin_err.unwrap_or(f64::NAN)).collect(),
+        ),
         area: false,
     };
     let w = window(&p, s, run)?;
@@ -274,6 +295,8 @@ pub struct FitRow {
     pub error_method: ErrorMethod,
     /// The model check's statistic ([`model_check::score_chi2`], dimensionless).
     pub model_stat: f64,
+    /// The model compared: an isothermal EOS fit, or `luding-tz`.
+    pub fit_model: FitModel,
 }
 
 /// The model check's statistic of outcome `o` on profile `p`: its residuals in the fitted
@@ -281,6 +304,11 @@ pub struct FitRow {
 fn model_stat(p: &StoredProfile, o: &FitOutcome) -> f64 {
     let (w, r) = (&o.window, &o.result);
     let (nu, err) = (&p.nu[w.first..w.end], &p.nu_err[w.first..w.end]);
+    if o.model_err.len() == err.len() {
+        // luding-tz: the measured field's errors are part of each bin's.
+        let total: Vec<f64> = err.iter().zip(&o.model_err).map(|(a, b)| a.hypot(*b)).collect();
+        return model_check::score_chi2(nu, &total, &r.model, p.blocks - 1.0);
+    }
     model_check::score_chi2(nu, err, &r.model, p.blocks - 1.0)
 }
 
@@ -373,7 +401,7 @@ impl FitRow {
                  give {:.1} per degree of freedom at {dof}, above {:.3} (the 1 - {:e} quantile; \
                  columns model_stat, model_ok); its T_fit is not the bed's temperature",
                 self.run,
-                r.eos_model.name(),
+                self.fit_model.name(),
                 self.model_stat / dof as f64,
                 model_check::chi2_max(dof) / dof as f64,
                 model_check::MODEL_CHECK_P
@@ -412,6 +440,17 @@ pub fn fit_keys(profile_key: &str, s: &FitSettings) -> Vec<(Model, String)> {
             )
         })
         .collect()
+}
+
+/// The key of the `luding-tz` comparison of profile `profile_key` with settings `s`, if
+/// asked for.
+pub fn field_key(profile_key: &str, s: &FitSettings) -> Option<String> {
+    s.measured_field.then(|| {
+        settings_key(
+            "fit",
+            &json!({"profile_key": profile_key, "settings": s.field_json()}),
+        )
+    })
 }
 
 /// The settings id of fits with settings `s` (model `m`) of profiles binned with
@@ -481,9 +520,22 @@ pub fn fit_run_shared(
         ));
     }
     for p in chosen {
-        let todo: Vec<Model> = fit_keys(&p.key, s)
+        // (model, settings, key) of each comparison asked for, isothermal fits first.
+        let mut asked: Vec<(FitModel, serde_json::Value)> = s
+            .models
+            .iter()
+            .map(|&m| (FitModel::Eos(m), s.to_json(m)))
+            .collect();
+        if s.measured_field {
+            asked.push((FitModel::MeasuredField, s.field_json()));
+        }
+        let todo: Vec<(FitModel, serde_json::Value, String)> = asked
             .into_iter()
-            .filter(|(_, k)| {
+            .map(|(m, settings)| {
+                let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
+                (m, settings, key)
+            })
+            .filter(|(_, _, k)| {
                 let exists =
                     super::is_current(&store.run_dir(TABLE, run).join(format!("{k}.parquet")));
                 if skip_existing && exists {
@@ -491,27 +543,29 @@ pub fn fit_run_shared(
                 }
                 !(skip_existing && exists)
             })
-            .map(|(m, _)| m)
             .collect();
         if todo.is_empty() {
             continue;
         }
         let w0 = window(&p, s, run)?;
-        for &model in &todo {
-            let settings = s.to_json(model);
+        for (model, settings, key) in todo {
             let o = shared.fit(entry, &p.settings_id, settings.clone(), || {
-                let eos = Eos::with_model(model);
-                fit_profile(&p, &w0, s, &eos).map_err(|e| {
-                    StageError::run(run, &format!("fit ({})", model.name()), e.to_string())
-                })
+                let failed = |e: String| StageError::run(run, &format!("fit ({})", model.name()), e);
+                match model {
+                    FitModel::Eos(m) => {
+                        fit_profile(&p, &w0, s, &Eos::with_model(m)).map_err(|e| failed(e.to_string()))
+                    }
+                    FitModel::MeasuredField => {
+                        field_outcome(&p, &w0, s).map_err(|e| failed(e.to_string()))
+                    }
+                }
             })?;
             let settings_id = settings_key(
                 "fit",
                 &json!({"profile": p.settings_id, "settings": settings}),
             );
-            let key = settings_key("fit", &json!({"profile_key": p.key, "settings": settings}));
             let stat = model_stat(&p, &o);
-            write_row(store, entry, &key, &settings_id, &p, &o, stat, s)?;
+            write_row(store, entry, (&key, &settings_id), model, &p, &o, stat, s)?;
             let w = o.window;
             out.push(FitRow {
                 run: run.to_string(),
@@ -526,6 +580,7 @@ pub fn fit_run_shared(
                 t_err_dof: o.err_dof,
                 error_method: o.method,
                 model_stat: stat,
+                fit_model: model,
             });
         }
     }
@@ -536,8 +591,8 @@ pub fn fit_run_shared(
 fn write_row(
     store: &Store,
     entry: &RunEntry,
-    key: &str,
-    settings_id: &str,
+    (key, settings_id): (&str, &str),
+    model: FitModel,
     p: &StoredProfile,
     o: &FitOutcome,
     stat: f64,
@@ -550,7 +605,7 @@ fn write_row(
     b.str("key", vec![key.into()])
         .str("settings_id", vec![settings_id.into()])
         .str("profile_key", vec![p.key.clone()])
-        .str("model", vec![r.eos_model.name().into()])
+        .str("model", vec![model.name().into()])
         .str("window", vec![s.window.name().into()])
         .bool("area", vec![s.area])
         .str_opt("param_set", vec![entry.param_set.clone()])
@@ -626,6 +681,7 @@ mod tests {
             snapshots: 160.0,
             blocks: 16.0,
             t_kin: (1.0, 0.01),
+            t_kin_bin: (vec![1.0; n], vec![0.01; n]),
             area: true,
         }
     }

@@ -78,6 +78,9 @@ pub enum ErrorMethod {
     /// No time blocks stored, or no converged fit: the curvature `(JᵀWJ)⁻¹` scaled by
     /// the reduced `χ²`, which is too small (see the module docs).
     Curvature,
+    /// No free parameter (`luding-tz`): `t_fit` is the measured field at the window's
+    /// base, its error the smoothed `t_kin_bin`'s ([`crate::analysis::field_fit`]).
+    MeasuredField,
 }
 
 impl ErrorMethod {
@@ -87,6 +90,7 @@ impl ErrorMethod {
             ErrorMethod::SandwichModelWeights => "sandwich_model_weights",
             ErrorMethod::SandwichDataWeights => "sandwich_data_weights",
             ErrorMethod::Curvature => "curvature",
+            ErrorMethod::MeasuredField => "measured_field",
         }
     }
 }
@@ -104,6 +108,9 @@ pub struct FitOutcome {
     pub err_dof: Option<usize>,
     /// How the errors were computed.
     pub method: ErrorMethod,
+    /// The model's own part of each fitted bin's error (dimensionless): the measured
+    /// field's, for `luding-tz`; empty for the isothermal fits.
+    pub model_err: Vec<f64>,
 }
 
 /// Centres per snapshot and the density of one centre per snapshot in each bin.
@@ -227,6 +234,7 @@ pub fn fit_profile(
             jackknife,
             err_dof: None,
             method: ErrorMethod::Curvature,
+            model_err: Vec::new(),
         }
     };
     let blocks = p.block_snapshots.len();
@@ -285,6 +293,7 @@ pub fn fit_profile(
         jackknife,
         err_dof: Some(blocks - 1),
         method,
+        model_err: Vec::new(),
     })
 }
 

@@ -41,6 +41,9 @@ pub struct StoredProfile {
     pub blocks: f64,
     /// Run kinetic temperature and error (`m g D`).
     pub t_kin: (f64, f64),
+    /// Kinetic temperature per bin and its error (`m g D`; NaN in bins without disks, or
+    /// empty for an in-memory estimate without them).
+    pub t_kin_bin: (Vec<f64>, Vec<f64>),
     /// Whether it was binned with slice-area fractions (`bin --area`).
     pub area: bool,
 }
@@ -79,6 +82,8 @@ pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredPro
     let block_snaps = f64_list_col(&df, "block_snapshots")?;
     let (ns, nb) = (f64_col(&df, "n_snapshots")?, f64_col(&df, "blocks")?);
     let (tk, tke) = (f64_col(&df, "t_kin")?, f64_col(&df, "t_kin_err")?);
+    let nan_col = |c: &str| f64_col(&df, c).unwrap_or_else(|_| vec![f64::NAN; df.height()]);
+    let (tb, tbe) = (nan_col("t_kin_bin"), nan_col("t_kin_bin_err"));
     let mut uniq: Vec<String> = keys.clone();
     uniq.sort();
     uniq.dedup();
@@ -106,6 +111,10 @@ pub fn profiles_of(store: &Store, run: &str, area: bool) -> Result<Vec<StoredPro
             snapshots: ns[i0],
             blocks: nb[i0],
             t_kin: (tk[i0], tke[i0]),
+            t_kin_bin: (
+                idx.iter().map(|&i| tb[i]).collect(),
+                idx.iter().map(|&i| tbe[i]).collect(),
+            ),
             area: idx.iter().any(|&i| !areas[i].is_nan()),
         });
     }

@@ -8,7 +8,12 @@
 //!   snapshots in time order (`t, id, x, z`, read in slices; memory `O(N)`);
 //! - **density**: the particles where the smoothed profile exceeds `nu_th`;
 //! - **theory**: `mu (1 - T/T_c)` (0 above `T_c`) from `T_fit` and from `T_kin`, with
-//!   `T_c` of the same EOS model and threshold, and errors `mu σ_T / T_c`.
+//!   `T_c` of the same EOS model and threshold, and errors `mu σ_T / T_c`;
+//! - **front temperatures**: the measured `t_kin_bin` within 1 D of each measure's front
+//!   (`t_front` at the mobility front `frozen_front`, `t_front_density` at `z_threshold`;
+//!   [`crate::analysis::frozen::front_temperature`]): the temperature the frozen layers
+//!   follow when the bed's temperature varies with height (docs/driven-beds.md);
+//! - `fit_model_ok`: whether the fit that gave `T_fit` passes the model check.
 //!
 //! The snapshots used start at the profile's equilibration cut (`t_min`), so all three
 //! measurements see the same data. Output: `frozen/run=<id>/<key>.parquet`.
@@ -22,7 +27,7 @@ use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
 use crate::analysis::frozen::{
-    density_layers, CageTracker, Mobility, DEFAULT_SMOOTH, DEFAULT_THRESHOLD, DEFAULT_WINDOW,
+    density_layers, front_temperature, CageTracker, Mobility, DEFAULT_SMOOTH, DEFAULT_THRESHOLD, DEFAULT_WINDOW,
 };
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
@@ -203,6 +208,8 @@ pub struct FrozenRow {
     pub zeta_theory_fit: (f64, f64),
     /// Theory from T_kin, and error.
     pub zeta_theory_kin: (f64, f64),
+    /// Measured temperature at the mobility front and its error (`m g D`).
+    pub t_front: Option<(f64, f64)>,
     /// T_c (m g D).
     pub tc: f64,
     /// T_fit (m g D).
@@ -279,6 +286,16 @@ pub fn frozen_run_shared(
     let t_fit = f64_col(&fits, "t_fit")?;
     let t_fit_err = f64_col(&fits, "t_fit_err")?;
     let fit_ids = str_col(&fits, "settings_id")?;
+    // Whether each fit passes the model check (files written before it: yes).
+    let fit_ok: Vec<bool> = match fits.column("model_ok") {
+        Ok(c) => c
+            .cast(&DataType::String)?
+            .str()?
+            .iter()
+            .map(|v| v != Some("false"))
+            .collect(),
+        Err(_) => vec![true; fits.height()],
+    };
     // The bed-window fits compare the equations of state; their T is not an estimate
     // (files written before the `window` column are fluid-window fits).
     let bed: Vec<bool> = match str_col(&fits, "window") {
@@ -288,10 +305,19 @@ pub fn frozen_run_shared(
     let profiles = run_rows(store, super::bin::TABLE, run)?;
     let p_keys = str_col(&profiles, "key")?;
     // The profile columns used below, converted once.
-    let p_cols: Vec<(&str, Vec<f64>)> = ["z_lo", "z_hi", "nu", "t_min", "t_kin", "t_kin_err"]
-        .into_iter()
-        .map(|c| Ok((c, f64_col(&profiles, c)?)))
-        .collect::<Result<_>>()?;
+    let p_cols: Vec<(&str, Vec<f64>)> = [
+        "z_lo",
+        "z_hi",
+        "nu",
+        "t_min",
+        "t_kin",
+        "t_kin_err",
+        "t_kin_bin",
+        "t_kin_bin_err",
+    ]
+    .into_iter()
+    .map(|c| Ok((c, f64_col(&profiles, c)?)))
+    .collect::<Result<_>>()?;
     let eos = Eos::with_model(s.model);
     let crit = Critical::new(&eos, entry.mu, s.nu_th)
         .map_err(|e| StageError::setting("nu-th", e.to_string()))?;
@@ -338,8 +364,12 @@ pub fn frozen_run_shared(
         let t_kin = pick("t_kin")?[0];
         let t_kin_err = pick("t_kin_err")?[0];
         let dens = density_layers(&z_lo, &z_hi, &nu, s.nu_th, s.smooth);
+        let (tb, tbe) = (pick("t_kin_bin")?, pick("t_kin_bin_err")?);
         let cage = json!({"window": s.window, "threshold": s.threshold});
         let mob = shared.mobility(entry, t_min, cage, || mobility(store, entry, t_min, s))?;
+        // The local temperature at each measure's front (module docs).
+        let front_t = |z: Option<f64>| z.and_then(|z| front_temperature(&z_lo, &z_hi, &tb, &tbe, z));
+        let (t_front, t_front_den) = (front_t(mob.front), front_t(dens.z_th));
         let th_fit = theory(&crit, entry.mu, t_fit[i], t_fit_err[i]);
         let th_kin = theory(&crit, entry.mu, t_kin, t_kin_err);
         let settings_id = frozen_settings_id(&fit_ids[i], s);
@@ -367,8 +397,13 @@ pub fn frozen_run_shared(
             .f64_opt("zeta_mobility_err", "layers", vec![mob.zeta_err])
             .i64("windows", "1", vec![mob.windows as i64])
             .f64_opt("frozen_front", "D", vec![mob.front])
+            .f64_opt("t_front", "m g D", vec![t_front.map(|t| t.0)])
+            .f64_opt("t_front_err", "m g D", vec![t_front.map(|t| t.1)])
+            .bool("fit_model_ok", vec![fit_ok[i]])
             .f64("zeta_density", "layers", vec![dens.zeta])
             .f64_opt("z_threshold", "D", vec![dens.z_th])
+            .f64_opt("t_front_density", "m g D", vec![t_front_den.map(|t| t.0)])
+            .f64_opt("t_front_density_err", "m g D", vec![t_front_den.map(|t| t.1)])
             .f64("zeta_theory_fit", "layers", vec![th_fit.0])
             .f64("zeta_theory_fit_err", "layers", vec![th_fit.1])
             .f64("zeta_theory_kin", "layers", vec![th_kin.0])
@@ -395,6 +430,7 @@ pub fn frozen_run_shared(
             zeta_density: dens.zeta,
             zeta_theory_fit: th_fit,
             zeta_theory_kin: th_kin,
+            t_front,
             tc: crit.tc_reduced,
             t_fit: t_fit[i],
         });

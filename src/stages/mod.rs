@@ -25,6 +25,7 @@ pub mod bin;
 pub mod bin_kernel;
 pub mod calibration;
 pub mod fit;
+pub mod fit_field;
 pub mod fit_errors;
 pub mod fit_input;
 pub mod frozen;

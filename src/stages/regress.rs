@@ -1,7 +1,9 @@
 //! # `regress`: frozen layers against temperature, per parameter set (`regressions`)
 //!
 //! For each parameter set, each frozen-layer measure (`mobility`, `density`, `eq16`) and
-//! each temperature source (`fit`: `T_fit`; `kin`: `T_kin`), an OLS line
+//! each temperature source (`fit`: `T_fit`; `kin`: `T_kin`; `front`: the measured
+//! temperature at the measure's front, `t_front` or `t_front_density` of `frozen`, for
+//! `mobility` and `density`), an OLS line
 //! `zeta_f = a + b T` over the set's runs below `T_c` ([`crate::analysis::ols`]), in
 //! reduced units (`T` in `m g D`) and, when the set's SI scales are known and shared, in
 //! SI (`T` in J). It records slope ± SE, intercept ± SE, `R^2`, `n`, the critical
@@ -29,6 +31,11 @@
 //! as Eq. 16 gives). So it tests the fitted temperature against the kinetic one through
 //! Eq. 16, and says nothing about where the bed freezes. It is there to put the seed's 2.45% beside
 //! the same number from our runs; the counted measures are the test of the theory.
+//!
+//! **The model check.** `fits_failing` counts the runs of a line whose `T_fit` comes from a
+//! fit that fails the model check (`fits.model_ok`), and `model_ok` is false when there is
+//! any: such a slope is not a measurement of the bed (e.g. a driven set against its
+//! isothermal `T_fit`; regress it against `front` instead, docs/driven-beds.md).
 //!
 //! A set's regression uses every complete run of the set in the catalog (or, from
 //! [`regress_runs`], every run of a given list: `frostbed run` gives its pipeline's runs)
@@ -77,6 +84,10 @@ pub struct Regression {
     pub energy_j: Option<f64>,
     /// Runs used.
     pub runs: Vec<String>,
+    /// Runs used whose `T_fit` comes from a fit that fails the model check
+    /// ([`crate::analysis::model_check`]): the line then rests on temperatures the model
+    /// does not give (empty for the sources that do not use `T_fit`).
+    pub failing_fits: Vec<String>,
     /// Settings id of the inputs.
     pub settings_id: String,
     /// Hash of the `frozen` row keys the set's regressions were computed from.
@@ -235,6 +246,18 @@ pub fn regress_runs(
     let z_den = f64_col(&df, "zeta_density")?;
     let z_th_fit = f64_col(&df, "zeta_theory_fit")?;
     let z_th_kin = f64_col(&df, "zeta_theory_kin")?;
+    // Columns added later: NaN (front) and `true` (model check) for older rows.
+    let or_nan = |c: &str| f64_col(&df, c).unwrap_or_else(|_| vec![f64::NAN; df.height()]);
+    let (t_front, t_front_den) = (or_nan("t_front"), or_nan("t_front_density"));
+    let fit_ok: Vec<bool> = match df.column("fit_model_ok") {
+        Ok(c) => c
+            .cast(&polars::prelude::DataType::String)?
+            .str()?
+            .iter()
+            .map(|v| v != Some("false"))
+            .collect(),
+        Err(_) => vec![true; df.height()],
+    };
     // Group row indices by (set, settings id).
     let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..df.height() {
@@ -288,16 +311,19 @@ pub fn regress_runs(
         let mut keys: Vec<String> = idx.iter().map(|&j| fkeys[j].clone()).collect();
         let inputs = inputs_hash(&mut keys);
         let mut group_out = Vec::new();
-        // (measure, temperature source, its temperatures, the layers regressed on them).
+        // (measure, temperature source, its temperatures, the layers regressed on them,
+        // whether T_fit enters).
         let series = [
-            ("mobility", "fit", &t_fit, &z_mob),
-            ("mobility", "kin", &t_kin, &z_mob),
-            ("density", "fit", &t_fit, &z_den),
-            ("density", "kin", &t_kin, &z_den),
-            ("eq16", "fit", &t_fit, &z_th_kin),
-            ("eq16", "kin", &t_kin, &z_th_fit),
+            ("mobility", "fit", &t_fit, &z_mob, true),
+            ("mobility", "kin", &t_kin, &z_mob, false),
+            ("mobility", "front", &t_front, &z_mob, false),
+            ("density", "fit", &t_fit, &z_den, true),
+            ("density", "kin", &t_kin, &z_den, false),
+            ("density", "front", &t_front_den, &z_den, false),
+            ("eq16", "fit", &t_fit, &z_th_kin, true),
+            ("eq16", "kin", &t_kin, &z_th_fit, true),
         ];
-        for (measure, src, ts, zs) in series {
+        for (measure, src, ts, zs, uses_fit) in series {
             let below: Vec<usize> = idx
                 .iter()
                 .copied()
@@ -312,6 +338,12 @@ pub fn regress_runs(
             };
             let mut runs: Vec<String> = below.iter().map(|&j| run[j].clone()).collect();
             runs.sort();
+            let mut failing: Vec<String> = below
+                .iter()
+                .filter(|&&j| uses_fit && !fit_ok[j])
+                .map(|&j| run[j].clone())
+                .collect();
+            failing.sort();
             group_out.push(Regression {
                 set: label.clone(),
                 measure: measure.into(),
@@ -322,6 +354,7 @@ pub fn regress_runs(
                 slope_theory: -mu0 / tc0,
                 energy_j,
                 runs,
+                failing_fits: failing,
                 settings_id: settings_id.clone(),
                 inputs: inputs.clone(),
             });
@@ -403,6 +436,15 @@ fn write_set(store: &Store, label: &str, key: &str, rs: &[Regression]) -> Result
             si(&|r| Some(r.slope_theory / r.energy_j?)),
         )
         .str("runs", rs.iter().map(|r| r.runs.join(",")).collect())
+        .i64(
+            "fits_failing",
+            "1",
+            rs.iter().map(|r| r.failing_fits.len() as i64).collect(),
+        )
+        .bool(
+            "model_ok",
+            rs.iter().map(|r| r.failing_fits.is_empty()).collect(),
+        )
         .str("inputs", rs.iter().map(|r| r.inputs.clone()).collect());
     write(store, TABLE, &[("set", label)], key, &b)?;
     Ok(())

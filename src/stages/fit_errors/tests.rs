@@ -34,6 +34,7 @@ fn exact_profile(eos: &Eos, t: f64, ts: &[f64]) -> StoredProfile {
         snapshots: 4.0 * ts.len() as f64,
         blocks: ts.len() as f64,
         t_kin: (t, 0.0),
+        t_kin_bin: (vec![t; n], vec![0.01 * t; n]),
         nu,
         area: false,
     }
