@@ -102,7 +102,8 @@ impl MeasuredField {
         if !(width.is_finite() && width >= 0.0) {
             return Err(input("smooth", format!("{width}: must be finite and >= 0")));
         }
-        let usable = |j: usize| t[j].is_finite() && t[j] > 0.0 && t_err[j].is_finite() && t_err[j] > 0.0;
+        let usable =
+            |j: usize| t[j].is_finite() && t[j] > 0.0 && t_err[j].is_finite() && t_err[j] > 0.0;
         let reach = 0.5 * width * (1.0 + 1e-9) + 1e-12;
         let mut out = MeasuredField {
             z: z.to_vec(),
@@ -201,11 +202,20 @@ pub fn fit_measured_field(
     if n == 0 || edges.len() != n + 1 || nu_err.len() != n {
         return Err(input(
             "window",
-            format!("{} edges for {n} bins and {} errors", edges.len(), nu_err.len()),
+            format!(
+                "{} edges for {n} bins and {} errors",
+                edges.len(),
+                nu_err.len()
+            ),
         ));
     }
-    if let Some(i) = (0..n).find(|&i| !(nu_err[i].is_finite() && nu_err[i] > 0.0 && nu[i].is_finite())) {
-        return Err(input(format!("nu_err[{i}]"), "every bin needs a finite nu and an error > 0"));
+    if let Some(i) =
+        (0..n).find(|&i| !(nu_err[i].is_finite() && nu_err[i] > 0.0 && nu[i].is_finite()))
+    {
+        return Err(input(
+            format!("nu_err[{i}]"),
+            "every bin needs a finite nu and an error > 0",
+        ));
     }
     let z: Vec<f64> = edges.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
     let field = MeasuredField::smooth(&z, t_raw, t_raw_err, smooth)?;
@@ -359,11 +369,28 @@ mod tests {
         assert!(worst < 1e-12, "{worst}");
         assert!((f.chi2 - n as f64).abs() < 1e-6 * n as f64, "{}", f.chi2);
         // A real field error lowers χ² and shows in model_err.
-        let f2 = fit_measured_field(&eos, &edges, &nu, &nu_err, &vec![t; n], &vec![0.05; n], mu, z0, 2.5)
-            .unwrap();
-        assert!(f2.chi2 < f.chi2 && f2.model_err.iter().any(|&e| e > 1e-4), "{}", f2.chi2);
+        let f2 = fit_measured_field(
+            &eos,
+            &edges,
+            &nu,
+            &nu_err,
+            &vec![t; n],
+            &vec![0.05; n],
+            mu,
+            z0,
+            2.5,
+        )
+        .unwrap();
+        assert!(
+            f2.chi2 < f.chi2 && f2.model_err.iter().any(|&e| e > 1e-4),
+            "{}",
+            f2.chi2
+        );
         // The floor force balance of the window's base: nu0 Z(nu0) T(z0) = (pi/4) mu.
         let lhs = f.nu0 * eos.z(f.nu0).unwrap() * t;
-        assert!((lhs - std::f64::consts::FRAC_PI_4 * mu).abs() < 1e-10 * lhs, "{lhs}");
+        assert!(
+            (lhs - std::f64::consts::FRAC_PI_4 * mu).abs() < 1e-10 * lhs,
+            "{lhs}"
+        );
     }
 }

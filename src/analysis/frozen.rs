@@ -470,15 +470,66 @@ pub fn front_temperature(
         if (mid - front).abs() <= FRONT_HALF_WIDTH + 1e-12 && t[i].is_finite() && t[i] > 0.0 {
             n += 1;
             sum += t[i];
-            var += if t_err[i].is_finite() { t_err[i] * t_err[i] } else { 0.0 };
+            var += if t_err[i].is_finite() {
+                t_err[i] * t_err[i]
+            } else {
+                0.0
+            };
         }
     }
     (front.is_finite() && n > 0).then(|| (sum / n as f64, var.sqrt() / n as f64))
 }
 
+/// A fitted linear field `T(z) = t0 + slope (z - z_base)` at height `z` (`D`), with the
+/// error from `t0`'s and the slope's (`m g D`, `m g D` per `D`) and their correlation
+/// `corr`: `var = σ_t² + d² σ_s² + 2 d corr σ_t σ_s`, `d = z - z_base`. The value is `None`
+/// when not finite, the error when any input to it is not.
+pub fn field_at(
+    (t0, t0_err): (f64, f64),
+    (slope, slope_err): (f64, f64),
+    corr: f64,
+    z_base: f64,
+    z: f64,
+) -> (Option<f64>, Option<f64>) {
+    let d = z - z_base;
+    let t = t0 + slope * d;
+    let var = t0_err * t0_err + d * d * slope_err * slope_err + 2.0 * d * corr * t0_err * slope_err;
+    (
+        t.is_finite().then_some(t),
+        (var >= 0.0 && var.is_finite()).then(|| var.sqrt()),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The error of the field at a height is that of the linear combination: exact for
+    /// perfectly correlated and anticorrelated parameters, and the quadrature sum without
+    /// correlation.
+    #[test]
+    fn the_field_at_a_front_carries_the_parameters_errors() {
+        let (t, e) = field_at((2.0, 0.1), (0.05, 0.01), 0.0, 10.0, 6.0);
+        assert!((t.unwrap() - 1.8).abs() < 1e-15);
+        assert!((e.unwrap() - (0.01f64 + 16.0 * 1e-4).sqrt()).abs() < 1e-15);
+        // d = -4: corr +1 gives |0.1 - 0.04|, corr -1 gives 0.1 + 0.04.
+        let (_, e) = field_at((2.0, 0.1), (0.05, 0.01), 1.0, 10.0, 6.0);
+        assert!((e.unwrap() - 0.06).abs() < 1e-12, "{e:?}");
+        let (_, e) = field_at((2.0, 0.1), (0.05, 0.01), -1.0, 10.0, 6.0);
+        assert!((e.unwrap() - 0.14).abs() < 1e-12, "{e:?}");
+        assert_eq!(
+            field_at((2.0, 0.1), (0.05, 0.01), f64::NAN, 10.0, 6.0).1,
+            None
+        );
+        assert_eq!(
+            field_at((2.0, 0.1), (0.05, f64::NAN), 0.0, 10.0, 10.0).1,
+            None
+        );
+        assert_eq!(
+            field_at((2.0, 0.1), (0.05, 0.01), 0.0, 10.0, 10.0).1,
+            Some(0.1)
+        );
+    }
 
     #[test]
     fn cage_counts_still_disks_as_frozen() {

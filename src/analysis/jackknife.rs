@@ -64,12 +64,29 @@ pub fn jackknife_se(
     full: f64,
     mut estimate: impl FnMut(&[f64]) -> Option<f64>,
 ) -> Option<f64> {
+    let cov = jackknife_cov(values, w, groups, &[full], |p| estimate(p).map(|t| vec![t]))?;
+    Some(cov[0].sqrt())
+}
+
+/// The same jackknife for an estimator of several parameters: their covariance matrix
+/// (`k × k`, row-major, `k = full.len()`; the units of the parameters' products), from the
+/// same pseudovalues. `None` as for [`jackknife_se`], or when `estimate` returns another
+/// number of parameters or a non-finite one.
+pub fn jackknife_cov(
+    values: &[Vec<f64>],
+    w: &[f64],
+    groups: &[Range<usize>],
+    full: &[f64],
+    mut estimate: impl FnMut(&[f64]) -> Option<Vec<f64>>,
+) -> Option<Vec<f64>> {
     let partition = groups.first().is_some_and(|g| g.start == 0)
         && groups.windows(2).all(|p| p[0].end == p[1].start)
         && groups.last().is_some_and(|g| g.end == w.len());
+    let k = full.len();
     if groups.len() < 2
         || !partition
-        || !full.is_finite()
+        || k == 0
+        || full.iter().any(|f| !f.is_finite())
         || values.iter().any(|v| v.len() != w.len())
     {
         return None;
@@ -81,24 +98,33 @@ pub fn jackknife_se(
         if !(m > 0.0 && m < n) {
             return None;
         }
-        let t = estimate(&pooled_without(values, w, g)).filter(|t| t.is_finite())?;
+        let t = estimate(&pooled_without(values, w, g))
+            .filter(|t| t.len() == k && t.iter().all(|v| v.is_finite()))?;
         parts.push((n / m, t));
     }
     let gn = parts.len() as f64;
     // θ_J and the pseudovalues, written around `full` so that nothing cancels:
     // θ~_g - θ_J = (h_g - 1)(full - θ_(-g)) - Σ_k (1 - 1/h_k)(full - θ_(-k)).
-    let shift: f64 = parts
-        .iter()
-        .map(|&(h, t)| (1.0 - 1.0 / h) * (full - t))
-        .sum();
-    let ss: f64 = parts
-        .iter()
-        .map(|&(h, t)| {
-            let d = (h - 1.0) * (full - t) - shift;
-            d * d / (h - 1.0)
+    let shift: Vec<f64> = (0..k)
+        .map(|a| {
+            parts
+                .iter()
+                .map(|(h, t)| (1.0 - 1.0 / h) * (full[a] - t[a]))
+                .sum()
         })
-        .sum();
-    Some((ss / gn).sqrt())
+        .collect();
+    let mut cov = vec![0.0; k * k];
+    for (h, t) in &parts {
+        let d: Vec<f64> = (0..k)
+            .map(|a| (h - 1.0) * (full[a] - t[a]) - shift[a])
+            .collect();
+        for a in 0..k {
+            for b in 0..k {
+                cov[a * k + b] += d[a] * d[b] / (h - 1.0) / gn;
+            }
+        }
+    }
+    Some(cov)
 }
 
 #[cfg(test)]
@@ -239,5 +265,26 @@ mod tests {
         let mean = loo.iter().sum::<f64>() / 4.0;
         let usual = (0.75 * loo.iter().map(|t| (t - mean).powi(2)).sum::<f64>()).sqrt();
         assert!((jk - usual).abs() < 1e-12 * usual, "{jk} vs {usual}");
+    }
+
+    /// The covariance's diagonal is the scalar jackknife of each parameter; the
+    /// off-diagonal of two copies of one estimate is its variance.
+    #[test]
+    fn the_covariance_jackknife_agrees_with_the_scalar_one() {
+        let x = vec![vec![1.0, 2.5, 0.5, 4.0, 3.0, 2.0, 5.5, 1.5, 3.5, 0.0]];
+        let w = vec![9.0, 10.0, 10.0, 9.0, 10.0, 11.0, 10.0, 10.0, 9.0, 10.0];
+        let gs = groups(10, 4).unwrap();
+        let full = pooled_without(&x, &w, &(0..0))[0];
+        let se = jackknife_se(&x, &w, &gs, full, |p| Some(p[0])).unwrap();
+        let se2 = jackknife_se(&x, &w, &gs, full.exp(), |p| Some(p[0].exp())).unwrap();
+        let c = jackknife_cov(&x, &w, &gs, &[full, full.exp()], |p| {
+            Some(vec![p[0], p[0].exp()])
+        })
+        .unwrap();
+        assert!((c[0].sqrt() - se).abs() < 1e-14 * se);
+        assert!((c[3].sqrt() - se2).abs() < 1e-13 * se2);
+        assert_eq!(c[1], c[2]);
+        assert!(c[1] > 0.0 && c[1] <= (c[0] * c[3]).sqrt() * (1.0 + 1e-12));
+        assert!(jackknife_cov(&x, &w, &gs, &[full], |p| Some(vec![p[0], 1.0])).is_none());
     }
 }

@@ -27,6 +27,7 @@ pub mod binning;
 pub mod convergence;
 pub mod covariance;
 pub mod field_fit;
+pub mod field_linear;
 pub mod fit;
 pub mod frozen;
 pub mod jackknife;

@@ -125,7 +125,7 @@ pub fn run_bin(a: BinArgs) -> anyhow::Result<()> {
 /// Fit the temperature of each profile with each EOS model (table `fits`).
 #[derive(Debug, Args)]
 pub struct FitArgs {
-    /// Models to compare (comma-separated): the EOS fitted isothermally, luding (global), enskog (P4 only), ideal, henderson; and luding-tz, the global EOS in the measured t_kin_bin field (no free parameter).
+    /// Models to compare (comma-separated): the EOS fitted isothermally, luding (global), enskog (P4 only), ideal, henderson; luding-tz, the global EOS in the measured t_kin_bin field (no free parameter); luding-tz-linear, the global EOS in a fitted linear field t0 + slope (z - z_base).
     #[arg(long, value_delimiter = ',', default_value = "luding,enskog,ideal")]
     pub model: Vec<stages::fit::FitModel>,
     /// Automatic window: `fluid` (above the crystal: the temperature) or `bed` (the whole bed above --floor-exclusion on slice areas: the model comparison; implies --area).

@@ -53,6 +53,10 @@ pub struct CalibrationArgs {
     /// default: a directory in the system's temporary directory.
     #[arg(long)]
     pub scratch: Option<PathBuf>,
+    /// Calibrate the temperature-field fits (luding-tz-linear's t0 and slope, luding-tz's
+    /// model check) on beds drawn in linear temperature fields, instead of the isothermal fit.
+    #[arg(long)]
+    pub field: bool,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -99,9 +103,14 @@ fn calibration(a: CalibrationArgs) -> anyhow::Result<()> {
         blocks: a.blocks,
         seed: a.seed,
         scratch: a.scratch,
+        field: a.field,
     };
     let table = calibrate(&o, &mut |m| diag!("{m}"))?;
-    emit(a.format, &o.summary(), Some(("temperatures", &table)));
+    emit(
+        a.format,
+        &o.summary(),
+        Some((if o.field { "fields" } else { "temperatures" }, &table)),
+    );
     Ok(())
 }
 

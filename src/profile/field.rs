@@ -527,6 +527,53 @@ impl<'a> FieldProfile<'a> {
         self.q_at(z)
     }
 
+    /// Height (in `D`) where the mass above falls to `fraction` (in `(0, 1]`) of the total:
+    /// the inverse of [`Self::q_at`], read off the dense output `z(u)` at `u = ln q` (the
+    /// variable the profile is solved in), and from the isothermal continuation above
+    /// [`Self::z_top`]. For drawing disk heights (`frostbed`'s synthetic beds).
+    pub fn height_of_mass_fraction(&self, fraction: f64) -> Result<f64, ProfileError> {
+        check(
+            "fraction",
+            fraction,
+            fraction > 0.0 && fraction <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        let q = fraction * self.total;
+        if q <= self.q_top {
+            return self.tail.height_of_mass_fraction((q / self.q_top).min(1.0));
+        }
+        if fraction == 1.0 || self.panels.is_empty() {
+            return Ok(self.z0);
+        }
+        let u = self.total.ln() + fraction.ln();
+        // Panels run down in u from ln(total): the last one starting at or above u holds it.
+        let i = self
+            .panels
+            .partition_point(|p| p.u >= u)
+            .clamp(1, self.panels.len())
+            - 1;
+        let p = &self.panels[i];
+        let rhs = Rhs {
+            eos: self.eos,
+            field: &self.field,
+            z0: self.z0,
+            total: self.total,
+        };
+        // A fresh sub-step from the panel's start (as [`Self::q_at`] refines); where its
+        // stage iteration fails, the panel's collocation polynomial (the dense output).
+        match rhs.halves(p.u, p.z, u - p.u, p.seg, &p.k, p.h) {
+            Ok((a, b)) => {
+                let z = dd_add(dd_add(p.z, a.dz), b.dz);
+                Ok(z.0 + z.1)
+            }
+            Err(Fail::Eval(e)) => Err(e),
+            Err(Fail::Diverged) => {
+                let theta = ((u - p.u) / p.h).clamp(0.0, 1.0);
+                Ok(p.z.0 + (p.z.1 + p.h * collocation().integral(&p.k, theta)))
+            }
+        }
+    }
+
     /// Point value `nu(z)`: 0 below `z0`; above [`Self::z_top`] the isothermal continuation.
     pub fn nu_at(&self, z: f64) -> f64 {
         if z.is_nan() {

@@ -94,6 +94,12 @@ pub struct FitRec {
     /// Whether the model passes the check of its fit (`model_ok`; `true` for files written
     /// before the check): see [`crate::analysis::model_check`].
     pub model_ok: bool,
+    /// `luding-tz-linear`'s slope `dT/dz` and its error (`m g D` per `D`; NaN otherwise).
+    pub t_slope: f64,
+    /// Standard error of `t_slope` (`m g D` per `D`; NaN if none).
+    pub t_slope_err: f64,
+    /// `luding-tz`'s smoothing width (`D`; NaN otherwise).
+    pub field_smooth: f64,
 }
 
 /// One binned profile of `profiles` (all its bins, in order).
@@ -117,6 +123,10 @@ pub struct ProfileRec {
     pub nu_area_err: Vec<f64>,
     /// Equilibration cut (`sqrt(D/g)`), if any.
     pub t_min: Option<f64>,
+    /// Kinetic temperature per bin (`m g D`; NaN where the bin has none or the file lacks it).
+    pub t_kin_bin: Vec<f64>,
+    /// Block standard error of `t_kin_bin` (`m g D`).
+    pub t_kin_bin_err: Vec<f64>,
 }
 
 /// One row of `frozen`.
@@ -320,6 +330,8 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
     let set = str_or(df, "param_set", crate::stages::regress::UNLABELLED)?;
     let area = str_or(df, "area", "false")?;
     let ok = str_or(df, "model_ok", "")?;
+    let (slope, slope_err) = (f64_or_nan(df, "t_slope")?, f64_or_nan(df, "t_slope_err")?);
+    let smooth = f64_or_nan(df, "field_smooth")?;
     Ok((0..df.height())
         .map(|i| FitRec {
             run: run[i].clone(),
@@ -344,6 +356,9 @@ fn fits_of(df: &DataFrame) -> Result<Vec<FitRec>, StageError> {
             area: area[i] == "true",
             // Files written before the check have no mark.
             model_ok: ok[i] != "false",
+            t_slope: slope[i],
+            t_slope_err: slope_err[i],
+            field_smooth: smooth[i],
         })
         .collect())
 }
@@ -357,6 +372,10 @@ fn profiles_of(df: &DataFrame, keys: &[&str]) -> Result<BTreeMap<String, Profile
     let (nu, err) = (f64_col(df, "nu")?, f64_col(df, "nu_err")?);
     let t_min = f64_or_nan(df, "t_min")?;
     let (area, area_err) = (f64_or_nan(df, "nu_area")?, f64_or_nan(df, "nu_area_err")?);
+    let (tk, tk_err) = (
+        f64_or_nan(df, "t_kin_bin")?,
+        f64_or_nan(df, "t_kin_bin_err")?,
+    );
     let mut idx: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (i, k) in key.iter().enumerate() {
         if keys.contains(&k.as_str()) {
@@ -381,6 +400,8 @@ fn profiles_of(df: &DataFrame, keys: &[&str]) -> Result<BTreeMap<String, Profile
                 nu_area: ix.iter().map(|&i| area[i]).collect(),
                 nu_area_err: ix.iter().map(|&i| area_err[i]).collect(),
                 t_min: (!t_min[i0].is_nan()).then_some(t_min[i0]),
+                t_kin_bin: ix.iter().map(|&i| tk[i]).collect(),
+                t_kin_bin_err: ix.iter().map(|&i| tk_err[i]).collect(),
             },
         );
     }

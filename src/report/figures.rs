@@ -25,7 +25,7 @@ use plotters::prelude::*;
 use super::data::{FitRec, FrozenRec, ProfileRec, RegRec};
 use super::plot::{
     chart, clip, figure, plain, pm, sig, span, Axes, Chart, Entry, FigResult, Key, DATA, ENSKOG,
-    GLOBAL, IDEAL, OTHER_MODEL, SECOND, THEORY, WINDOW,
+    FROZEN, GLOBAL, IDEAL, OTHER_MODEL, SECOND, THEORY, WINDOW,
 };
 use crate::eos::{Eos, Model};
 use crate::profile::Profile;
@@ -37,6 +37,8 @@ pub fn model_label(model: &str) -> &str {
         "enskog" => "Enskog (P4 only)",
         "ideal" => "ideal gas",
         "henderson" => "Henderson",
+        "luding-tz" => "global EOS in the measured T(z)",
+        "luding-tz-linear" => "global EOS in a fitted linear T(z)",
         other => other,
     }
 }
@@ -57,6 +59,8 @@ pub fn model_color(model: &str) -> RGBColor {
         "luding" => GLOBAL,
         "enskog" => ENSKOG,
         "ideal" => IDEAL,
+        "luding-tz" => SECOND,
+        "luding-tz-linear" => FROZEN,
         _ => OTHER_MODEL,
     }
 }
@@ -185,7 +189,12 @@ pub fn profile_fit(
     fits.sort_by_key(|f| model_rank(&f.model));
     let (nu, nu_err, area) = measured(p, want, fits.iter().any(|f| f.area));
     for f in fits.iter().copied() {
-        match model_curve(f, &p.edges) {
+        let curve = if super::field::is_field(&f.model) {
+            super::field::nu_curve(f, p)
+        } else {
+            model_curve(f, &p.edges)
+        };
+        match curve {
             Ok(c) => curves.push((f, c)),
             Err(e) => notes.push(format!("{} curve of run {run}: {e}", model_label(&f.model))),
         }
@@ -226,10 +235,15 @@ pub fn profile_fit(
         entries.push(Entry::new(
             model_key(&f.model),
             format!(
-                "{}: T_fit = {}, χ²/dof = {}",
+                "{}: T_fit = {}, χ²/dof = {}{}",
                 model_label(&f.model),
                 pm(f.t_fit, f.t_fit_err, 4),
-                sig(f.redchi, 3)
+                sig(f.redchi, 3),
+                if f.model_ok {
+                    ""
+                } else {
+                    " — fails the model check"
+                }
             ),
         ));
     }

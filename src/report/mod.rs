@@ -30,6 +30,7 @@
 pub mod bed;
 pub mod compare;
 pub mod data;
+pub mod field;
 pub mod figures;
 mod freeze;
 pub mod html;

@@ -164,11 +164,16 @@ in the fluid the two densities agree."
                             String::new()
                         };
                         format!(
-                            "{} T_fit = {}{jk} (χ²/dof {}, {} bins)",
+                            "{} T_fit = {}{jk} (χ²/dof {}, {} bins{})",
                             model_label(&f.model),
                             pm(f.t_fit, f.t_fit_err, 5),
                             sig(f.redchi, 3),
-                            f.n_points
+                            f.n_points,
+                            if f.model_ok {
+                                ""
+                            } else {
+                                "; fails the model check: not the bed's temperature"
+                            }
                         )
                     })
                     .collect();
@@ -196,6 +201,34 @@ Run <b>{}</b>: T_kin = {} m g D; fit window {}–{} D, model mass μ_w = {} laye
                     run,
                     svg,
                 );
+                match super::field::temperature_panel(run, p, fits) {
+                    Some(Ok((svg, notes))) => {
+                        s.notes.extend(notes);
+                        let caption = format!(
+                            "Run <b>{}</b>: its kinetic temperature per bin (table <code>profiles</code>, column <code>t_kin_bin</code>) beside the density above. The isothermal fits assume one T over the shaded window; <code>luding-tz</code> solves the global EOS in the measured T(z), smoothed, with nothing fitted, and <code>luding-tz-linear</code> fits T(z) = t0 + slope (z − z_base). This run is {}.",
+                            esc(run),
+                            esc(&super::field::verdict(fits))
+                        );
+                        push(
+                            out,
+                            &mut s,
+                            Fig {
+                                file: format!("fig-tkin-{}.svg", slug(run)),
+                                alt: format!(
+                                    "kinetic temperature profile and model fields of run {run}"
+                                ),
+                                caption,
+                            },
+                            "temperature-field",
+                            run,
+                            svg,
+                        );
+                    }
+                    Some(Err(e)) => s.notes.push(format!(
+                        "run {run}: the temperature panel could not be drawn: {e}"
+                    )),
+                    None => {}
+                }
             }
             Err(e) => s.notes.push(format!(
                 "run {run}: the profile figure could not be drawn: {e}"
@@ -573,6 +606,9 @@ mod tests {
             converged: true,
             area: false,
             model_ok: true,
+            t_slope: f64::NAN,
+            t_slope_err: f64::NAN,
+            field_smooth: f64::NAN,
         }
     }
 

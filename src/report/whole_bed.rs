@@ -367,6 +367,9 @@ mod tests {
             converged: true,
             area: true,
             model_ok: true,
+            t_slope: f64::NAN,
+            t_slope_err: f64::NAN,
+            field_smooth: f64::NAN,
         }
     }
 

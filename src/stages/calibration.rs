@@ -134,8 +134,8 @@ pub fn student_sd(dof: usize) -> f64 {
     }
 }
 
-/// The per-trial results of one case: `(T_fit, t_fit_err, window bins, error dof)`.
-type Trial = (f64, f64, usize, Option<usize>);
+/// The per-trial results of one case: `(estimate, its error, window bins, error dof, truth)`.
+pub(super) type Trial = (f64, f64, usize, Option<usize>, f64);
 
 /// Run `spec.trials` trials of `case` with model `eos` in fresh stores under `scratch`
 /// (each removed after its fit); `progress(k)` after trial `k`.
@@ -165,7 +165,13 @@ pub fn calibrate(
         }
         progress(k);
     }
-    Ok(summarise(case, spec.trials, t, &trials, first_failure))
+    Ok(summarise(
+        case.t_over_tc,
+        spec.trials,
+        t,
+        &trials,
+        first_failure,
+    ))
 }
 
 fn trial(
@@ -202,11 +208,14 @@ fn trial(
         err,
         row.window.end - row.window.first,
         row.t_err_dof,
+        t,
     ))
 }
 
-fn summarise(
-    case: &CalibrationCase,
+/// The row of `trials` of the case at `t_over_tc` (`t`: the truth shown; each trial's
+/// pull is against its own truth).
+pub(super) fn summarise(
+    t_over_tc: f64,
     n_trials: usize,
     t: f64,
     trials: &[Trial],
@@ -218,8 +227,9 @@ fn summarise(
         let m = mean(v);
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
     };
-    let pulls: Vec<f64> = trials.iter().map(|x| (x.0 - t) / x.1).collect();
-    let tf: Vec<f64> = trials.iter().map(|x| x.0).collect();
+    let pulls: Vec<f64> = trials.iter().map(|x| (x.0 - x.4) / x.1).collect();
+    let tf: Vec<f64> = trials.iter().map(|x| x.0 - x.4).collect();
+    let rel: Vec<f64> = trials.iter().map(|x| x.0 / x.4).collect();
     let errs: Vec<f64> = trials.iter().map(|x| x.1).collect();
     let within = |z: f64| pulls.iter().filter(|p| p.abs() <= z).count() as f64 / n;
     let mut bins: Vec<usize> = trials.iter().map(|x| x.2).collect();
@@ -227,7 +237,7 @@ fn summarise(
     let dof = trials.first().and_then(|x| x.3);
     let ratio = scatter_ratio(&tf, &errs).unwrap_or((f64::NAN, f64::NAN));
     CalibrationRow {
-        t_over_tc: case.t_over_tc,
+        t_over_tc,
         t,
         trials: n_trials,
         fitted: trials.len(),
@@ -236,7 +246,7 @@ fn summarise(
         pull_sd: sd(&pulls),
         coverage: (within(1.0), within(2.0)),
         scatter_ratio: ratio,
-        bias: mean(&tf) / t - 1.0,
+        bias: mean(&rel) - 1.0,
         median_bins: bins.get(bins.len() / 2).copied().unwrap_or(0),
         err_dof: dof.filter(|d| trials.iter().all(|x| x.3 == Some(*d))),
     }

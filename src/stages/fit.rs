@@ -44,7 +44,9 @@
 use serde_json::json;
 
 pub use super::fit_errors::{fit_profile, ErrorMethod, FitOutcome};
-pub use super::fit_field::{field_outcome, FitModel, FIELD_MODEL};
+pub use super::fit_field::{
+    field_keys, field_outcome, linear_outcome, FitModel, FIELD_MODEL, LINEAR_MODEL,
+};
 pub use super::fit_input::{
     fit_window, jackknife_t, profiles_of, window, JackknifeErrors, StoredProfile, Window,
 };
@@ -128,6 +130,8 @@ pub struct FitSettings {
     pub measured_field: bool,
     /// Width of the running mean of `t_kin_bin` for `luding-tz` (`D`, `>= 0`).
     pub field_smooth: f64,
+    /// Also fit the global EOS in a linear temperature field (`luding-tz-linear`).
+    pub linear_field: bool,
 }
 
 impl Default for FitSettings {
@@ -147,6 +151,7 @@ impl Default for FitSettings {
             options: FitOptions::default(),
             measured_field: false,
             field_smooth: crate::analysis::field_fit::DEFAULT_SMOOTH,
+            linear_field: false,
         }
     }
 }
@@ -165,17 +170,20 @@ impl FitSettings {
 
     /// Validate; errors name the setting.
     pub fn check(&self) -> Result<()> {
-        if self.models.is_empty() && !self.measured_field {
+        if self.models.is_empty() && self.field_models().is_empty() {
             return Err(StageError::setting("model", "give at least one model"));
         }
-        if self.measured_field && self.window == FitWindow::Bed {
+        if !self.field_models().is_empty() && self.window == FitWindow::Bed {
             return Err(StageError::setting(
                 "model",
-                "luding-tz compares the fluid window (the measured field is a fluid's temperature)",
+                "luding-tz and luding-tz-linear compare the fluid window (the field is a fluid's temperature)",
             ));
         }
         if !(self.field_smooth.is_finite() && self.field_smooth >= 0.0) {
-            return Err(StageError::setting("field-smooth", "must be finite and >= 0"));
+            return Err(StageError::setting(
+                "field-smooth",
+                "must be finite and >= 0",
+            ));
         }
         if self.window == FitWindow::Bed && !self.area {
             return Err(StageError::setting(
@@ -258,7 +266,9 @@ pub fn fit_estimate(
         t_kin: (est.t_kin, est.t_kin_err),
         t_kin_bin: (
             bins.iter().map(|b| b.t_kin.unwrap_or(f64::NAN)).collect(),
-            bins.iter().map(|b| b.t_kin_err.unwrap_or(f64::NAN)).collect(),
+            bins.iter()
+                .map(|b| b.t_kin_err.unwrap_or(f64::NAN))
+                .collect(),
         ),
         area: false,
     };
@@ -295,8 +305,10 @@ pub struct FitRow {
     pub error_method: ErrorMethod,
     /// The model check's statistic ([`model_check::score_chi2`], dimensionless).
     pub model_stat: f64,
-    /// The model compared: an isothermal EOS fit, or `luding-tz`.
+    /// The model compared: an isothermal EOS fit, or a field model.
     pub fit_model: FitModel,
+    /// `luding-tz-linear`'s slope `dT/dz` and its error (`m g D` per `D`).
+    pub slope: Option<(f64, Option<f64>)>,
 }
 
 /// The model check's statistic of outcome `o` on profile `p`: its residuals in the fitted
@@ -306,7 +318,11 @@ fn model_stat(p: &StoredProfile, o: &FitOutcome) -> f64 {
     let (nu, err) = (&p.nu[w.first..w.end], &p.nu_err[w.first..w.end]);
     if o.model_err.len() == err.len() {
         // luding-tz: the measured field's errors are part of each bin's.
-        let total: Vec<f64> = err.iter().zip(&o.model_err).map(|(a, b)| a.hypot(*b)).collect();
+        let total: Vec<f64> = err
+            .iter()
+            .zip(&o.model_err)
+            .map(|(a, b)| a.hypot(*b))
+            .collect();
         return model_check::score_chi2(nu, &total, &r.model, p.blocks - 1.0);
     }
     model_check::score_chi2(nu, err, &r.model, p.blocks - 1.0)
@@ -442,17 +458,6 @@ pub fn fit_keys(profile_key: &str, s: &FitSettings) -> Vec<(Model, String)> {
         .collect()
 }
 
-/// The key of the `luding-tz` comparison of profile `profile_key` with settings `s`, if
-/// asked for.
-pub fn field_key(profile_key: &str, s: &FitSettings) -> Option<String> {
-    s.measured_field.then(|| {
-        settings_key(
-            "fit",
-            &json!({"profile_key": profile_key, "settings": s.field_json()}),
-        )
-    })
-}
-
 /// The settings id of fits with settings `s` (model `m`) of profiles binned with
 /// settings id `profile_settings_id`.
 pub fn fit_settings_id(profile_settings_id: &str, s: &FitSettings, m: Model) -> String {
@@ -526,9 +531,7 @@ pub fn fit_run_shared(
             .iter()
             .map(|&m| (FitModel::Eos(m), s.to_json(m)))
             .collect();
-        if s.measured_field {
-            asked.push((FitModel::MeasuredField, s.field_json()));
-        }
+        asked.extend(s.field_models().into_iter().map(|m| (m, s.field_json(m))));
         let todo: Vec<(FitModel, serde_json::Value, String)> = asked
             .into_iter()
             .map(|(m, settings)| {
@@ -550,13 +553,16 @@ pub fn fit_run_shared(
         let w0 = window(&p, s, run)?;
         for (model, settings, key) in todo {
             let o = shared.fit(entry, &p.settings_id, settings.clone(), || {
-                let failed = |e: String| StageError::run(run, &format!("fit ({})", model.name()), e);
+                let failed =
+                    |e: String| StageError::run(run, &format!("fit ({})", model.name()), e);
                 match model {
-                    FitModel::Eos(m) => {
-                        fit_profile(&p, &w0, s, &Eos::with_model(m)).map_err(|e| failed(e.to_string()))
-                    }
+                    FitModel::Eos(m) => fit_profile(&p, &w0, s, &Eos::with_model(m))
+                        .map_err(|e| failed(e.to_string())),
                     FitModel::MeasuredField => {
                         field_outcome(&p, &w0, s).map_err(|e| failed(e.to_string()))
+                    }
+                    FitModel::LinearField => {
+                        linear_outcome(&p, &w0, s).map_err(|e| failed(e.to_string()))
                     }
                 }
             })?;
@@ -581,6 +587,7 @@ pub fn fit_run_shared(
                 error_method: o.method,
                 model_stat: stat,
                 fit_model: model,
+                slope: o.slope,
             });
         }
     }
@@ -620,6 +627,13 @@ fn write_row(
         .f64("t_kin", "m g D", vec![p.t_kin.0])
         .f64_opt("t_kin_err", "m g D", vec![Some(p.t_kin.1)])
         .f64("t_ratio", "1", vec![r.temperature / p.t_kin.0])
+        .f64_opt("t_slope", "m g D / D", vec![o.slope.map(|x| x.0)])
+        .f64_opt("t_slope_err", "m g D / D", vec![o.slope.and_then(|x| x.1)])
+        .f64_opt(
+            "field_smooth",
+            "D",
+            vec![(model == FitModel::MeasuredField).then_some(s.field_smooth)],
+        )
         .f64("z0", "D", vec![r.z0])
         .f64_opt("z0_err", "D", vec![r.z0_err])
         .bool("z0_free", vec![s.free_z0])

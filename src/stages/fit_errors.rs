@@ -81,6 +81,9 @@ pub enum ErrorMethod {
     /// No free parameter (`luding-tz`): `t_fit` is the measured field at the window's
     /// base, its error the smoothed `t_kin_bin`'s ([`crate::analysis::field_fit`]).
     MeasuredField,
+    /// The delete-a-block jackknife of the whole fit (`luding-tz-linear`,
+    /// [`super::fit_field`]); no error without four or more stored blocks.
+    JackknifeBlocks,
 }
 
 impl ErrorMethod {
@@ -91,6 +94,7 @@ impl ErrorMethod {
             ErrorMethod::SandwichDataWeights => "sandwich_data_weights",
             ErrorMethod::Curvature => "curvature",
             ErrorMethod::MeasuredField => "measured_field",
+            ErrorMethod::JackknifeBlocks => "jackknife_blocks",
         }
     }
 }
@@ -111,6 +115,9 @@ pub struct FitOutcome {
     /// The model's own part of each fitted bin's error (dimensionless): the measured
     /// field's, for `luding-tz`; empty for the isothermal fits.
     pub model_err: Vec<f64>,
+    /// The fitted field's slope `dT/dz` (`m g D` per `D`) and its error, for
+    /// `luding-tz-linear`; `None` for the others.
+    pub slope: Option<(f64, Option<f64>)>,
 }
 
 /// Centres per snapshot and the density of one centre per snapshot in each bin.
@@ -235,6 +242,7 @@ pub fn fit_profile(
             err_dof: None,
             method: ErrorMethod::Curvature,
             model_err: Vec::new(),
+            slope: None,
         }
     };
     let blocks = p.block_snapshots.len();
@@ -294,6 +302,7 @@ pub fn fit_profile(
         err_dof: Some(blocks - 1),
         method,
         model_err: Vec::new(),
+        slope: None,
     })
 }
 

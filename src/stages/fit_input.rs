@@ -221,7 +221,7 @@ pub fn window(p: &StoredProfile, s: &FitSettings, run: &str) -> Result<Window> {
 
 /// The mass (layers) of the profile `nu` on `edges` from bin `first` up:
 /// `(4/pi) Σ nu_i w_i`.
-fn layers_above(edges: &[f64], nu: &[f64], first: usize) -> f64 {
+pub fn layers_above(edges: &[f64], nu: &[f64], first: usize) -> f64 {
     let mass: f64 = (first..nu.len())
         .map(|i| nu[i] * (edges[i + 1] - edges[i]))
         .sum();

@@ -13,6 +13,10 @@
 //!   (`t_front` at the mobility front `frozen_front`, `t_front_density` at `z_threshold`;
 //!   [`crate::analysis::frozen::front_temperature`]): the temperature the frozen layers
 //!   follow when the bed's temperature varies with height (docs/driven-beds.md);
+//! - **the fitted field at the fronts**: where the profile was also fitted with
+//!   `luding-tz-linear` ([`super::fit_field`]), its `T(z) = t0 + slope (z - z_base)` at
+//!   each front (`t_front_field`, `t_front_field_density`; errors from the fit's `t0`,
+//!   slope and their correlation), with `field_model_ok`, that fit's model check;
 //! - `fit_model_ok`: whether the fit that gave `T_fit` passes the model check.
 //!
 //! The snapshots used start at the profile's equilibration cut (`t_min`), so all three
@@ -27,7 +31,8 @@ use super::shared::SharedPasses;
 use super::table::{write, TableBuilder};
 use super::{f64_col, positive, run_rows, settings_key, str_col, Result, StageError};
 use crate::analysis::frozen::{
-    density_layers, front_temperature, CageTracker, Mobility, DEFAULT_SMOOTH, DEFAULT_THRESHOLD, DEFAULT_WINDOW,
+    density_layers, field_at, front_temperature, CageTracker, Mobility, DEFAULT_SMOOTH,
+    DEFAULT_THRESHOLD, DEFAULT_WINDOW,
 };
 use crate::eos::{Eos, Model};
 use crate::store::{RunEntry, Store};
@@ -286,6 +291,14 @@ pub fn frozen_run_shared(
     let t_fit = f64_col(&fits, "t_fit")?;
     let t_fit_err = f64_col(&fits, "t_fit_err")?;
     let fit_ids = str_col(&fits, "settings_id")?;
+    // The luding-tz-linear fits' field (columns of later files: NaN before).
+    let or_nan = |c: &str| f64_col(&fits, c).unwrap_or_else(|_| vec![f64::NAN; fits.height()]);
+    let (slope, slope_err, corr, z0) = (
+        or_nan("t_slope"),
+        or_nan("t_slope_err"),
+        or_nan("correlation"),
+        or_nan("z0"),
+    );
     // Whether each fit passes the model check (files written before it: yes).
     let fit_ok: Vec<bool> = match fits.column("model_ok") {
         Ok(c) => c
@@ -368,8 +381,24 @@ pub fn frozen_run_shared(
         let cage = json!({"window": s.window, "threshold": s.threshold});
         let mob = shared.mobility(entry, t_min, cage, || mobility(store, entry, t_min, s))?;
         // The local temperature at each measure's front (module docs).
-        let front_t = |z: Option<f64>| z.and_then(|z| front_temperature(&z_lo, &z_hi, &tb, &tbe, z));
+        let front_t =
+            |z: Option<f64>| z.and_then(|z| front_temperature(&z_lo, &z_hi, &tb, &tbe, z));
         let (t_front, t_front_den) = (front_t(mob.front), front_t(dens.z_th));
+        // The fitted linear field of the same profile at each front, if fitted.
+        let lin = (0..fits.height())
+            .find(|&k| models[k] == super::fit::LINEAR_MODEL && prof_keys[k] == prof_keys[i]);
+        let field_t = |z: Option<f64>| match (lin, z) {
+            (Some(k), Some(z)) => field_at(
+                (t_fit[k], t_fit_err[k]),
+                (slope[k], slope_err[k]),
+                corr[k],
+                z0[k],
+                z,
+            ),
+            _ => (None, None),
+        };
+        let (tf_mob, tf_den) = (field_t(mob.front), field_t(dens.z_th));
+        let field_ok = lin.map(|k| fit_ok[k]);
         let th_fit = theory(&crit, entry.mu, t_fit[i], t_fit_err[i]);
         let th_kin = theory(&crit, entry.mu, t_kin, t_kin_err);
         let settings_id = frozen_settings_id(&fit_ids[i], s);
@@ -400,10 +429,19 @@ pub fn frozen_run_shared(
             .f64_opt("t_front", "m g D", vec![t_front.map(|t| t.0)])
             .f64_opt("t_front_err", "m g D", vec![t_front.map(|t| t.1)])
             .bool("fit_model_ok", vec![fit_ok[i]])
+            .f64_opt("t_front_field", "m g D", vec![tf_mob.0])
+            .f64_opt("t_front_field_err", "m g D", vec![tf_mob.1])
+            .f64_opt("t_front_field_density", "m g D", vec![tf_den.0])
+            .f64_opt("t_front_field_density_err", "m g D", vec![tf_den.1])
+            .bool_opt("field_model_ok", vec![field_ok])
             .f64("zeta_density", "layers", vec![dens.zeta])
             .f64_opt("z_threshold", "D", vec![dens.z_th])
             .f64_opt("t_front_density", "m g D", vec![t_front_den.map(|t| t.0)])
-            .f64_opt("t_front_density_err", "m g D", vec![t_front_den.map(|t| t.1)])
+            .f64_opt(
+                "t_front_density_err",
+                "m g D",
+                vec![t_front_den.map(|t| t.1)],
+            )
             .f64("zeta_theory_fit", "layers", vec![th_fit.0])
             .f64("zeta_theory_fit_err", "layers", vec![th_fit.1])
             .f64("zeta_theory_kin", "layers", vec![th_kin.0])

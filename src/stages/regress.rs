@@ -2,8 +2,9 @@
 //!
 //! For each parameter set, each frozen-layer measure (`mobility`, `density`, `eq16`) and
 //! each temperature source (`fit`: `T_fit`; `kin`: `T_kin`; `front`: the measured
-//! temperature at the measure's front, `t_front` or `t_front_density` of `frozen`, for
-//! `mobility` and `density`), an OLS line
+//! temperature at the measure's front, `t_front` or `t_front_density` of `frozen`;
+//! `field`: the fitted `luding-tz-linear` field at that front, `t_front_field` or
+//! `t_front_field_density`; the last two for `mobility` and `density`), an OLS line
 //! `zeta_f = a + b T` over the set's runs below `T_c` ([`crate::analysis::ols`]), in
 //! reduced units (`T` in `m g D`) and, when the set's SI scales are known and shared, in
 //! SI (`T` in J). It records slope ± SE, intercept ± SE, `R^2`, `n`, the critical
@@ -249,15 +250,19 @@ pub fn regress_runs(
     // Columns added later: NaN (front) and `true` (model check) for older rows.
     let or_nan = |c: &str| f64_col(&df, c).unwrap_or_else(|_| vec![f64::NAN; df.height()]);
     let (t_front, t_front_den) = (or_nan("t_front"), or_nan("t_front_density"));
-    let fit_ok: Vec<bool> = match df.column("fit_model_ok") {
-        Ok(c) => c
-            .cast(&polars::prelude::DataType::String)?
-            .str()?
-            .iter()
-            .map(|v| v != Some("false"))
-            .collect(),
-        Err(_) => vec![true; df.height()],
+    let (t_field, t_field_den) = (or_nan("t_front_field"), or_nan("t_front_field_density"));
+    let ok_col = |name: &str| -> Result<Vec<bool>> {
+        Ok(match df.column(name) {
+            Ok(c) => c
+                .cast(&polars::prelude::DataType::String)?
+                .str()?
+                .iter()
+                .map(|v| v != Some("false"))
+                .collect(),
+            Err(_) => vec![true; df.height()],
+        })
     };
+    let (fit_ok, field_ok) = (ok_col("fit_model_ok")?, ok_col("field_model_ok")?);
     // Group row indices by (set, settings id).
     let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
     for i in 0..df.height() {
@@ -312,18 +317,20 @@ pub fn regress_runs(
         let inputs = inputs_hash(&mut keys);
         let mut group_out = Vec::new();
         // (measure, temperature source, its temperatures, the layers regressed on them,
-        // whether T_fit enters).
+        // the model check of the fit the temperatures come from, if one does).
         let series = [
-            ("mobility", "fit", &t_fit, &z_mob, true),
-            ("mobility", "kin", &t_kin, &z_mob, false),
-            ("mobility", "front", &t_front, &z_mob, false),
-            ("density", "fit", &t_fit, &z_den, true),
-            ("density", "kin", &t_kin, &z_den, false),
-            ("density", "front", &t_front_den, &z_den, false),
-            ("eq16", "fit", &t_fit, &z_th_kin, true),
-            ("eq16", "kin", &t_kin, &z_th_fit, true),
+            ("mobility", "fit", &t_fit, &z_mob, Some(&fit_ok)),
+            ("mobility", "kin", &t_kin, &z_mob, None),
+            ("mobility", "front", &t_front, &z_mob, None),
+            ("mobility", "field", &t_field, &z_mob, Some(&field_ok)),
+            ("density", "fit", &t_fit, &z_den, Some(&fit_ok)),
+            ("density", "kin", &t_kin, &z_den, None),
+            ("density", "front", &t_front_den, &z_den, None),
+            ("density", "field", &t_field_den, &z_den, Some(&field_ok)),
+            ("eq16", "fit", &t_fit, &z_th_kin, Some(&fit_ok)),
+            ("eq16", "kin", &t_kin, &z_th_fit, Some(&fit_ok)),
         ];
-        for (measure, src, ts, zs, uses_fit) in series {
+        for (measure, src, ts, zs, checked) in series {
             let below: Vec<usize> = idx
                 .iter()
                 .copied()
@@ -340,7 +347,7 @@ pub fn regress_runs(
             runs.sort();
             let mut failing: Vec<String> = below
                 .iter()
-                .filter(|&&j| uses_fit && !fit_ok[j])
+                .filter(|&&j| checked.is_some_and(|ok| !ok[j]))
                 .map(|&j| run[j].clone())
                 .collect();
             failing.sort();

@@ -10,9 +10,16 @@
 //!
 //! With `pool = Some(k)`, only `k` distinct snapshots are drawn and then cycled (with
 //! new times): the data volume of a long run at a fraction of the cost, for benchmarks.
+//!
+//! [`write_field_run`] draws the same way from the profile in a linear temperature field
+//! `T(z) = T* + slope (z - z0)` ([`crate::profile::field::FieldProfile`]), each disk's
+//! velocity with the variance `T(z)` at its height (the field's value at the top of the
+//! solved range above it, where the profile continues isothermally): a bed with a known
+//! temperature profile, for calibrating `luding-tz` and `luding-tz-linear`.
 
 use crate::eos::Eos;
-use crate::profile::Profile;
+use crate::profile::field::{FieldProfile, TemperatureField};
+use crate::profile::{Profile, ProfileError};
 use crate::sim::streams::{Draws, SimRng as Rng};
 use crate::store::{RunEntry, Scales, SourceKind, Store, WriterOptions};
 use rand::SeedableRng;
@@ -48,8 +55,30 @@ struct Snap {
     vz: Vec<f64>,
 }
 
-fn draw(p: &Profile, rng: &mut Rng, n: usize, width: f64, t: f64) -> Result<Snap> {
-    let sd = t.sqrt();
+/// The profile drawn from: isothermal, or in a field.
+enum Source<'a> {
+    Isothermal(Profile<'a>, f64),
+    Field(FieldProfile<'a>),
+}
+
+impl Source<'_> {
+    fn height(&self, u: f64) -> std::result::Result<f64, ProfileError> {
+        match self {
+            Source::Isothermal(p, _) => p.height_of_mass_fraction(u),
+            Source::Field(p) => p.height_of_mass_fraction(u),
+        }
+    }
+
+    /// The velocity SD at height `z` (`sqrt(m g D / m)`).
+    fn sd(&self, z: f64) -> f64 {
+        match self {
+            Source::Isothermal(_, t) => t.sqrt(),
+            Source::Field(p) => p.temperature_at(z.min(p.z_top())).sqrt(),
+        }
+    }
+}
+
+fn draw(p: &Source, rng: &mut Rng, n: usize, width: f64) -> Result<Snap> {
     let mut s = Snap {
         x: Vec::with_capacity(n),
         z: Vec::with_capacity(n),
@@ -59,10 +88,11 @@ fn draw(p: &Profile, rng: &mut Rng, n: usize, width: f64, t: f64) -> Result<Snap
     for _ in 0..n {
         let u = 1.0 - rng.uniform(); // (0, 1]
         let z = p
-            .height_of_mass_fraction(u)
+            .height(u)
             .map_err(|e| StageError::setting("synthetic", e.to_string()))?;
         s.z.push(z);
         s.x.push(rng.uniform() * width);
+        let sd = p.sd(z);
         let (a, b) = rng.normal_pair();
         s.vx.push(sd * a);
         s.vz.push(sd * b);
@@ -72,9 +102,29 @@ fn draw(p: &Profile, rng: &mut Rng, n: usize, width: f64, t: f64) -> Result<Snap
 
 /// Write a complete synthetic run with id `run` into `store`; returns its catalog entry.
 pub fn write_run(store: &Store, run: &str, spec: &SyntheticSpec, eos: &Eos) -> Result<RunEntry> {
+    write_field_run(store, run, spec, 0.0, eos)
+}
+
+/// [`write_run`] in the linear field `T(z) = spec.t + slope (z - z0)` (`slope` in `m g D`
+/// per `D`; 0 draws from the isothermal profile exactly as [`write_run`]).
+pub fn write_field_run(
+    store: &Store,
+    run: &str,
+    spec: &SyntheticSpec,
+    slope: f64,
+    eos: &Eos,
+) -> Result<RunEntry> {
     let width = spec.n as f64 / spec.mu;
-    let p = Profile::new(eos, spec.mu, spec.t, 0.5)
-        .map_err(|e| StageError::setting("synthetic", e.to_string()))?;
+    let bad = |e: ProfileError| StageError::setting("synthetic", e.to_string());
+    let p = if slope == 0.0 {
+        Source::Isothermal(
+            Profile::new(eos, spec.mu, spec.t, 0.5).map_err(bad)?,
+            spec.t,
+        )
+    } else {
+        let field = TemperatureField::Linear { t0: spec.t, slope };
+        Source::Field(FieldProfile::new(eos, spec.mu, field, 0.5).map_err(bad)?)
+    };
     let mut entry = RunEntry::new(
         run,
         SourceKind::Simulated,
@@ -85,11 +135,16 @@ pub fn write_run(store: &Store, run: &str, spec: &SyntheticSpec, eos: &Eos) -> R
         "periodic",
         Scales::default(),
     );
-    entry.temperature = Some(spec.t);
+    entry.temperature = (slope == 0.0).then_some(spec.t);
     entry.seed = Some(spec.seed);
     entry.param_set = spec.param_set.clone();
+    let field = if slope == 0.0 {
+        String::new()
+    } else {
+        format!(",\"t_slope\":{slope}")
+    };
     entry.scene_json = Some(format!(
-        "{{\"synthetic\":true,\"eos\":\"{}\",\"mu\":{},\"t\":{},\"n\":{},\"snapshots\":{}}}",
+        "{{\"synthetic\":true,\"eos\":\"{}\",\"mu\":{},\"t\":{}{field},\"n\":{},\"snapshots\":{}}}",
         eos.model().name(),
         spec.mu,
         spec.t,
@@ -106,13 +161,13 @@ pub fn write_run(store: &Store, run: &str, spec: &SyntheticSpec, eos: &Eos) -> R
         match spec.pool {
             Some(m) if m > 0 => {
                 if pool.len() < m {
-                    pool.push(draw(&p, &mut rng, spec.n, width, spec.t)?);
+                    pool.push(draw(&p, &mut rng, spec.n, width)?);
                 }
                 let s = &pool[k % m];
                 w.push_snapshot(t, &ids, &s.x, &s.z, &s.vx, &s.vz, None)?;
             }
             _ => {
-                let s = draw(&p, &mut rng, spec.n, width, spec.t)?;
+                let s = draw(&p, &mut rng, spec.n, width)?;
                 w.push_snapshot(t, &ids, &s.x, &s.z, &s.vx, &s.vz, None)?;
             }
         }

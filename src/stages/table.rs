@@ -90,6 +90,11 @@ impl TableBuilder {
         )
     }
 
+    /// A nullable boolean column.
+    pub fn bool_opt(&mut self, name: &str, v: Vec<Option<bool>>) -> &mut Self {
+        self.push(name, Col::Bool(v), "", true)
+    }
+
     /// A non-null column of float lists (one list per row; every element in `unit`).
     pub fn f64_list(&mut self, name: &str, unit: &str, v: Vec<Vec<f64>>) -> &mut Self {
         self.push(name, Col::F64List(v), unit, false)

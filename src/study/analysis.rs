@@ -293,10 +293,9 @@ fn bin_and_fit(
         obs.item(i + 1, (!rows.is_empty()).then_some(what.as_str()));
         // The model check is said for the model the study counts with (the others are
         // comparisons, and the ideal gas fails it by design); the table has it for all.
-        // luding-tz is said too: it is the model check of a driven bed.
+        // The field models are said too: they are the model check of a driven bed.
         let counted = |r: &&stages::fit::FitRow| {
-            r.fit_model == stages::fit::FitModel::Eos(p.frozen.model)
-                || r.fit_model == stages::fit::FitModel::MeasuredField
+            r.fit_model == stages::fit::FitModel::Eos(p.frozen.model) || r.fit_model.is_field()
         };
         for w in rows.iter().flat_map(|r| {
             r.not_converged()

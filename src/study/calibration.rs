@@ -8,6 +8,10 @@
 //! pull, pull SD, coverage and scatter ratio per temperature (docs/stages.md, "Error
 //! bars").
 //!
+//! With `--field`, the same on beds drawn in linear temperature fields, for
+//! `luding-tz-linear`'s `t0` and slope and `luding-tz`'s model check
+//! ([`crate::stages::calibration_field`]).
+//!
 //! Units: reduced (`T` in `m g D`, lengths in `D`, `mu` in layers).
 
 use std::path::PathBuf;
@@ -17,6 +21,7 @@ use serde_json::Value;
 use crate::eos::{Eos, Model};
 use crate::stages::bin::BinSettings;
 use crate::stages::calibration::{calibrate, default_cases, student_sd, CalibrationSpec};
+use crate::stages::calibration_field::{calibrate_field, default_field_cases};
 use crate::stages::fit::FitSettings;
 use crate::stages::StageError;
 use crate::table::{num, Table};
@@ -50,6 +55,9 @@ pub struct CalibrationOptions {
     /// Scratch directory for the trials' stores (each removed after its fit); `None`: a
     /// directory in the system's temporary directory.
     pub scratch: Option<PathBuf>,
+    /// Calibrate the temperature-field fits on beds drawn in linear fields
+    /// ([`crate::stages::calibration_field`]) instead of the isothermal fit.
+    pub field: bool,
 }
 
 impl Default for CalibrationOptions {
@@ -63,6 +71,7 @@ impl Default for CalibrationOptions {
             blocks: s.bin.blocks,
             seed: s.seed,
             scratch: None,
+            field: false,
         }
     }
 }
@@ -110,6 +119,14 @@ impl CalibrationOptions {
             ("blocks", Value::from(self.blocks)),
             ("trials", Value::from(self.trials)),
             ("seed", Value::from(self.seed)),
+            (
+                "fits",
+                Value::from(if self.field {
+                    "luding-tz-linear, luding-tz"
+                } else {
+                    "luding"
+                }),
+            ),
         ]
     }
 }
@@ -126,11 +143,16 @@ pub fn calibration(
     let scratch = o.scratch.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("frostbed-calibration-{}", std::process::id()))
     });
+    let eos = Eos::with_model(Model::Luding);
+    if o.field {
+        let table = field_calibration(o, &spec, &scratch, &eos, note);
+        let _ = std::fs::remove_dir_all(&scratch);
+        return table;
+    }
     let fit = FitSettings {
         models: vec![Model::Luding],
         ..Default::default()
     };
-    let eos = Eos::with_model(Model::Luding);
     let mut table = Table::new(&[
         "t_over_tc",
         "t",
@@ -184,5 +206,79 @@ pub fn calibration(
         ]);
     }
     let _ = std::fs::remove_dir_all(&scratch);
+    Ok(table)
+}
+
+/// `--field`: one row per field and parameter of `luding-tz-linear` (`t0` at the window's
+/// base, `slope`), with `luding-tz`'s model-check pass rate and median `χ²/dof` per field.
+fn field_calibration(
+    o: &CalibrationOptions,
+    spec: &CalibrationSpec,
+    scratch: &std::path::Path,
+    eos: &Eos,
+    note: &mut dyn FnMut(&str),
+) -> Result<Table, CalibrationError> {
+    let mut table = Table::new(&[
+        "t0_over_tc",
+        "slope",
+        "parameter",
+        "truth",
+        "fitted",
+        "mean_pull",
+        "mean_pull_se",
+        "pull_sd",
+        "student_sd",
+        "within_1sigma",
+        "within_2sigma",
+        "scatter_ratio",
+        "scatter_ratio_se",
+        "bias_pct",
+        "median_bins",
+        "tz_model_ok",
+        "tz_redchi_median",
+    ]);
+    for case in default_field_cases() {
+        let c = calibrate_field(scratch, spec, &case, eos, |k| {
+            if (k + 1) % 50 == 0 {
+                note(&format!(
+                    "study: T0 = {} T_c, slope {}: {} of {} trials",
+                    case.t_over_tc,
+                    case.slope,
+                    k + 1,
+                    o.trials
+                ));
+            }
+        })?;
+        if let Some(f) = &c.t_base.first_failure {
+            note(&format!(
+                "study: T0 = {} T_c, slope {}: {} of {} trials without a fit; the first: {f}",
+                case.t_over_tc,
+                case.slope,
+                c.t_base.trials - c.t_base.fitted,
+                c.t_base.trials
+            ));
+        }
+        for (name, row) in [("t0", &c.t_base), ("slope", &c.slope)] {
+            table.push(vec![
+                num(case.t_over_tc),
+                num(case.slope),
+                Value::from(name),
+                num(row.t),
+                Value::from(format!("{}/{}", row.fitted, row.trials)),
+                num(row.mean_pull.0),
+                num(row.mean_pull.1),
+                num(row.pull_sd),
+                num(row.err_dof.map_or(f64::NAN, student_sd)),
+                num(row.coverage.0),
+                num(row.coverage.1),
+                num(row.scatter_ratio.0),
+                num(row.scatter_ratio.1),
+                num(100.0 * row.bias),
+                Value::from(row.median_bins),
+                num(c.tz_pass),
+                num(c.tz_redchi),
+            ]);
+        }
+    }
     Ok(table)
 }

@@ -35,7 +35,7 @@ impl Study {
         let labels = p.labels();
         let runs = self.analysed_runs(plan)?.0;
         let mut s = Staleness::new();
-        let n_models = p.fit.models.len() + usize::from(p.fit.measured_field);
+        let n_models = p.fit.models.len() + p.fit.field_models().len();
         let n_compare = p.compare.as_ref().map_or(0, |c| 1 + c.fit.models.len());
         // Scenes to simulate (or to share, or to resume): nothing of theirs exists yet.
         let todo = plan
@@ -62,8 +62,8 @@ impl Study {
                 exists(store, stages::bin::TABLE, &e.run, &pk),
             );
             let fits = stages::fit::fit_keys(&pk, &p.fit);
-            let field = stages::fit::field_key(&pk, &p.fit);
-            for k in fits.iter().map(|(_, k)| k).chain(field.as_ref()) {
+            let field = stages::fit::field_keys(&pk, &p.fit);
+            for k in fits.iter().map(|(_, k)| k).chain(&field) {
                 count(&mut s, "fit", exists(store, stages::fit::TABLE, &e.run, k));
             }
             if let Some(c) = &p.compare {

@@ -3,6 +3,7 @@
 mod cli_help;
 mod common;
 mod docs;
+mod driven;
 mod model_check;
 mod pipeline;
 mod pipeline_failed;

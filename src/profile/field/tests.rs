@@ -547,3 +547,45 @@ fn a_jagged_measured_table_is_solved() {
         rel(mass, FRAC_PI_4 * mu)
     );
 }
+
+/// The inverse of the mass above: `q(z(f)) = f (pi/4) mu` to 1e-10 relative over the
+/// solved range and in the isothermal continuation, and `z(1) = z0`.
+#[test]
+fn the_height_of_a_mass_fraction_inverts_the_mass_above() {
+    let eos = luding();
+    let p = FieldProfile::new(
+        &eos,
+        12.0,
+        TemperatureField::Linear {
+            t0: 1.5,
+            slope: 0.04,
+        },
+        0.5,
+    )
+    .unwrap();
+    let total = FRAC_PI_4 * 12.0;
+    assert_eq!(p.height_of_mass_fraction(1.0).unwrap(), 0.5);
+    let mut last = 0.5;
+    for f in [
+        0.999,
+        0.9,
+        0.5,
+        0.2,
+        1e-2,
+        1e-4,
+        0.5 * MASS_CUTOFF,
+        1e-3 * MASS_CUTOFF,
+    ] {
+        let z = p.height_of_mass_fraction(f).unwrap();
+        assert!(z > last, "{f}: {z} after {last}");
+        last = z;
+        let q = p.q_at(z);
+        assert!(
+            rel(q, f * total) < 1e-10,
+            "{f}: q(z) = {q} vs {}",
+            f * total
+        );
+    }
+    assert!(p.height_of_mass_fraction(0.0).is_err());
+    assert!(p.height_of_mass_fraction(1.5).is_err());
+}
