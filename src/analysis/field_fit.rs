@@ -329,9 +329,13 @@ mod tests {
         let t = [1.0, 2.0, f64::NAN, 4.0, 5.0];
         let e = [0.1, 0.1, 0.1, 0.1, 0.1];
         let f = MeasuredField::smooth(&z, &t, &e, 1.0).unwrap();
-        assert_eq!(f.t[0], 1.5);
-        assert_eq!(f.t[1], 1.5, "the NaN bin is left out");
-        assert_eq!(f.t[2], 3.0);
+        assert_eq!(f.t[0].to_bits(), 1.5f64.to_bits());
+        assert_eq!(
+            f.t[1].to_bits(),
+            1.5f64.to_bits(),
+            "the NaN bin is left out"
+        );
+        assert_eq!(f.t[2].to_bits(), 3.0f64.to_bits());
         assert!((f.t_err[2] - (0.02f64).sqrt() / 2.0).abs() < 1e-15);
         let raw = MeasuredField::smooth(&z, &[1.0, 2.0, 3.0, 4.0, 5.0], &e, 0.0).unwrap();
         assert_eq!(raw.t, vec![1.0, 2.0, 3.0, 4.0, 5.0]);

@@ -21,6 +21,10 @@
 //!    converged when the `χ²` still to gain, `gᵀ A⁻¹ g`, is below `chi2_tolerance` times
 //!    `max(1, χ²/dof)` (the criterion of [`super::fit()`]).
 //!
+//! Given a start (the full fit, for a jackknife leave-out), step 3 alone is tried first: so
+//! close to the minimum Gauss–Newton converges in two or three steps (about 15 profile
+//! solves, against about 100 for the simplex); steps 1–2 follow only if it does not.
+//!
 //! The errors are not computed here: the stage ([`crate::stages::fit_field`]) takes them from
 //! the jackknife over time blocks, calibrated on particle-level synthetic data
 //! (docs/stages.md, "Fits in a temperature field").
@@ -234,7 +238,9 @@ pub fn fit_linear_field(
     if let Some(i) = (0..n).find(|&i| !data.nu[i].is_finite()) {
         return Err(input(format!("nu[{i}]"), "must be finite"));
     }
-    if let Some(i) = (1..=n).find(|&i| !(data.edges[i] > data.edges[i - 1])) {
+    if let Some(i) = (1..=n).find(|&i| {
+        data.edges[i].partial_cmp(&data.edges[i - 1]) != Some(std::cmp::Ordering::Greater)
+    }) {
         return Err(input(
             format!("edges[{i}]"),
             "the edges must be finite and increasing",
@@ -273,6 +279,50 @@ pub fn fit_linear_field(
         height,
         evals: &evals,
     };
+    let dof = (n - 2).max(1) as f64;
+    let finish = |p: Polished, iterations: u64, reason: String, nm_ok: bool, t_start: f64| {
+        let converged = p.gain.is_some_and(|g| g <= p.tol);
+        let status = match p.gain {
+            Some(g) if g <= p.tol => reason,
+            Some(g) => format!(
+                "{reason}; Gauss-Newton check failed: predicted chi-square decrease {g:.3e} > {:.1e}",
+                p.tol
+            ),
+            None => format!("{reason}; Jacobian singular, check not possible"),
+        };
+        let status = if nm_ok || converged {
+            status
+        } else {
+            format!("{status} (Nelder-Mead did not converge)")
+        };
+        let (redchi, aic, bic) = fit_statistics(p.chi2, n, 2);
+        LinearFieldFit {
+            t0: p.t0,
+            slope: p.slope,
+            chi2: p.chi2,
+            redchi,
+            aic,
+            bic,
+            model: p.model,
+            n_points: n,
+            n_evals: evals.get(),
+            iterations,
+            converged,
+            status,
+            t_start,
+            nu0: p.nu0,
+            wall_time: clock.elapsed().as_secs_f64(),
+        }
+    };
+    // From a given start (a jackknife leave-out starts at the full fit): Gauss–Newton
+    // alone, which converges in a few steps from so close; Nelder–Mead if it does not.
+    if let Some((t, s)) = start {
+        if let Some(p) = polish(&prob, t, s, opts.chi2_tolerance, dof) {
+            if p.gain.is_some_and(|g| g <= p.tol) {
+                return Ok(finish(p, 0, "Gauss-Newton from the start".into(), true, t));
+            }
+        }
+    }
     let (t_start, s_start, steps) = match start {
         Some((t, s)) => (t, s, [0.2 * STEPS[0], 0.2 * STEPS[1]]),
         None => {
@@ -303,16 +353,41 @@ pub fn fit_linear_field(
         .to_string();
     let nm_ok = state.get_termination_reason() == Some(&TerminationReason::SolverConverged);
     let x = state.get_best_param().cloned().unwrap_or(x0);
-    let (mut t0, mut slope) = prob.external(&x);
-    let Some((mut model, mut nu0)) = prob.model(t0, slope) else {
+    let (t0, slope) = prob.external(&x);
+    let Some(p) = polish(&prob, t0, slope, opts.chi2_tolerance, dof) else {
         return Err(input(
             "window",
             format!("no linear field with a profile fits it (best t0 = {t0:e}, slope = {slope:e}; {reason})"),
         ));
     };
+    Ok(finish(p, iterations, reason, nm_ok, t_start))
+}
+
+/// A fit after the Gauss–Newton polish: its parameters, `χ²`, model, floor density, the
+/// `χ²` still to gain (`None`: singular Jacobian) and the tolerance it is held to.
+struct Polished {
+    t0: f64,
+    slope: f64,
+    chi2: f64,
+    model: Vec<f64>,
+    nu0: f64,
+    gain: Option<f64>,
+    tol: f64,
+}
+
+/// Gauss–Newton steps from `(t0, slope)` while they lower `χ²`, until the `χ²` still to
+/// gain is below `chi2_tolerance max(1, χ²/dof)` ([`MAX_POLISH`] steps at most); `None`
+/// when the start has no profile.
+fn polish(
+    prob: &Problem,
+    mut t0: f64,
+    mut slope: f64,
+    chi2_tolerance: f64,
+    dof: f64,
+) -> Option<Polished> {
+    let (mut model, mut nu0) = prob.model(t0, slope)?;
     let mut chi2 = prob.chi2(&model);
-    let dof = (n - 2).max(1) as f64;
-    let tol = opts.chi2_tolerance * (chi2 / dof).max(1.0);
+    let tol = chi2_tolerance * (chi2 / dof).max(1.0);
     let mut gain = None;
     for _ in 0..MAX_POLISH {
         let Some((step, g)) = prob.gauss_newton(t0, slope, &model) else {
@@ -331,34 +406,14 @@ pub fn fit_linear_field(
             _ => break,
         }
     }
-    let converged = gain.is_some_and(|g| g <= tol);
-    let status = match gain {
-        Some(g) if g <= tol => reason,
-        Some(g) => format!("{reason}; Gauss-Newton check failed: predicted chi-square decrease {g:.3e} > {tol:.1e}"),
-        None => format!("{reason}; Jacobian singular, check not possible"),
-    };
-    let status = if nm_ok || converged {
-        status
-    } else {
-        format!("{status} (Nelder-Mead did not converge)")
-    };
-    let (redchi, aic, bic) = fit_statistics(chi2, n, 2);
-    Ok(LinearFieldFit {
+    Some(Polished {
         t0,
         slope,
         chi2,
-        redchi,
-        aic,
-        bic,
         model,
-        n_points: n,
-        n_evals: evals.get(),
-        iterations,
-        converged,
-        status,
-        t_start,
         nu0,
-        wall_time: clock.elapsed().as_secs_f64(),
+        gain,
+        tol,
     })
 }
 

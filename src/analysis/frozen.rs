@@ -711,7 +711,7 @@ mod tests {
         let e = vec![0.2; 10];
         // Front at 2.0 D: bin centres 1.25, 1.75, 2.25, 2.75 (t = 3, 4, 5, 6).
         let (m, s) = front_temperature(&z_lo, &z_hi, &t, &e, 2.0).unwrap();
-        assert_eq!(m, 4.5);
+        assert_eq!(m.to_bits(), 4.5f64.to_bits());
         assert!((s - 0.2 * 2.0 / 4.0).abs() < 1e-15, "{s}");
         assert!(front_temperature(&z_lo, &z_hi, &t, &e, 20.0).is_none());
         assert!(front_temperature(&z_lo, &z_hi, &t, &e, f64::NAN).is_none());

@@ -283,7 +283,7 @@ mod tests {
         .unwrap();
         assert!((c[0].sqrt() - se).abs() < 1e-14 * se);
         assert!((c[3].sqrt() - se2).abs() < 1e-13 * se2);
-        assert_eq!(c[1], c[2]);
+        assert_eq!(c[1].to_bits(), c[2].to_bits());
         assert!(c[1] > 0.0 && c[1] <= (c[0] * c[3]).sqrt() * (1.0 + 1e-12));
         assert!(jackknife_cov(&x, &w, &gs, &[full], |p| Some(vec![p[0], 1.0])).is_none());
     }

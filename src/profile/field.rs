@@ -542,7 +542,7 @@ impl<'a> FieldProfile<'a> {
         if q <= self.q_top {
             return self.tail.height_of_mass_fraction((q / self.q_top).min(1.0));
         }
-        if fraction == 1.0 || self.panels.is_empty() {
+        if fraction >= 1.0 || self.panels.is_empty() {
             return Ok(self.z0);
         }
         let u = self.total.ln() + fraction.ln();

@@ -29,6 +29,7 @@ pub mod fit;
 pub mod fit_errors;
 pub mod fit_field;
 pub mod fit_input;
+pub mod fit_warnings;
 pub mod frozen;
 pub mod regress;
 pub mod shared;

@@ -20,7 +20,9 @@ use serde_json::Value;
 
 use crate::eos::{Eos, Model};
 use crate::stages::bin::BinSettings;
-use crate::stages::calibration::{calibrate, default_cases, student_sd, CalibrationSpec};
+use crate::stages::calibration::{
+    calibrate, default_cases, student_sd, CalibrationRow, CalibrationSpec,
+};
 use crate::stages::calibration_field::{calibrate_field, default_field_cases};
 use crate::stages::fit::FitSettings;
 use crate::stages::StageError;
@@ -153,22 +155,7 @@ pub fn calibration(
         models: vec![Model::Luding],
         ..Default::default()
     };
-    let mut table = Table::new(&[
-        "t_over_tc",
-        "t",
-        "window",
-        "fitted",
-        "mean_pull",
-        "mean_pull_se",
-        "pull_sd",
-        "student_sd",
-        "within_1sigma",
-        "within_2sigma",
-        "scatter_ratio",
-        "scatter_ratio_se",
-        "bias_pct",
-        "median_bins",
-    ]);
+    let mut table = Table::new(&[&["t_over_tc", "t", "window"][..], &STAT_COLUMNS].concat());
     for case in default_cases(&fit) {
         let row = calibrate(&scratch, &spec, &case, &eos, |k| {
             if (k + 1) % 50 == 0 {
@@ -188,22 +175,9 @@ pub fn calibration(
                 row.trials
             ));
         }
-        table.push(vec![
-            num(row.t_over_tc),
-            num(row.t),
-            Value::from(case.window),
-            Value::from(format!("{}/{}", row.fitted, row.trials)),
-            num(row.mean_pull.0),
-            num(row.mean_pull.1),
-            num(row.pull_sd),
-            num(row.err_dof.map_or(f64::NAN, student_sd)),
-            num(row.coverage.0),
-            num(row.coverage.1),
-            num(row.scatter_ratio.0),
-            num(row.scatter_ratio.1),
-            num(100.0 * row.bias),
-            Value::from(row.median_bins),
-        ]);
+        let mut cells = vec![num(row.t_over_tc), num(row.t), Value::from(case.window)];
+        cells.extend(stat_cells(&row));
+        table.push(cells);
     }
     let _ = std::fs::remove_dir_all(&scratch);
     Ok(table)
@@ -218,25 +192,14 @@ fn field_calibration(
     eos: &Eos,
     note: &mut dyn FnMut(&str),
 ) -> Result<Table, CalibrationError> {
-    let mut table = Table::new(&[
-        "t0_over_tc",
-        "slope",
-        "parameter",
-        "truth",
-        "fitted",
-        "mean_pull",
-        "mean_pull_se",
-        "pull_sd",
-        "student_sd",
-        "within_1sigma",
-        "within_2sigma",
-        "scatter_ratio",
-        "scatter_ratio_se",
-        "bias_pct",
-        "median_bins",
-        "tz_model_ok",
-        "tz_redchi_median",
-    ]);
+    let mut table = Table::new(
+        &[
+            &["t0_over_tc", "slope", "parameter", "truth"][..],
+            &STAT_COLUMNS,
+            &["tz_model_ok", "tz_redchi_median"],
+        ]
+        .concat(),
+    );
     for case in default_field_cases() {
         let c = calibrate_field(scratch, spec, &case, eos, |k| {
             if (k + 1) % 50 == 0 {
@@ -259,26 +222,48 @@ fn field_calibration(
             ));
         }
         for (name, row) in [("t0", &c.t_base), ("slope", &c.slope)] {
-            table.push(vec![
+            let mut cells = vec![
                 num(case.t_over_tc),
                 num(case.slope),
                 Value::from(name),
                 num(row.t),
-                Value::from(format!("{}/{}", row.fitted, row.trials)),
-                num(row.mean_pull.0),
-                num(row.mean_pull.1),
-                num(row.pull_sd),
-                num(row.err_dof.map_or(f64::NAN, student_sd)),
-                num(row.coverage.0),
-                num(row.coverage.1),
-                num(row.scatter_ratio.0),
-                num(row.scatter_ratio.1),
-                num(100.0 * row.bias),
-                Value::from(row.median_bins),
-                num(c.tz_pass),
-                num(c.tz_redchi),
-            ]);
+            ];
+            cells.extend(stat_cells(row));
+            cells.extend([num(c.tz_pass), num(c.tz_redchi)]);
+            table.push(cells);
         }
     }
     Ok(table)
+}
+
+/// The pull statistics' columns of a calibration row, in table order.
+const STAT_COLUMNS: [&str; 11] = [
+    "fitted",
+    "mean_pull",
+    "mean_pull_se",
+    "pull_sd",
+    "student_sd",
+    "within_1sigma",
+    "within_2sigma",
+    "scatter_ratio",
+    "scatter_ratio_se",
+    "bias_pct",
+    "median_bins",
+];
+
+/// The cells of [`STAT_COLUMNS`] of `row`.
+fn stat_cells(row: &CalibrationRow) -> Vec<Value> {
+    vec![
+        Value::from(format!("{}/{}", row.fitted, row.trials)),
+        num(row.mean_pull.0),
+        num(row.mean_pull.1),
+        num(row.pull_sd),
+        num(row.err_dof.map_or(f64::NAN, student_sd)),
+        num(row.coverage.0),
+        num(row.coverage.1),
+        num(row.scatter_ratio.0),
+        num(row.scatter_ratio.1),
+        num(100.0 * row.bias),
+        Value::from(row.median_bins),
+    ]
 }

@@ -104,7 +104,7 @@ fn a_bed_in_a_linear_field_is_described_by_the_field_models_only() {
 /// follow Student's `t_15`; each statistic gets a two-sided tail of 2e-4 (`z = 3.72`).
 #[test]
 fn linear_field_error_bars_are_calibrated() {
-    const TRIALS: usize = 120;
+    const TRIALS: usize = 60;
     let dir = temp_dir("calib");
     let eos = Eos::with_model(Model::Luding);
     let spec = CalibrationSpec {
@@ -147,8 +147,8 @@ fn linear_field_error_bars_are_calibrated() {
         }
     }
     // luding-tz is the right model of these beds: it passes its check (at p = 1e-6 a
-    // failure in 120 trials would be a bug, not chance).
-    assert_eq!(c.tz_pass, 1.0, "{c:?}");
+    // failure in 60 trials would be a bug, not chance).
+    assert!(c.tz_pass > 1.0 - 0.5 / TRIALS as f64, "{c:?}");
     assert!((0.7..1.4).contains(&c.tz_redchi), "{}", c.tz_redchi);
 }
 

@@ -1,6 +1,7 @@
 //! The model check of a fit (`fits.model_ok`, `analysis::model_check`): the isothermal
 //! global-EOS fit of a driven inelastic bed, whose kinetic temperature rises with height,
-//! fails it and `fit` says so; the same fit of an elastic bed passes.
+//! fails it and `fit` says so; the same fit of an elastic bed passes, and so does the
+//! driven bed in its own measured temperature field (`luding-tz`).
 
 use super::common::{frostbed, frostbed_json, repo};
 
@@ -101,5 +102,39 @@ fn a_driven_bed_fails_the_isothermal_model_check_and_an_elastic_bed_passes() {
         );
         assert_eq!(r["model_ok"].as_bool().unwrap(), stat <= max, "{r}");
     }
+    // The same driven run in its own measured temperature field (luding-tz, nothing
+    // fitted) passes the check, and fit warns for the isothermal model only.
+    let out = frostbed(&[
+        "fit",
+        "--run",
+        "driven",
+        "--store",
+        store,
+        "--model",
+        "luding,luding-tz",
+        "--format",
+        "json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = json["fits"].as_array().expect("fits rows");
+    let tz = rows
+        .iter()
+        .find(|r| r["model"] == "luding-tz")
+        .expect("a luding-tz fit");
+    let l = luding(rows);
+    eprintln!(
+        "driven: luding {} per bin, luding-tz {}",
+        l["redchi"], tz["redchi"]
+    );
+    assert_eq!(tz["model_ok"], true, "{tz}");
+    assert!(tz["redchi"].as_f64().unwrap() < 3.0, "{tz}");
+    assert_eq!(l["model_ok"], false, "{l}");
+    assert!(err.contains("the luding model does not describe"), "{err}");
+    assert!(
+        !err.contains("the luding-tz model does not describe"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -168,8 +168,10 @@ fn run_is_incremental_and_shares_reduced_scenes() {
         "json",
     ]);
     let rows = reg.as_array().unwrap();
-    // Three measures (mobility, density, eq16) × two temperature sources × two sets.
-    assert_eq!(rows.len(), 12);
+    // Two temperature sources for eq16, four for mobility and density (fit, kin, the front's
+    // measured temperature, the fitted field there: none here, no field model is fitted),
+    // two sets.
+    assert_eq!(rows.len(), 2 * (2 + 4 + 4));
     for pair in rows.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);
         assert_eq!(
@@ -177,6 +179,10 @@ fn run_is_incremental_and_shares_reduced_scenes() {
             (Some("a"), Some("b"))
         );
         assert_eq!(a["slope"], b["slope"], "{a} {b}");
+        if a["t_source"] == "field" {
+            assert!(a["slope"].is_null(), "{a}");
+            continue;
+        }
         let ratio = b["tc_est_j"].as_f64().unwrap() / a["tc_est_j"].as_f64().unwrap();
         assert!((ratio - 4.0).abs() < 1e-12, "{ratio}");
     }
@@ -746,7 +752,16 @@ fn shipped_pipelines_parse_and_plan() {
         }
     }
     names.sort();
-    assert_eq!(names, ["koser-quinn", "quickstart", "tutorial", "wide-bed"]);
+    assert_eq!(
+        names,
+        [
+            "driven-beds",
+            "koser-quinn",
+            "quickstart",
+            "tutorial",
+            "wide-bed"
+        ]
+    );
 }
 
 /// Rewrite a Parquet file as if another build of frostbed had written it: its

@@ -142,7 +142,9 @@ fn stages_on_simulated_elastic_beds() {
             r["pct_diff"],
             r["tc_est"]
         );
-        assert_eq!(r["n"].as_u64(), Some(2), "two runs below T_c");
+        // No field model was fitted, so the fitted field at the front has no runs.
+        let want = if r["t_source"] == "field" { 0 } else { 2 };
+        assert_eq!(r["n"].as_u64(), Some(want), "runs below T_c: {r}");
     }
     // The model comparison over the whole bed (the seed's Fig. 1): slice-area fractions
     // in 4 D bins from the floor layering up, crystal included. Below T_c the global EOS

@@ -564,7 +564,10 @@ fn the_height_of_a_mass_fraction_inverts_the_mass_above() {
     )
     .unwrap();
     let total = FRAC_PI_4 * 12.0;
-    assert_eq!(p.height_of_mass_fraction(1.0).unwrap(), 0.5);
+    assert_eq!(
+        p.height_of_mass_fraction(1.0).unwrap().to_bits(),
+        0.5f64.to_bits()
+    );
     let mut last = 0.5;
     for f in [
         0.999,
