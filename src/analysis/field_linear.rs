@@ -26,8 +26,8 @@
 //! solves, against about 100 for the simplex); steps 1–2 follow only if it does not.
 //!
 //! The errors are not computed here: the stage ([`crate::stages::fit_field`]) takes them from
-//! the jackknife over time blocks, calibrated on particle-level synthetic data
-//! (docs/stages.md, "Fits in a temperature field").
+//! the jackknife over time blocks, checked on particle-level synthetic data
+//! (docs/driven-beds.md, "Calibration": not yet calibrated).
 //!
 //! Units: heights in `D`, `t0` in `m g D`, `slope` in `m g D` per `D`, `nu` dimensionless,
 //! `mu` in layers.

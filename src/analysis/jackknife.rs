@@ -79,6 +79,19 @@ pub fn jackknife_cov(
     full: &[f64],
     mut estimate: impl FnMut(&[f64]) -> Option<Vec<f64>>,
 ) -> Option<Vec<f64>> {
+    jackknife_cov_by_group(values, w, groups, full, |p, _| estimate(p))
+}
+
+/// [`jackknife_cov`] with `estimate` also told which group is left out (for an estimator
+/// that uses more of the blocks than their pooled mean, e.g. their standard errors as
+/// weights: the leave-out must recompute them).
+pub fn jackknife_cov_by_group(
+    values: &[Vec<f64>],
+    w: &[f64],
+    groups: &[Range<usize>],
+    full: &[f64],
+    mut estimate: impl FnMut(&[f64], &Range<usize>) -> Option<Vec<f64>>,
+) -> Option<Vec<f64>> {
     let partition = groups.first().is_some_and(|g| g.start == 0)
         && groups.windows(2).all(|p| p[0].end == p[1].start)
         && groups.last().is_some_and(|g| g.end == w.len());
@@ -98,7 +111,7 @@ pub fn jackknife_cov(
         if !(m > 0.0 && m < n) {
             return None;
         }
-        let t = estimate(&pooled_without(values, w, g))
+        let t = estimate(&pooled_without(values, w, g), g)
             .filter(|t| t.len() == k && t.iter().all(|v| v.is_finite()))?;
         parts.push((n / m, t));
     }

@@ -17,10 +17,12 @@
 //! z_base)` with both parameters fitted to the window's bin means. Its row has `n_free = 2`,
 //! `t_fit = t0`, and the slope in `t_slope` (`m g D` per `D`). Their errors are the
 //! delete-a-block jackknife of the whole fit (each leave-out profile refitted with its own
-//! mass above the base, [`crate::analysis::jackknife::jackknife_cov`]), with `B - 1` degrees
-//! of freedom (`error_method = jackknife_blocks`); `t_fit_err_jk4` is the jackknife over
-//! quarters, the blocking check. They are calibrated on particle-level synthetic beds drawn
-//! in a linear field (`frostbed study calibration --field linear`, docs/driven-beds.md).
+//! mass above the base and its own block errors as weights,
+//! [`crate::analysis::jackknife::jackknife_cov_by_group`]), with `B - 1` degrees of freedom
+//! (`error_method = jackknife_blocks`); `t_fit_err_jk4` is the jackknife over quarters, the
+//! blocking check. On particle-level synthetic beds drawn in a linear field (`frostbed study
+//! calibration --field`, docs/driven-beds.md) they are not yet calibrated: the scatter is
+//! up to a quarter larger than the mean error, and the slope is biased high by 5–10%.
 //!
 //! The window of both is the isothermal fits' automatic (or hand) window, so the models are
 //! compared on the same bins.
@@ -31,10 +33,11 @@ use std::time::Instant;
 use super::fit::FitSettings;
 use super::fit_errors::{ErrorMethod, FitOutcome};
 use super::fit_input::{layers_above, JackknifeErrors, StoredProfile, Window};
+use crate::analysis::binning::block_mean_se;
 use crate::analysis::field_fit::{fit_measured_field, FieldFitError};
 use crate::analysis::field_linear::fit_linear_field;
 use crate::analysis::fit::{fit_statistics, BinnedProfile, FitResult};
-use crate::analysis::jackknife::{groups, jackknife_cov};
+use crate::analysis::jackknife::{groups, jackknife_cov_by_group};
 use crate::eos::{Eos, EosError, Model};
 
 /// The name of the measured-field model in tables and on the command line.
@@ -218,28 +221,46 @@ pub fn linear_outcome(
     let eos = Eos::with_model(Model::Luding);
     let (a, b) = (w.first, w.end);
     let data = |nu: &[f64]| -> Vec<f64> { nu[a..b].to_vec() };
-    let fit_of = |nu: &[f64], mu: f64, start: Option<(f64, f64)>| {
+    let fit_of = |nu: &[f64], err: &[f64], mu: f64, start: Option<(f64, f64)>| {
         let nu = data(nu);
         let d = BinnedProfile {
             edges: &p.edges[a..=b],
             nu: &nu,
-            nu_err: &p.nu_err[a..b],
+            nu_err: err,
         };
         fit_linear_field(&eos, &d, mu, w.z_base, start, &s.options)
     };
-    let f = fit_of(&p.nu, w.mu, None)?;
+    let f = fit_of(&p.nu, &p.nu_err[a..b], w.mu, None)?;
     let blocks = p.block_snapshots.len();
     let full = [f.t0, f.slope];
-    let est = |nu: &[f64]| -> Option<Vec<f64>> {
-        let r = fit_of(nu, layers_above(&p.edges, nu, a), Some((f.t0, f.slope))).ok()?;
+    // The weights are the bins' block errors, data too: each leave-out recomputes them
+    // from its own blocks (the full error where that is not positive).
+    let est = |nu: &[f64], g: &std::ops::Range<usize>| -> Option<Vec<f64>> {
+        let kept: Vec<usize> = (0..blocks).filter(|k| !g.contains(k)).collect();
+        let ws: Vec<f64> = kept.iter().map(|&k| p.block_snapshots[k]).collect();
+        let err: Vec<f64> = (a..b)
+            .map(|i| {
+                let xs: Vec<f64> = kept.iter().map(|&k| p.nu_blocks[i][k]).collect();
+                match block_mean_se(&xs, &ws).1 {
+                    Some(e) if e > 0.0 && e.is_finite() => e,
+                    _ => p.nu_err[i],
+                }
+            })
+            .collect();
+        let r = fit_of(
+            nu,
+            &err,
+            layers_above(&p.edges, nu, a),
+            Some((f.t0, f.slope)),
+        )
+        .ok()?;
         r.converged.then(|| vec![r.t0, r.slope])
     };
     let usable = f.converged && p.nu_blocks.len() == p.nu.len() && blocks >= 4;
     let cov = |g: usize| {
-        usable
-            .then(|| groups(blocks, g))
-            .flatten()
-            .and_then(|gs| jackknife_cov(&p.nu_blocks, &p.block_snapshots, &gs, &full, est))
+        usable.then(|| groups(blocks, g)).flatten().and_then(|gs| {
+            jackknife_cov_by_group(&p.nu_blocks, &p.block_snapshots, &gs, &full, est)
+        })
     };
     let (c, c4) = (cov(blocks), cov(4));
     let t_err = c.as_ref().map(|c| c[0].sqrt());
