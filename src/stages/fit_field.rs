@@ -21,8 +21,9 @@
 //! [`crate::analysis::jackknife::jackknife_cov_by_group`]), with `B - 1` degrees of freedom
 //! (`error_method = jackknife_blocks`); `t_fit_err_jk4` is the jackknife over quarters, the
 //! blocking check. On particle-level synthetic beds drawn in a linear field (`frostbed study
-//! calibration --field`, docs/driven-beds.md) they are not yet calibrated: the scatter is
-//! up to a quarter larger than the mean error, and the slope is biased high by 5–10%.
+//! calibration --field`, docs/driven-beds.md) they are not yet calibrated: their size is
+//! about right, but the slope is biased high by 6–8% and above `T_c` the pulls of `t0`
+//! are too wide.
 //!
 //! The window of both is the isothermal fits' automatic (or hand) window, so the models are
 //! compared on the same bins.

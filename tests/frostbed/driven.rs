@@ -101,9 +101,9 @@ fn a_bed_in_a_linear_field_is_described_by_the_field_models_only() {
 /// The errors of `luding-tz-linear` against their scatter over `TRIALS` beds drawn in one
 /// linear field below `T_c` (the small version of `frostbed study calibration --field`).
 ///
-/// They are not calibrated yet: the study measures the scatter of `t0` and of the slope at
-/// 1.05–1.26 times their mean reported error, pull SDs of 1.08–1.66 against Student's
-/// 1.074, and the slope biased by +5% to +10% (docs/driven-beds.md, "Calibration"). What
+/// They are not calibrated yet: over 60 trials per field the study measures the scatter
+/// at 0.86–1.12 times the mean reported error, but the slope biased high by 6–8% and, above
+/// `T_c`, a pull SD of 1.48 for `t0` (docs/driven-beds.md, "Calibration"). What
 /// this test holds is weaker and says so: every trial fits with a 15-degree-of-freedom
 /// error, the scatter is within a factor 1.5 of the mean error either way, the 2σ
 /// coverage is above 80%, and `luding-tz`, the right model of these beds, passes its
