@@ -67,7 +67,7 @@ pub struct LinearFieldFit {
     pub slope: f64,
     /// Weighted `χ²` with the bins' errors (dimensionless).
     pub chi2: f64,
-    /// `χ²/(n − 2)`, AIC and BIC (lmfit's definitions, [`fit_statistics`]).
+    /// `χ²/(n − 2)`, AIC and BIC (lmfit's definitions).
     pub redchi: f64,
     /// Akaike information criterion (dimensionless).
     pub aic: f64,
